@@ -1,0 +1,183 @@
+"""Host-side contact models: validate parameters and mix them into per-pair tables.
+
+A model is a composition of roles (normal, damping, tangential, rolling); its ``table``
+method returns ``coef[mat_i, mat_j, :]`` (columns in ``pair.py``) for the compiled kernel.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..materials import Material
+from ..validation import BondemInputError, in_range, positive
+from . import normal
+from .pair import C_DA, C_DB, C_KN, C_KR, C_KT, C_MU, C_MUR, HIST_FLIP, NCOEF, NHIST
+from .restitution import hertz_damping_for_restitution, linear_zeta_for_restitution
+
+
+def _pair_value(own, mats: Sequence[Material], attr: str, default: float, mix):
+    n = len(mats)
+    out = np.empty((n, n))
+    for a in range(n):
+        for b in range(n):
+            if own is not None:
+                out[a, b] = own
+            else:
+                va, vb = getattr(mats[a], attr), getattr(mats[b], attr)
+                vals = [v for v in (va, vb) if v is not None]
+                out[a, b] = mix(vals) if vals else default
+    return out
+
+
+class ContactModel:
+    """Base class of the non-cohesive contact models (shared by particle pairs and walls)."""
+
+    law: int = normal.LINEAR
+    nhist: int = NHIST
+    hist_flip: tuple[float, ...] = HIST_FLIP
+
+    def __init__(self, friction, rolling_stiffness, rolling_friction):
+        self.friction = None if friction is None else positive("friction", friction, True)
+        self.rolling_stiffness = positive("rolling_stiffness", rolling_stiffness, True)
+        self.rolling_friction = positive("rolling_friction", rolling_friction, True)
+
+    def table(self, mats: Sequence[Material]) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _common(self, coef, mats):
+        coef[:, :, C_MU] = _pair_value(self.friction, mats, "friction", 0.0, min)
+        coef[:, :, C_KR] = self.rolling_stiffness
+        coef[:, :, C_MUR] = self.rolling_friction
+
+    def omega2_and_zeta(self, coef_row_max: np.ndarray, radius, mass, inertia):
+        """Squared highest two-body angular frequency [1/s²] and damping ratio per particle."""
+        raise NotImplementedError  # pragma: no cover
+
+
+class Linear(ContactModel):
+    """Linear spring-dashpot contact with Coulomb friction (eq. 3 of the seed).
+
+    Parameters (SI): kn normal stiffness [N/m]; kt tangential stiffness [N/m] (default kn/2);
+    friction μ [-] (default: mixed from the materials, else 0); damping given by at most one
+    of damping_ratio ζ [-] (c = 2ζ sqrt(m* kn)), restitution e [-] (ζ solved so that the
+    *clipped* collision restitutes e exactly, see ``restitution.py``) or damping_coefficient
+    c [N s/m] (constant); rolling_stiffness k_r [N m/rad] and rolling_friction μ_r [-]
+    (moment limit μ_r R* f_n).
+    """
+
+    law = normal.LINEAR
+
+    def __init__(self, kn: float, kt: float | None = None, friction: float | None = None,
+                 damping_ratio: float | None = None, restitution: float | None = None,
+                 damping_coefficient: float | None = None, rolling_stiffness: float = 0.0,
+                 rolling_friction: float = 0.0):
+        super().__init__(friction, rolling_stiffness, rolling_friction)
+        self.kn = positive("kn", kn)
+        self.kt = 0.5 * self.kn if kt is None else positive("kt", kt, allow_zero=True)
+        given = [p for p, v in (("damping_ratio", damping_ratio), ("restitution", restitution),
+                                ("damping_coefficient", damping_coefficient)) if v is not None]
+        if len(given) > 1:
+            raise BondemInputError(f"Linear: give at most one of {given}, not all of them")
+        self.damping_ratio = None if damping_ratio is None else in_range(
+            "damping_ratio", damping_ratio, 0.0, 0.999)
+        self.restitution = None if restitution is None else in_range(
+            "restitution", restitution, 0.0, 1.0)
+        self.damping_coefficient = None if damping_coefficient is None else positive(
+            "damping_coefficient", damping_coefficient, allow_zero=True)
+
+    def table(self, mats: Sequence[Material]) -> np.ndarray:
+        n = len(mats)
+        coef = np.zeros((n, n, NCOEF))
+        coef[:, :, C_KN] = self.kn
+        coef[:, :, C_KT] = self.kt
+        self._common(coef, mats)
+        if self.damping_ratio is not None:
+            coef[:, :, C_DA] = 2.0 * self.damping_ratio
+        elif self.damping_coefficient is not None:
+            coef[:, :, C_DB] = self.damping_coefficient
+        else:
+            e = _pair_value(self.restitution, mats, "restitution", 1.0, min)
+            for a in range(n):
+                for b in range(n):
+                    coef[a, b, C_DA] = 2.0 * linear_zeta_for_restitution(e[a, b])
+        return coef
+
+    def omega2_and_zeta(self, coef_max, radius, mass, inertia):
+        # two equal particles: normal 2kn/m; tangential + rotation kt (2/m + 2R²/I); rolling 2kr/I
+        m_eff = 0.5 * mass
+        w2 = np.maximum.reduce([coef_max[:, C_KN] / m_eff,
+                                coef_max[:, C_KT] * (2.0 / mass + 2.0 * radius**2 / inertia),
+                                coef_max[:, C_KR] * 2.0 / inertia])
+        zeta = 0.5 * coef_max[:, C_DA] + coef_max[:, C_DB] / (2.0 * np.sqrt(m_eff * self.kn))
+        return w2, zeta
+
+
+class Hertz(ContactModel):
+    """Hertz–Mindlin contact with Coulomb friction (eq. 2 of the seed).
+
+    f_e = 4/3 E* sqrt(R*) ov^{3/2} with 1/E* = (1-ν1²)/E1 + (1-ν2²)/E2 and R* = R1R2/(R1+R2);
+    tangential stiffness k_t = 8 G* a, a = sqrt(R* ov), 1/G* = 2(2-ν1)(1+ν1)/E1 + (same for 2).
+    E and ν come from the particle materials (``young``/``poisson`` here are defaults for
+    materials that lack them). Damping: restitution e [-] (exact for any impact velocity, see
+    ``restitution.py``). Rolling as for ``Linear``. ``overlap_ratio`` sets the overlap, as a
+    fraction of R*, at which the stiffness used for the stable time step is evaluated.
+    """
+
+    law = normal.HERTZ
+
+    def __init__(self, young: float | None = None, poisson: float | None = None,
+                 friction: float | None = None, restitution: float | None = None,
+                 rolling_stiffness: float = 0.0, rolling_friction: float = 0.0,
+                 overlap_ratio: float = 0.05):
+        super().__init__(friction, rolling_stiffness, rolling_friction)
+        self.young = None if young is None else positive("young", young)
+        self.poisson = None if poisson is None else float(poisson)
+        if self.poisson is not None and not -1.0 < self.poisson < 0.5:
+            raise BondemInputError(f"poisson={poisson!r}: must be in (-1, 0.5)")
+        self.restitution = None if restitution is None else in_range(
+            "restitution", restitution, 0.0, 1.0)
+        self.overlap_ratio = in_range("overlap_ratio", overlap_ratio, 1e-6, 1.0)
+
+    def _elastic(self, m: Material) -> tuple[float, float]:
+        E = m.young if m.young is not None else self.young
+        nu = m.poisson if m.poisson is not None else self.poisson
+        if E is None or nu is None:
+            raise BondemInputError(
+                f"Hertz: material {m.name or m!r} needs young and poisson (or give them to Hertz)")
+        return E, nu
+
+    def table(self, mats: Sequence[Material]) -> np.ndarray:
+        n = len(mats)
+        coef = np.zeros((n, n, NCOEF))
+        el = [self._elastic(m) for m in mats]
+        for a in range(n):
+            for b in range(n):
+                (E1, n1), (E2, n2) = el[a], el[b]
+                e_star = 1.0 / ((1 - n1**2) / E1 + (1 - n2**2) / E2)
+                g_star = 1.0 / (2 * (2 - n1) * (1 + n1) / E1 + 2 * (2 - n2) * (1 + n2) / E2)
+                coef[a, b, C_KN] = 4.0 / 3.0 * e_star
+                coef[a, b, C_KT] = 8.0 * g_star
+        self._common(coef, mats)
+        e = _pair_value(self.restitution, mats, "restitution", 1.0, min)
+        cache: dict[float, float] = {}
+        for a in range(n):
+            for b in range(n):
+                if e[a, b] not in cache:
+                    cache[e[a, b]] = hertz_damping_for_restitution(e[a, b])
+                coef[a, b, C_DA] = cache[e[a, b]]
+        return coef
+
+    def omega2_and_zeta(self, coef_max, radius, mass, inertia):
+        m_eff = 0.5 * mass
+        r_eff = 0.5 * radius
+        a = np.sqrt(r_eff * self.overlap_ratio * r_eff)
+        kn_tan = 1.5 * coef_max[:, C_KN] * a  # d f_e / d ov = 2 E* a
+        w2 = np.maximum.reduce([kn_tan / m_eff,
+                                coef_max[:, C_KT] * a * (2.0 / mass + 2.0 * radius**2 / inertia),
+                                coef_max[:, C_KR] * 2.0 / inertia])
+        # c / (2 sqrt(m* k_tan)) with c = A sqrt(m* 4/3 E* a): ζ = A sqrt(2/3) / 2
+        zeta = 0.5 * math.sqrt(2.0 / 3.0) * coef_max[:, C_DA]
+        return w2, zeta

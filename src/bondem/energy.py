@@ -1,0 +1,135 @@
+"""Energy bookkeeping: kinetic and elastic terms computed from the state, work and dissipation
+accumulated by the step kernels (see ``engine.E_*``)."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numba import njit
+
+from . import engine
+from .contact.normal import HERTZ, elastic_normal_energy
+from .contact.pair import C_KN, C_KR, C_KT, H_FT, H_MR
+
+if TYPE_CHECKING:
+    from .simulation import Simulation
+
+
+@njit(cache=True, inline="always")
+def _spring_energies(law, c, ov, r_eff, ft, mr):
+    en = elastic_normal_energy(law, c[C_KN], ov, r_eff)
+    kt = c[C_KT] * (math.sqrt(r_eff * ov) if law == HERTZ else 1.0)
+    et = 0.5 * ft * ft / kt if kt > 0.0 else 0.0
+    er = 0.5 * mr * mr / c[C_KR] if c[C_KR] > 0.0 else 0.0
+    return en, et, er
+
+
+@njit(cache=True)
+def elastic_energy(x, radius, mat, start, partner, hist, idx, law, coef, wall_p, wall_n,
+                   wall_mat, wall_hist):
+    """(normal, tangential, rolling) elastic energy [J] of pair and wall contacts.
+
+    The list is in the last run's internal order; ``idx[a]`` is the current row of its
+    particle a.
+    """
+    en = et = er = 0.0
+    n = idx.shape[0]
+    for a in range(n):
+        i = idx[a]
+        for k in range(start[a], start[a + 1]):
+            j = idx[partner[k]]
+            dx = x[i, 0] - x[j, 0]
+            dy = x[i, 1] - x[j, 1]
+            rs = radius[i] + radius[j]
+            ov = rs - math.sqrt(dx * dx + dy * dy)
+            if ov <= 0.0:
+                continue
+            e1, e2, e3 = _spring_energies(law, coef[mat[i], mat[j]], ov,
+                                          radius[i] * radius[j] / rs, hist[k, H_FT],
+                                          hist[k, H_MR])
+            en += e1
+            et += e2
+            er += e3
+    for i in range(x.shape[0]):
+        for w in range(wall_p.shape[0]):
+            dist = (x[i, 0] - wall_p[w, 0]) * wall_n[w, 0] + (x[i, 1] - wall_p[w, 1]) * wall_n[w, 1]
+            ov = radius[i] - dist
+            if ov <= 0.0:
+                continue
+            wm = wall_mat[w] if wall_mat[w] >= 0 else mat[i]
+            e1, e2, e3 = _spring_energies(law, coef[mat[i], wm], ov, radius[i],
+                                          wall_hist[i, w, H_FT], wall_hist[i, w, H_MR])
+            en += e1
+            et += e2
+            er += e3
+    return en, et, er
+
+
+@njit(cache=True)
+def _touching(x, radius, start, partner, hist, idx, pid):
+    n = idx.shape[0]
+    cnt = 0
+    for a in range(n):
+        for k in range(start[a], start[a + 1]):
+            i, j = idx[a], idx[partner[k]]
+            dx = x[i, 0] - x[j, 0]
+            dy = x[i, 1] - x[j, 1]
+            if math.sqrt(dx * dx + dy * dy) < radius[i] + radius[j]:
+                cnt += 1
+    out_ij = np.empty((cnt, 2), np.int64)
+    out_f = np.empty((cnt, 3))
+    c = 0
+    for a in range(n):
+        for k in range(start[a], start[a + 1]):
+            i, j = idx[a], idx[partner[k]]
+            dx = x[i, 0] - x[j, 0]
+            dy = x[i, 1] - x[j, 1]
+            ov = radius[i] + radius[j] - math.sqrt(dx * dx + dy * dy)
+            if ov > 0.0:
+                out_ij[c, 0] = pid[i]
+                out_ij[c, 1] = pid[j]
+                out_f[c, 0] = ov
+                out_f[c, 1] = hist[k, H_FT]
+                out_f[c, 2] = hist[k, H_MR]
+                c += 1
+    return out_ij, out_f
+
+
+def contact_table(p, start, partner, hist, internal_pid) -> dict[str, np.ndarray]:
+    ij, f = _touching(p.x, p.radius, start, partner, hist, internal_pid, p.id)
+    return {"i": ij[:, 0], "j": ij[:, 1], "overlap": f[:, 0], "ft": f[:, 1], "moment": f[:, 2]}
+
+
+def energy_terms(sim: Simulation) -> dict[str, float]:
+    p = sim.particles
+    ke_t = 0.5 * float(np.sum(p.mass * np.sum(p.v**2, axis=1)))
+    ke_r = 0.5 * float(np.sum(p.inertia * p.omega**2))
+    en = et = er = 0.0
+    if sim._list_valid:
+        wp, wn, wm = sim._wall_arrays()
+        en, et, er = elastic_energy(p.x, p.radius, p.material, sim._start, sim._partner,
+                                    sim._hist, sim._internal_pid, sim.contact.law,
+                                    sim._coefficients(), wp, wn, wm, sim._wall_hist)
+    e = sim._energy
+    out = {
+        "kinetic_translational": ke_t,
+        "kinetic_rotational": ke_r,
+        "elastic_normal": en,
+        "elastic_tangential": et,
+        "elastic_rolling": er,
+        "work_gravity": float(e[engine.W_GRAV]),
+        "work_external": float(e[engine.W_EXT]),
+        "dissipated_damping": float(e[engine.E_DAMP]),
+        "dissipated_friction": float(e[engine.E_SLIP]),
+        "dissipated_rolling": float(e[engine.E_ROLL]),
+        "dissipated_local_damping": float(e[engine.E_LOCAL]),
+    }
+    out["kinetic"] = ke_t + ke_r
+    out["elastic"] = en + et + er
+    out["dissipated"] = (out["dissipated_damping"] + out["dissipated_friction"]
+                         + out["dissipated_rolling"] + out["dissipated_local_damping"])
+    out["work"] = out["work_gravity"] + out["work_external"]
+    out["balance"] = out["kinetic"] + out["elastic"] + out["dissipated"] - out["work"]
+    return out

@@ -1,0 +1,411 @@
+"""The compiled time step: velocity Verlet with rotation, neighbour rebuilds, contact forces.
+
+Everything between two Python callbacks runs in ``run_steps``. Threads: the pair loop runs
+owners in x-strips of cell columns (``neighbors.make_strips``); even strips first, then odd
+strips. A pair's partner lies in its owner's column or the next one, so two strips of the same
+parity never touch the same particle: forces are added in place without buffers or atomics,
+and every particle receives its contributions in an order fixed by the strips, which do not
+depend on the number of threads. Energies and wall forces are summed per strip / per block
+and reduced in a fixed order, so trajectories are bitwise identical for any thread count.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .contact.pair import H_FT, H_MR, contact_force
+from .neighbors import build_pairs, make_strips, remap_history, spatial_order
+
+FIX_X = 1  # velocity component x held at its prescribed value
+FIX_Y = 2
+FIX_ROT = 4
+BLOCK = 1024  # particles per block of the integration passes
+
+# accumulated energy terms (index in the ``energy`` array) [J]
+E_DAMP = 0  # dissipated by contact dashpots
+E_SLIP = 1  # dissipated by Coulomb slip
+E_ROLL = 2  # dissipated by rolling friction
+E_LOCAL = 3  # dissipated by local (Cundall) damping
+W_GRAV = 4  # work of gravity
+W_EXT = 5  # work of external forces, moving walls and prescribed velocities
+NENERGY = 6
+
+# integer status words in ``nbr_info``
+I_NPAIR = 0
+I_NSTRIP = 1
+I_NBUILD = 2
+I_NEEDED = 3  # > 0: the pair list overflowed and needs this capacity
+I_NX = 4
+I_NY = 5
+NINFO = 6
+
+# return codes of run_steps
+DONE = 0
+OVERFLOW = 1
+
+
+@njit(cache=True)
+def _permute2(a, order):
+    a[:] = a[order]
+
+
+@njit(cache=True)
+def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, dof, fext,
+            text, xbuild, wall_hist, skin, start, partner, hist, start2, partner2, hist2,
+            pos_of_id, hist_flip, cell_start, strips, info):
+    """Sort particles into cell order, rebuild the list and carry the history over.
+
+    Returns False on overflow (``info[I_NEEDED]`` then says the capacity to allocate); the
+    current list and ``pos_of_id`` are left untouched so the history is not lost.
+    """
+    order, nx, ny = spatial_order(x, radius, pid, skin, cell_start)
+    for a in (x, v, force, fext, xbuild):
+        _permute2(a, order)
+    for b in (theta, omega, torque, radius, mass, inertia, text):
+        _permute2(b, order)
+    _permute2(mat, order)
+    _permute2(dof, order)
+    _permute2(pid, order)
+    _permute2(wall_hist, order)
+    npair = build_pairs(x, radius, skin, cell_start, nx, ny, start2, partner2)
+    if npair < 0:
+        info[I_NEEDED] = -npair
+        return False
+    remap_history(pid, pos_of_id, start, partner, hist, hist_flip, start2, partner2, hist2)
+    n = x.shape[0]
+    start[: n + 1] = start2[: n + 1]
+    partner[:npair] = partner2[:npair]
+    hist[:npair] = hist2[:npair]
+    for a in range(n):
+        pos_of_id[pid[a]] = a
+    xbuild[:] = x
+    info[I_NPAIR] = npair
+    info[I_NSTRIP] = make_strips(start[: n + 1], cell_start, nx, ny, strips)
+    info[I_NBUILD] += 1
+    info[I_NEEDED] = 0
+    info[I_NX] = nx
+    info[I_NY] = ny
+    return True
+
+
+@njit(cache=True, parallel=True)
+def pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist, strips,
+                nstrip, law, coef, dt, estrip):
+    """Add the pair contact forces into ``force``/``torque`` (strip scheme, see module doc)."""
+    for phase in range(2):
+        nh = (nstrip - phase + 1) // 2
+        for hs in prange(nh):
+            s = 2 * hs + phase
+            e_damp = 0.0
+            e_slip = 0.0
+            e_roll = 0.0
+            for i in range(strips[s], strips[s + 1]):
+                xi = x[i, 0]
+                yi = x[i, 1]
+                vxi = v[i, 0]
+                vyi = v[i, 1]
+                wi = omega[i]
+                ri = radius[i]
+                mi = mass[i]
+                mati = mat[i]
+                fxi = 0.0
+                fyi = 0.0
+                ti = 0.0
+                for k in range(start[i], start[i + 1]):
+                    j = partner[k]
+                    dx = xi - x[j, 0]
+                    dy = yi - x[j, 1]
+                    rj = radius[j]
+                    rs = ri + rj
+                    d2 = dx * dx + dy * dy
+                    if d2 >= rs * rs:
+                        hist[k, H_FT] = 0.0
+                        hist[k, H_MR] = 0.0
+                        continue
+                    d = math.sqrt(d2)
+                    nx = dx / d
+                    ny = dy / d
+                    ov = rs - d
+                    # lever arms to the middle of the overlap: a_i + a_j = d, so the pair
+                    # conserves angular momentum
+                    ai = ri - 0.5 * ov
+                    aj = rj - 0.5 * ov
+                    dvx = vxi - v[j, 0]
+                    dvy = vyi - v[j, 1]
+                    wj = omega[j]
+                    vn = dvx * nx + dvy * ny
+                    vt = -dvx * ny + dvy * nx - ai * wi - aj * wj
+                    mj = mass[j]
+                    fn, ft, mr, ed, es, er = contact_force(
+                        law, coef[mati, mat[j]], ov, vn, vt, wi - wj, mi * mj / (mi + mj),
+                        ri * rj / rs, hist[k, H_FT], hist[k, H_MR], dt)
+                    hist[k, H_FT] = ft
+                    hist[k, H_MR] = mr
+                    e_damp += ed
+                    e_slip += es
+                    e_roll += er
+                    fx = fn * nx - ft * ny
+                    fy = fn * ny + ft * nx
+                    fxi += fx
+                    fyi += fy
+                    ti += mr - ai * ft
+                    force[j, 0] -= fx
+                    force[j, 1] -= fy
+                    torque[j] -= mr + aj * ft
+                force[i, 0] += fxi
+                force[i, 1] += fyi
+                torque[i] += ti
+            estrip[s, 0] = e_damp
+            estrip[s, 1] = e_slip
+            estrip[s, 2] = e_roll
+
+
+@njit(cache=True, inline="always")
+def _local_damping(f, vel, alpha, dt):
+    """Cundall's non-viscous local damping f - α|f| sign(v); returns (f', dissipated)."""
+    if alpha == 0.0 or vel == 0.0:
+        return f, 0.0
+    fd = alpha * abs(f)
+    if vel > 0.0:
+        return f - fd, fd * vel * dt
+    return f + fd, -fd * vel * dt
+
+
+@njit(cache=True, parallel=True)
+def first_half(x, v, theta, omega, force, torque, mass, inertia, dof, xbuild, alpha, dt,
+               eblock):
+    """v += dt/2 F/m, x += dt v; zero forces; returns the largest squared displacement since
+    the last rebuild."""
+    n = x.shape[0]
+    nb = (n + BLOCK - 1) // BLOCK
+    dmax = np.zeros(nb)
+    h = 0.5 * dt
+    for b in prange(nb):
+        dm = 0.0
+        eloc = 0.0
+        for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
+            fl = dof[i]
+            if not fl & FIX_X:
+                fx, e = _local_damping(force[i, 0], v[i, 0], alpha, h)
+                eloc += e
+                v[i, 0] += h * fx / mass[i]
+            if not fl & FIX_Y:
+                fy, e = _local_damping(force[i, 1], v[i, 1], alpha, h)
+                eloc += e
+                v[i, 1] += h * fy / mass[i]
+            if not fl & FIX_ROT:
+                tq, e = _local_damping(torque[i], omega[i], alpha, h)
+                eloc += e
+                omega[i] += h * tq / inertia[i]
+            x[i, 0] += dt * v[i, 0]
+            x[i, 1] += dt * v[i, 1]
+            theta[i] += dt * omega[i]
+            force[i, 0] = 0.0
+            force[i, 1] = 0.0
+            torque[i] = 0.0
+            ddx = x[i, 0] - xbuild[i, 0]
+            ddy = x[i, 1] - xbuild[i, 1]
+            dm = max(dm, ddx * ddx + ddy * ddy)
+        dmax[b] = dm
+        eblock[b, 0] = eloc
+    return dmax.max()
+
+
+@njit(cache=True, parallel=True)
+def second_half(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
+                wall_p, wall_n, wall_v, wall_mat, wall_hist, law, coef, gravity, alpha, dt,
+                kick, eblock, wblock):
+    """Wall contacts, gravity, external forces, then v += dt/2 F/m (if ``kick``).
+
+    ``dt`` = 0 is a probe: forces are evaluated, springs and energies are not advanced.
+    eblock[b] = (local damping, gravity work, external work, dashpot, slip, rolling).
+    """
+    n = x.shape[0]
+    nw = wall_p.shape[0]
+    nb = (n + BLOCK - 1) // BLOCK
+    h = 0.5 * dt
+    for b in prange(nb):
+        eloc = eblock[b, 0]
+        wg = 0.0
+        wext = 0.0
+        e_damp = 0.0
+        e_slip = 0.0
+        e_roll = 0.0
+        for w in range(nw):
+            wblock[b, w, 0] = 0.0
+            wblock[b, w, 1] = 0.0
+            wblock[b, w, 2] = 0.0
+        for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
+            fx = force[i, 0]
+            fy = force[i, 1]
+            tq = torque[i]
+            ri = radius[i]
+            mi = mass[i]
+            for w in range(nw):
+                nx = wall_n[w, 0]
+                ny = wall_n[w, 1]
+                dist = (x[i, 0] - wall_p[w, 0]) * nx + (x[i, 1] - wall_p[w, 1]) * ny
+                ov = ri - dist
+                if ov <= 0.0:
+                    wall_hist[i, w, H_FT] = 0.0
+                    wall_hist[i, w, H_MR] = 0.0
+                    continue
+                dvx = v[i, 0] - wall_v[w, 0]
+                dvy = v[i, 1] - wall_v[w, 1]
+                vn = dvx * nx + dvy * ny
+                vt = -dvx * ny + dvy * nx - dist * omega[i]
+                wm = wall_mat[w] if wall_mat[w] >= 0 else mat[i]
+                fn, ft, mr, ed, es, er = contact_force(
+                    law, coef[mat[i], wm], ov, vn, vt, omega[i], mi, ri,
+                    wall_hist[i, w, H_FT], wall_hist[i, w, H_MR], dt)
+                wall_hist[i, w, H_FT] = ft
+                wall_hist[i, w, H_MR] = mr
+                e_damp += ed
+                e_slip += es
+                e_roll += er
+                wfx = fn * nx - ft * ny
+                wfy = fn * ny + ft * nx
+                fx += wfx
+                fy += wfy
+                tq += mr - dist * ft
+                wblock[b, w, 0] -= wfx
+                wblock[b, w, 1] -= wfy
+                # power of the wall on the particle: its force times the wall's velocity
+                wblock[b, w, 2] += (wfx * wall_v[w, 0] + wfy * wall_v[w, 1]) * dt
+            fl = dof[i]
+            if fl & FIX_X:
+                wext -= fx * v[i, 0] * dt  # the driver supplies the reaction
+                fx += fext[i, 0]
+            else:
+                fx += mi * gravity[0] + fext[i, 0]
+                wg += mi * gravity[0] * v[i, 0] * dt
+                wext += fext[i, 0] * v[i, 0] * dt
+            if fl & FIX_Y:
+                wext -= fy * v[i, 1] * dt
+                fy += fext[i, 1]
+            else:
+                fy += mi * gravity[1] + fext[i, 1]
+                wg += mi * gravity[1] * v[i, 1] * dt
+                wext += fext[i, 1] * v[i, 1] * dt
+            if fl & FIX_ROT:
+                wext -= tq * omega[i] * dt
+                tq += text[i]
+            else:
+                tq += text[i]
+                wext += text[i] * omega[i] * dt
+            force[i, 0] = fx
+            force[i, 1] = fy
+            torque[i] = tq
+            if kick:
+                if not fl & FIX_X:
+                    f2, e = _local_damping(fx, v[i, 0], alpha, h)
+                    eloc += e
+                    v[i, 0] += h * f2 / mi
+                if not fl & FIX_Y:
+                    f2, e = _local_damping(fy, v[i, 1], alpha, h)
+                    eloc += e
+                    v[i, 1] += h * f2 / mi
+                if not fl & FIX_ROT:
+                    t2, e = _local_damping(tq, omega[i], alpha, h)
+                    eloc += e
+                    omega[i] += h * t2 / inertia[i]
+        eblock[b, 0] = eloc
+        eblock[b, 1] = wg
+        eblock[b, 2] = wext
+        eblock[b, 3] = e_damp
+        eblock[b, 4] = e_slip
+        eblock[b, 5] = e_roll
+
+
+@njit(cache=True)
+def _reduce(energy, estrip, nstrip, eblock, nb, wblock, wall_force, nw):
+    """Fixed-order sums of the per-strip and per-block partials."""
+    for b in range(nb):
+        energy[E_LOCAL] += eblock[b, 0]
+        energy[W_GRAV] += eblock[b, 1]
+        energy[W_EXT] += eblock[b, 2]
+        energy[E_DAMP] += eblock[b, 3]
+        energy[E_SLIP] += eblock[b, 4]
+        energy[E_ROLL] += eblock[b, 5]
+    for s in range(nstrip):
+        energy[E_DAMP] += estrip[s, 0]
+        energy[E_SLIP] += estrip[s, 1]
+        energy[E_ROLL] += estrip[s, 2]
+    for w in range(nw):
+        fxw = 0.0
+        fyw = 0.0
+        for b in range(nb):
+            fxw += wblock[b, w, 0]
+            fyw += wblock[b, w, 1]
+            energy[W_EXT] += wblock[b, w, 2]
+        wall_force[w, 0] = fxw
+        wall_force[w, 1] = fyw
+
+
+@njit(cache=True)
+def run_steps(nsteps, mid_step, dt, x, v, theta, omega, force, torque, radius, mass, inertia,
+              mat, pid, dof, fext, text, xbuild, wall_hist, skin, start, partner, hist,
+              start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips, info,
+              law, coef, wall_p, wall_n, wall_vt, wall_mat, wall_force, gravity, alpha,
+              energy, estrip, eblock, wblock):
+    """Advance ``nsteps`` velocity-Verlet steps. ``wall_vt[k]`` is the wall velocities of step k.
+
+    Returns (steps completed, status). On OVERFLOW the current step has drifted but has no
+    forces yet; call again with ``mid_step=True`` after growing the list.
+    """
+    half_skin2 = 0.25 * skin * skin
+    nw = wall_p.shape[0]
+    nb = eblock.shape[0]
+    for k in range(nsteps):
+        if not (mid_step and k == 0):
+            dmax2 = first_half(x, v, theta, omega, force, torque, mass, inertia, dof, xbuild,
+                               alpha, dt, eblock)
+            for w in range(nw):
+                wall_p[w, 0] += dt * wall_vt[k, w, 0]
+                wall_p[w, 1] += dt * wall_vt[k, w, 1]
+            need = dmax2 > half_skin2
+        else:
+            need = True
+        if need:
+            if not rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid,
+                           dof, fext, text, xbuild, wall_hist, skin, start, partner, hist,
+                           start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips,
+                           info):
+                return k, OVERFLOW
+        pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist,
+                    strips, info[I_NSTRIP], law, coef, dt, estrip)
+        second_half(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
+                    wall_p, wall_n, wall_vt[k], wall_mat, wall_hist, law, coef, gravity,
+                    alpha, dt, True, eblock, wblock)
+        _reduce(energy, estrip, info[I_NSTRIP], eblock, nb, wblock, wall_force, nw)
+    return nsteps, DONE
+
+
+@njit(cache=True)
+def probe_forces(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
+                 wall_hist, start, partner, hist, strips, info, law, coef, wall_p, wall_n,
+                 wall_v, wall_mat, wall_force, gravity, estrip, eblock, wblock):
+    """Forces of the current configuration without advancing time or springs."""
+    n = x.shape[0]
+    for i in range(n):
+        force[i, 0] = 0.0
+        force[i, 1] = 0.0
+        torque[i] = 0.0
+    pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist, strips,
+                info[I_NSTRIP], law, coef, 0.0, estrip)
+    eblock[:, 0] = 0.0
+    second_half(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
+                wall_p, wall_n, wall_v, wall_mat, wall_hist, law, coef, gravity, 0.0, 0.0,
+                False, eblock, wblock)
+    nw = wall_p.shape[0]
+    for w in range(nw):
+        fxw = 0.0
+        fyw = 0.0
+        for b in range(eblock.shape[0]):
+            fxw += wblock[b, w, 0]
+            fyw += wblock[b, w, 1]
+        wall_force[w, 0] = fxw
+        wall_force[w, 1] = fyw

@@ -1,0 +1,490 @@
+"""The Simulation: particles, walls, a contact model, and the compiled step loop."""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from collections.abc import Callable, Sequence
+
+import numba
+import numpy as np
+
+from . import engine
+from .contact.model import ContactModel
+from .integrator import DEFAULT_SAFETY, critical_time_step
+from .materials import Material
+from .neighbors import cell_capacity, suggested_capacity
+from .state import FIX_ROT, FIX_X, FIX_Y, Particles
+from .validation import BondemInputError, finite_array, positive
+from .walls import Line
+
+MAX_CHUNK = 20_000  # steps per compiled call when no callback is due (bounds wall tables)
+
+
+class Simulation:
+    """A 2D DEM simulation of disks.
+
+    contact: the non-bonded contact model (``bondem.contact.Linear`` or ``Hertz``);
+    gravity [m/s²]; thickness t [m] of the disks (mass ρ π R² t); dt [s] (default:
+    ``safety`` × the critical step, recomputed when particles change); skin [m] of the
+    Verlet list (default: a quarter of the smallest radius); local_damping α [-] of
+    Cundall's non-viscous damping (0 = off); threads: numba threads (default: all).
+    """
+
+    def __init__(self, contact: ContactModel, gravity=(0.0, 0.0), thickness: float = 1.0,
+                 dt: float | None = None, skin: float | None = None,
+                 local_damping: float = 0.0, safety: float = DEFAULT_SAFETY,
+                 threads: int | None = None):
+        if not isinstance(contact, ContactModel):
+            raise BondemInputError(f"contact={contact!r}: expected bondem.contact.Linear or "
+                                   "bondem.contact.Hertz")
+        self.contact = contact
+        self.gravity = finite_array("gravity", [gravity], (2,))[0]
+        self.thickness = positive("thickness", thickness)
+        self.safety = positive("safety", safety)
+        if self.safety > 1.0:
+            raise BondemInputError(f"safety={safety!r}: must be in (0, 1]")
+        self._dt_user = None if dt is None else positive("dt", dt)
+        self._skin_user = None if skin is None else positive("skin", skin)
+        self.local_damping = positive("local_damping", local_damping, allow_zero=True)
+        if self.local_damping >= 1.0:
+            raise BondemInputError(f"local_damping={local_damping!r}: must be in [0, 1)")
+        if threads is not None:
+            threads = int(threads)
+            if not 1 <= threads <= numba.config.NUMBA_NUM_THREADS:
+                raise BondemInputError(f"threads={threads}: must be in "
+                                       f"[1, {numba.config.NUMBA_NUM_THREADS}]")
+        self.threads = threads
+        self.particles = Particles()
+        self.materials: list[Material] = []
+        self.walls: list[Line] = []
+        self.time = 0.0
+        self.step = 0
+        self._energy = np.zeros(engine.NENERGY)
+        self._nhist = contact.nhist
+        self._hist_flip = np.array(contact.hist_flip)
+        self._coef_key = None
+        self._coef = np.zeros((0, 0, 0))
+        self._fingerprint = None
+        self._init_neighbours(0, 64)
+
+    # ------------------------------------------------------------------ building
+    def add_material(self, material: Material) -> int:
+        """Register a material; returns its index."""
+        if not isinstance(material, Material):
+            raise BondemInputError(f"material={material!r}: expected bondem.Material")
+        for k, m in enumerate(self.materials):
+            if m is material:
+                return k
+        self.materials.append(material)
+        return len(self.materials) - 1
+
+    def add_particles(self, x, radius, density: float | None = None,
+                      material: Material | None = None, v=None, omega=None, theta=None
+                      ) -> np.ndarray:
+        """Add disks at centres ``x`` [m] (n, 2) with ``radius`` [m] (scalar or (n,)).
+
+        Give ``density`` [kg/m³] or a ``material`` (whose density is used). Returns their ids.
+        """
+        x = finite_array("x", x, (2,))
+        n = x.shape[0]
+        if n == 0:
+            raise BondemInputError("x: no particles given (shape (0, 2))")
+        r = finite_array("radius", np.broadcast_to(np.asarray(radius, float), (n,)), ())
+        if (r <= 0).any():
+            k = int(np.argmax(r <= 0))
+            raise BondemInputError(f"radius[{k}]={r[k]!r}: radii must be > 0")
+        if material is None:
+            if density is None:
+                raise BondemInputError("add_particles: give density= or material=")
+            material = Material(density=positive("density", density))
+        elif density is not None:
+            raise BondemInputError("add_particles: give density= or material=, not both")
+        mat = self.add_material(material)
+        mass = material.density * math.pi * r**2 * self.thickness
+        zeros2 = np.zeros((n, 2))
+        ids = np.arange(self.particles.n, self.particles.n + n)
+        self.particles.append(
+            x=x, v=zeros2 if v is None else finite_array("v", v, (2,), n),
+            force=zeros2, ext_force=zeros2,
+            theta=np.zeros(n) if theta is None else finite_array("theta", theta, (), n),
+            omega=np.zeros(n) if omega is None else finite_array("omega", omega, (), n),
+            torque=np.zeros(n), radius=r, mass=mass, inertia=0.5 * mass * r**2,
+            ext_torque=np.zeros(n), material=np.full(n, mat), dof=np.zeros(n, np.int64),
+            id=ids)
+        return ids
+
+    def add_wall(self, wall: Line) -> int:
+        """Add a wall; returns its index in ``walls``."""
+        if not isinstance(wall, Line):
+            raise BondemInputError(f"wall={wall!r}: expected bondem.walls.Line")
+        if wall.material is not None:
+            self.add_material(wall.material)
+        self.walls.append(wall)
+        return len(self.walls) - 1
+
+    def _ids(self, ids) -> np.ndarray:
+        ids = np.atleast_1d(np.asarray(ids))
+        if ids.dtype.kind not in "iu":
+            raise BondemInputError(f"ids: expected integer particle ids, got {ids.dtype}")
+        bad = (ids < 0) | (ids >= self.particles.n)
+        if bad.any():
+            raise BondemInputError(f"ids: particle {int(ids[bad][0])} does not exist "
+                                   f"(ids are 0..{self.particles.n - 1})")
+        return ids
+
+    def prescribe(self, ids, velocity=None, omega=None) -> None:
+        """Hold the velocity [m/s] and/or angular velocity [rad/s] of particles ``ids``.
+
+        A component given as None in ``velocity`` (e.g. (None, 0.0)) stays free.
+        Forces then do not move those DOFs; gravity does not act on them.
+        """
+        ids = self._ids(ids)
+        p = self.particles
+        if velocity is not None:
+            for c, bit in ((0, FIX_X), (1, FIX_Y)):
+                if velocity[c] is not None:
+                    p.v[ids, c] = positive_or_any("velocity", velocity[c])
+                    p.dof[ids] |= bit
+        if omega is not None:
+            p.omega[ids] = positive_or_any("omega", omega)
+            p.dof[ids] |= FIX_ROT
+
+    def fix(self, ids) -> None:
+        """Fix particles ``ids`` in place (zero velocity and rotation)."""
+        self.prescribe(ids, velocity=(0.0, 0.0), omega=0.0)
+
+    def release(self, ids) -> None:
+        """Free all DOFs of particles ``ids``."""
+        self.particles.dof[self._ids(ids)] = 0
+
+    # ------------------------------------------------------------------ parameters
+    @property
+    def skin(self) -> float:
+        if self._skin_user is not None:
+            return self._skin_user
+        return 0.25 * float(self.particles.radius.min()) if self.particles.n else 0.0
+
+    def _coefficients(self) -> np.ndarray:
+        key = (id(self.contact), len(self.materials))
+        if key != self._coef_key:
+            self._coef = np.ascontiguousarray(self.contact.table(self.materials))
+            self._coef_key = key
+        return self._coef
+
+    def critical_dt(self) -> float:
+        """Two-body stable time step [s] (see ``bondem.integrator``)."""
+        p = self.particles
+        return critical_time_step(self.contact, self._coefficients(), p.radius, p.mass,
+                                  p.inertia, p.material)
+
+    @property
+    def dt(self) -> float:
+        """Time step [s]: the user's, or ``safety`` × ``critical_dt()``."""
+        if self._dt_user is not None:
+            return self._dt_user
+        return self.safety * self.critical_dt()
+
+    @dt.setter
+    def dt(self, value: float | None) -> None:
+        self._dt_user = None if value is None else positive("dt", value)
+
+    # ------------------------------------------------------------------ neighbour state
+    def _init_neighbours(self, n: int, cap: int) -> None:
+        nh = self._nhist
+        self._start = np.zeros(n + 1, np.int64)
+        self._start2 = np.zeros(n + 1, np.int64)
+        self._partner = np.zeros(cap, np.int64)
+        self._partner2 = np.zeros(cap, np.int64)
+        self._hist = np.zeros((cap, nh))
+        self._hist2 = np.zeros((cap, nh))
+        self._pos_of_id = np.full(n, -1, np.int64)
+        self._cell_start = np.zeros(cell_capacity(n), np.int64)
+        self._strips = np.zeros(64, np.int64)
+        self._info = np.zeros(engine.NINFO, np.int64)
+        self._xbuild = np.zeros((n, 2))
+        self._wall_hist = np.zeros((n, len(self.walls), nh))
+        self._internal_pid = np.arange(n)
+        self._list_valid = False
+
+    def _grow(self, needed: int) -> None:
+        cap = suggested_capacity(self.particles.n, needed)
+        for name in ("_partner", "_partner2"):
+            a = np.zeros(cap, np.int64)
+            old = getattr(self, name)
+            a[: old.shape[0]] = old
+            setattr(self, name, a)
+        for name in ("_hist", "_hist2"):
+            a = np.zeros((cap, self._nhist))
+            old = getattr(self, name)
+            a[: old.shape[0]] = old
+            setattr(self, name, a)
+
+    def _resize_particle_side(self) -> None:
+        """Particles or walls were added: extend the per-particle neighbour arrays."""
+        n, nw = self.particles.n, len(self.walls)
+        if self._pos_of_id.shape[0] != n or self._wall_hist.shape[1] != nw:
+            n_old = self._pos_of_id.shape[0]
+            pos = np.full(n, -1, np.int64)
+            pos[:n_old] = self._pos_of_id
+            self._pos_of_id = pos
+            start = np.zeros(max(n + 1, self._start.shape[0]), np.int64)
+            start[: self._start.shape[0]] = self._start
+            self._start = start  # rows beyond the old n are never read (pos_of_id = -1)
+            self._start2 = np.zeros_like(start)
+            self._cell_start = np.zeros(cell_capacity(n), np.int64)
+            xb = np.zeros((n, 2))
+            xb[:n_old] = self._xbuild[:n_old]
+            self._xbuild = xb
+            wh = np.zeros((n, nw, self._nhist))
+            ow = self._wall_hist
+            wh[: ow.shape[0], : ow.shape[1]] = ow
+            self._wall_hist = wh
+            self._list_valid = False
+            if self._partner.shape[0] < 4 * n:
+                self._grow(4 * n)
+
+    # ------------------------------------------------------------------ order changes
+    def _particle_arrays(self):
+        p = self.particles
+        return p.arrays() | {"xbuild": self._xbuild, "wall_hist": self._wall_hist}
+
+    def _fingerprint_now(self):
+        h = hashlib.blake2b(digest_size=16)
+        for a in self._particle_arrays().values():
+            h.update(np.ascontiguousarray(a).data)
+        for w in self.walls:
+            h.update(w.point.data)
+            h.update(w.normal.data)
+        h.update(self.gravity.data)
+        return h.digest()
+
+    def _permute_all(self, order: np.ndarray) -> None:
+        p = self.particles
+        for name, a in self._particle_arrays().items():
+            b = np.ascontiguousarray(a[order])
+            if name == "xbuild":
+                self._xbuild = b
+            elif name == "wall_hist":
+                self._wall_hist = b
+            else:
+                setattr(p, name, b)
+
+    def _to_internal(self) -> None:
+        """Enter the run: validate, then reorder arrays into the list's internal order."""
+        self._resize_particle_side()
+        self._validate_state()
+        clean = self._list_valid and self._fingerprint == self._fingerprint_now()
+        if clean:
+            self._permute_all(self._internal_pid)
+        return clean
+
+    def _to_ids(self) -> None:
+        """Leave the run: arrays back to id order; remember the internal order."""
+        p = self.particles
+        self._internal_pid = p.id.copy()
+        inv = np.empty_like(p.id)
+        inv[p.id] = np.arange(p.n)
+        self._permute_all(inv)
+        self._sync_walls()
+        self._fingerprint = self._fingerprint_now()
+
+    def _validate_state(self) -> None:
+        p = self.particles
+        n = p.n
+        for name in ("x", "v", "ext_force"):
+            setattr(p, name, finite_array(f"particles.{name}", getattr(p, name), (2,), n))
+        for name in ("theta", "omega", "ext_torque"):
+            setattr(p, name, finite_array(f"particles.{name}", getattr(p, name), (), n))
+        for name in ("radius", "mass", "inertia"):
+            a = finite_array(f"particles.{name}", getattr(p, name), (), n)
+            if (a <= 0).any():
+                k = int(np.argmax(a <= 0))
+                raise BondemInputError(f"particles.{name}[{k}]={a[k]!r}: must be > 0")
+            setattr(p, name, a)
+        if n and (p.material.min() < 0 or p.material.max() >= len(self.materials)):
+            raise BondemInputError("particles.material: index out of range of sim.materials")
+
+    # ------------------------------------------------------------------ walls
+    def _wall_arrays(self):
+        nw = len(self.walls)
+        wp = np.array([w.point for w in self.walls]).reshape(nw, 2)
+        wn = np.array([w.normal for w in self.walls]).reshape(nw, 2)
+        wm = np.array([-1 if w.material is None else self.materials.index(w.material)
+                       for w in self.walls], np.int64)
+        return wp, wn, wm
+
+    def _wall_velocities(self, t0: float, dt: float, k: int) -> np.ndarray:
+        nw = len(self.walls)
+        out = np.zeros((k, nw, 2))
+        tm = t0 + (np.arange(k) + 0.5) * dt
+        for w, wall in enumerate(self.walls):
+            out[:, w] = wall.velocities(tm)
+        return out
+
+    def _sync_walls(self) -> None:
+        for w, wall in enumerate(self.walls):
+            wall.point = self._wall_p[w].copy()
+            wall.force = self._wall_force[w].copy()
+
+    # ------------------------------------------------------------------ running
+    def _set_threads(self):
+        if self.threads is not None:
+            numba.set_num_threads(self.threads)
+        else:
+            numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+
+    def _scratch(self):
+        n = self.particles.n
+        nb = (n + engine.BLOCK - 1) // engine.BLOCK
+        nw = len(self.walls)
+        return (np.zeros((64, 3)), np.zeros((max(nb, 1), 6)), np.zeros((max(nb, 1), nw, 3)))
+
+    def _rebuild_and_probe(self, scratch) -> None:
+        """Fresh list (canonical order, history kept by id) and forces without advancing."""
+        p = self.particles
+        while not engine.rebuild(
+                p.x, p.v, p.theta, p.omega, p.force, p.torque, p.radius, p.mass, p.inertia,
+                p.material, p.id, p.dof, p.ext_force, p.ext_torque, self._xbuild,
+                self._wall_hist, self.skin, self._start, self._partner, self._hist,
+                self._start2, self._partner2, self._hist2, self._pos_of_id, self._hist_flip,
+                self._cell_start, self._strips, self._info):
+            self._grow(int(self._info[engine.I_NEEDED]))
+        estrip, eblock, wblock = scratch
+        wv = self._wall_velocities(self.time, 0.0, 1)[0]
+        engine.probe_forces(
+            p.x, p.v, p.omega, p.force, p.torque, p.radius, p.mass, p.inertia, p.material,
+            p.dof, p.ext_force, p.ext_torque, self._wall_hist, self._start, self._partner,
+            self._hist, self._strips, self._info, self.contact.law, self._coefficients(),
+            self._wall_p, self._wall_n, wv, self._wall_mat, self._wall_force, self.gravity,
+            estrip, eblock, wblock)
+        self._list_valid = True
+
+    def run(self, steps: int, callback: Callable[[Simulation], object] | None = None,
+            every: int | None = None) -> None:
+        """Advance ``steps`` time steps, compiled; call ``callback(sim)`` every ``every`` steps."""
+        if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 0:
+            raise BondemInputError(f"steps={steps!r}: must be an integer >= 0")
+        if every is not None and (not isinstance(every, int | np.integer) or every < 1):
+            raise BondemInputError(f"every={every!r}: must be an integer >= 1")
+        if callback is not None and every is None:
+            every = steps or 1
+        if self.particles.n == 0:
+            raise BondemInputError("run: the simulation has no particles")
+        dt = self._checked_dt()
+        self._set_threads()
+        done_total = 0
+        while True:
+            self._enter()
+            k_target = min(steps - done_total, every or MAX_CHUNK, MAX_CHUNK)
+            self._advance(k_target, dt)
+            done_total += k_target
+            self._to_ids()
+            self._check_finite()
+            if callback is not None and (done_total % every == 0 or done_total == steps) \
+                    and k_target > 0:
+                callback(self)
+            if done_total >= steps:
+                break
+
+    def _checked_dt(self) -> float:
+        self._resize_particle_side()
+        self._validate_state()
+        dtc = self.critical_dt()
+        if self._dt_user is not None and self._dt_user > dtc:
+            raise BondemInputError(
+                f"dt={self._dt_user:.6g} s: above the stable time step {dtc:.6g} s of this "
+                f"contact model and these particles; use dt <= {dtc:.6g} s (default: "
+                f"{self.safety} x that)")
+        return self.dt
+
+    def _enter(self) -> None:
+        self._wall_p, self._wall_n, self._wall_mat = self._wall_arrays()
+        self._wall_force = np.zeros((len(self.walls), 2))
+        for w, wall in enumerate(self.walls):
+            self._wall_force[w] = wall.force
+        clean = self._to_internal()
+        self._scratch_arrays = self._scratch()
+        if not clean:
+            self._rebuild_and_probe(self._scratch_arrays)
+
+    def _advance(self, k: int, dt: float) -> None:
+        p = self.particles
+        wall_vt = self._wall_velocities(self.time, dt, k)
+        estrip, eblock, wblock = self._scratch_arrays
+        done, mid = 0, False
+        while done < k:
+            n_done, status = engine.run_steps(
+                k - done, mid, dt, p.x, p.v, p.theta, p.omega, p.force, p.torque, p.radius,
+                p.mass, p.inertia, p.material, p.id, p.dof, p.ext_force, p.ext_torque,
+                self._xbuild, self._wall_hist, self.skin, self._start, self._partner,
+                self._hist, self._start2, self._partner2, self._hist2, self._pos_of_id,
+                self._hist_flip, self._cell_start, self._strips, self._info,
+                self.contact.law, self._coefficients(), self._wall_p, self._wall_n,
+                wall_vt[done:], self._wall_mat, self._wall_force, self.gravity,
+                self.local_damping, self._energy, estrip, eblock, wblock)
+            if status == engine.OVERFLOW:
+                self._grow(int(self._info[engine.I_NEEDED]))
+                mid = True
+                done += n_done
+            else:
+                done += n_done
+                mid = False
+        self.step += k
+        self.time += k * dt
+
+    def _check_finite(self) -> None:
+        p = self.particles
+        bad = ~(np.isfinite(p.x).all(axis=1) & np.isfinite(p.v).all(axis=1)
+                & np.isfinite(p.omega))
+        if bad.any():
+            ids = np.flatnonzero(bad)[:10].tolist()
+            raise FloatingPointError(
+                f"step {self.step}: non-finite state for particles {ids}: the run blew up "
+                f"(dt {self.dt:.3g} s vs critical {self.critical_dt():.3g} s; check stiffness "
+                "and overlaps)")
+
+    def compute_forces(self) -> None:
+        """Evaluate forces and torques of the current state without advancing time."""
+        if self.particles.n == 0:
+            raise BondemInputError("compute_forces: the simulation has no particles")
+        self._resize_particle_side()
+        self._enter()
+        self._to_ids()
+
+    # ------------------------------------------------------------------ outputs
+    @property
+    def n_pairs_listed(self) -> int:
+        return int(self._info[engine.I_NPAIR])
+
+    @property
+    def n_rebuilds(self) -> int:
+        return int(self._info[engine.I_NBUILD])
+
+    def contacts(self) -> dict[str, np.ndarray]:
+        """Touching particle pairs (by id) with their overlap [m] and stored tangential force
+        [N] and rolling moment [N m] (pair orientation: first id's frame)."""
+        from .energy import contact_table
+
+        p = self.particles
+        return contact_table(p, self._start, self._partner, self._hist, self._internal_pid)
+
+    def energy(self) -> dict[str, float]:
+        """Energy terms [J]: kinetic, elastic (from the current contacts), work done on the
+        system (gravity, external: forces, walls, prescribed DOFs) and energy dissipated
+        (dashpots, Coulomb slip, rolling friction, local damping). ``balance`` = kinetic +
+        elastic + dissipated - work, constant in time up to integration error."""
+        from .energy import energy_terms
+
+        return energy_terms(self)
+
+
+def positive_or_any(name: str, value) -> float:
+    v = float(value)
+    if not math.isfinite(v):
+        raise BondemInputError(f"{name}={value!r}: must be finite")
+    return v
+
+
+__all__ = ["Simulation"]
+_ = Sequence
