@@ -201,4 +201,4 @@ def brute_force_pairs(x, radius, cutoff):
 
 def suggested_capacity(n: int, pairs: int) -> int:
     """Pair-list capacity with head-room (reallocations are rare and logged)."""
-    return int(max(64, math.ceil(1.3 * max(pairs, 2 * n))))
+    return int(max(64, math.ceil(1.3 * pairs)))

@@ -19,6 +19,7 @@ from .validation import BondemInputError, finite_array, positive
 from .walls import Line
 
 MAX_CHUNK = 20_000  # steps per compiled call when no callback is due (bounds wall tables)
+PAIRS_PER_PARTICLE = 4.0  # initial list capacity; the list grows on overflow
 
 
 class Simulation:
@@ -208,7 +209,7 @@ class Simulation:
         self._list_valid = False
 
     def _grow(self, needed: int) -> None:
-        cap = suggested_capacity(self.particles.n, needed)
+        cap = max(suggested_capacity(self.particles.n, needed), self._partner.shape[0])
         for name in ("_partner", "_partner2"):
             a = np.zeros(cap, np.int64)
             old = getattr(self, name)
@@ -241,8 +242,8 @@ class Simulation:
             wh[: ow.shape[0], : ow.shape[1]] = ow
             self._wall_hist = wh
             self._list_valid = False
-            if self._partner.shape[0] < 4 * n:
-                self._grow(4 * n)
+            if self._partner.shape[0] < PAIRS_PER_PARTICLE * n:
+                self._grow(int(PAIRS_PER_PARTICLE * n))
 
     # ------------------------------------------------------------------ order changes
     def _particle_arrays(self):
@@ -456,6 +457,16 @@ class Simulation:
     @property
     def n_pairs_listed(self) -> int:
         return int(self._info[engine.I_NPAIR])
+
+    def listed_pairs(self) -> np.ndarray:
+        """The Verlet list as (k, 2) particle ids, lower id first (pairs within r_i+r_j+skin
+        at the last rebuild)."""
+        ip = self._internal_pid
+        owner = np.repeat(np.arange(self._start.shape[0] - 1)[: ip.shape[0]],
+                          np.diff(self._start[: ip.shape[0] + 1]))
+        k = owner.shape[0]
+        pairs = np.column_stack([ip[owner], ip[self._partner[:k]]])
+        return np.sort(pairs, axis=1)
 
     @property
     def n_rebuilds(self) -> int:
