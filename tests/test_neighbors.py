@@ -1,0 +1,111 @@
+"""Neighbour list: brute-force agreement, skin independence, overflow handling, history."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import random_packing
+
+import bondem
+from bondem import simulation as simulation_module
+from bondem.neighbors import brute_force_pairs
+
+
+def make(x, r, skin, **kw):
+    sim = bondem.Simulation(contact=bondem.contact.Linear(kn=1e5, friction=0.5,
+                                                          damping_ratio=0.1), skin=skin, **kw)
+    sim.add_particles(x=x, radius=r, density=2500.0)
+    return sim
+
+
+@pytest.mark.parametrize("layout", ["dense", "sparse", "clustered", "line"])
+def test_list_matches_brute_force(rng, layout):
+    if layout == "dense":
+        x, r = random_packing(rng, n=250, box=0.04)
+    elif layout == "sparse":  # far fewer particles than cells: the grid is coarsened
+        x, r = random_packing(rng, n=40, box=1.0)
+    elif layout == "clustered":
+        a, ra = random_packing(rng, n=80, box=0.03)
+        b, rb = random_packing(rng, n=80, box=0.03)
+        x, r = np.vstack([a, b + 0.5]), np.concatenate([ra, rb])
+    else:
+        x = np.column_stack([np.arange(50) * 2.1e-3, np.zeros(50)])
+        r = np.full(50, 1e-3)
+    skin = 3e-4
+    sim = make(x, r, skin)
+    sim.compute_forces()
+    got = {tuple(p) for p in sim.listed_pairs().tolist()}
+    want = set(brute_force_pairs(x, r, skin))
+    assert got == want
+    assert len(got) == len(sim.listed_pairs())  # each pair once
+
+
+def test_list_after_motion_matches_brute_force(rng):
+    x, r = random_packing(rng, n=200, box=0.04)
+    sim = make(x, r, 2e-4, gravity=(0.0, -9.81))
+    sim.add_wall(bondem.walls.Line(point=(0, 0), normal=(0, 1)))
+    sim.run(3000)
+    assert sim.n_rebuilds > 3
+    # every pair in contact now must be in the list (the skin criterion guarantees it)
+    p = sim.particles
+    touching = set(brute_force_pairs(p.x, p.radius, 0.0))
+    listed = {tuple(q) for q in sim.listed_pairs().tolist()}
+    assert touching and touching <= listed
+
+
+def test_results_independent_of_skin(rng):
+    x, r = random_packing(rng, n=200, box=0.04)
+    finals = []
+    for skin in (2e-5, 2e-4, 1e-3):
+        sim = make(x, r, skin, gravity=(0.0, -9.81), dt=2e-5)
+        sim.add_wall(bondem.walls.Line(point=(0, 0), normal=(0, 1)))
+        sim.run(2000)
+        finals.append(sim.particles.x.copy())
+    # different skins only change the summation order of contact forces (round-off ~1e-16
+    # relative), amplified by the collisions over 2000 steps; physics differences would be
+    # of the order of the overlaps (~1e-6 m)
+    for f in finals[1:]:
+        assert np.abs(f - finals[0]).max() < 1e-10
+
+
+def test_overflow_grows_list_and_changes_nothing(rng, monkeypatch):
+    x, r = random_packing(rng, n=200, box=0.04)
+
+    def run():
+        sim = make(x, r, 2e-4, gravity=(0.0, -9.81), dt=2e-5)
+        sim.add_wall(bondem.walls.Line(point=(0, 0), normal=(0, 1)))
+        cap0 = None
+        for _ in range(5):
+            sim.run(600)
+            cap0 = cap0 or sim._partner.shape[0]
+        return sim, cap0
+
+    ref, _ = run()
+    monkeypatch.setattr(simulation_module, "PAIRS_PER_PARTICLE", 0.05)  # 64 slots at first
+    small, cap0 = run()
+    assert cap0 < small.n_pairs_listed <= small._partner.shape[0]  # it overflowed and grew
+    assert np.array_equal(small.particles.x, ref.particles.x)  # bitwise: nothing dropped
+
+
+def test_tangential_history_survives_rebuilds():
+    # a disk held by static friction on an incline: the tangential spring must keep its
+    # force through rebuilds that happen while it sits there (tiny skin + a shaking wall)
+    model = bondem.contact.Linear(kn=1e6, friction=0.5, damping_ratio=0.7)
+    a = np.radians(15.0)  # tan 15° = 0.27 < 0.5 and prescribed no rotation: stuck
+    normal = np.array([-np.sin(a), np.cos(a)])
+    sim = bondem.Simulation(contact=model, gravity=(0.0, -9.81), skin=1e-9, safety=0.05)
+    m = 2500.0 * np.pi * 1e-6
+    static_overlap = m * 9.81 * np.cos(a) / 1e6
+    sim.add_particles(x=[normal * (1e-3 - static_overlap)], radius=1e-3, density=2500.0)
+    sim.add_particles(x=[[0.05, 0.05], [0.05 + 2.0005e-3, 0.05]], radius=1e-3,
+                      density=2500.0, v=[[0.01, 0], [-0.01, 0]])  # a colliding pair
+    sim.prescribe([0], omega=0.0)
+    sim.add_wall(bondem.walls.Line(point=(0, 0), normal=normal))
+    sim.run(20000)
+    assert sim.n_rebuilds > 100
+    slide = sim.particles.x[0] @ np.array([np.cos(a), np.sin(a)])
+    # the spring's static elongation f_t / k_t = m g sin a / (k_n / 2) ~ 4e-8 m; the disk
+    # would slide ~5 cm if the spring were reset at rebuilds
+    assert abs(slide) < 2 * m * 9.81 * np.sin(a) / 5e5
+    # slip dissipation below what sliding 0.1 µm would cost (the settling transient only)
+    assert sim.energy()["dissipated_friction"] < m * 9.81 * np.sin(a) * 1e-7
