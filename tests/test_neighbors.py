@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import random_packing
 
 import bondem
 from bondem import simulation as simulation_module
 from bondem.neighbors import brute_force_pairs
+from conftest import random_packing
 
 
 def make(x, r, skin, **kw):

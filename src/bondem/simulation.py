@@ -94,7 +94,7 @@ class Simulation:
         r = finite_array("radius", np.broadcast_to(np.asarray(radius, float), (n,)), ())
         if (r <= 0).any():
             k = int(np.argmax(r <= 0))
-            raise BondemInputError(f"radius[{k}]={r[k]!r}: radii must be > 0")
+            raise BondemInputError(f"radius[{k}]={float(r[k])!r}: radii must be > 0")
         if material is None:
             if density is None:
                 raise BondemInputError("add_particles: give density= or material=")
@@ -301,7 +301,7 @@ class Simulation:
             a = finite_array(f"particles.{name}", getattr(p, name), (), n)
             if (a <= 0).any():
                 k = int(np.argmax(a <= 0))
-                raise BondemInputError(f"particles.{name}[{k}]={a[k]!r}: must be > 0")
+                raise BondemInputError(f"particles.{name}[{k}]={float(a[k])!r}: must be > 0")
             setattr(p, name, a)
         if n and (p.material.min() < 0 or p.material.max() >= len(self.materials)):
             raise BondemInputError("particles.material: index out of range of sim.materials")

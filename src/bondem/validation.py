@@ -49,7 +49,7 @@ def finite_array(name: str, value, shape_tail: tuple[int, ...], n: int | None = 
     bad = ~np.isfinite(a)
     if bad.any():
         idx = np.argwhere(bad)[0]
-        raise BondemInputError(f"{name}[{', '.join(map(str, idx))}]={a[tuple(idx)]!r}: "
+        raise BondemInputError(f"{name}[{', '.join(map(str, idx))}]={float(a[tuple(idx)])!r}: "
                                "must be finite (no NaN or Inf)")
     return np.ascontiguousarray(a)
 

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from conftest import pair_sim, record_collision
 
 import bondem
 from bondem.contact.restitution import (
@@ -15,6 +14,7 @@ from bondem.contact.restitution import (
     linear_clipped_collision,
     linear_unclipped_restitution,
 )
+from conftest import pair_sim, record_collision
 
 R, RHO, KN = 1e-3, 2500.0, 1e5
 M = RHO * math.pi * R**2  # unit thickness

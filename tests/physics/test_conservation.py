@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import random_packing
 
 import bondem
+from conftest import random_packing
 
 
 def gas(rng, model, n=60, box=0.03, speed=0.5, walls=True, **kw):
