@@ -66,14 +66,14 @@ def count_contacts(sim) -> int:
     return len(sim.contacts()["i"])
 
 
-def run_bondem(n: int, threads: int, P: dict, steps: int) -> dict:
+def run_bondem(n: int, threads: int, P: dict, steps: int, skin: float | None) -> dict:
     import bondem
 
     xyr = np.loadtxt(packing(n).with_suffix(".txt"))
     width = CASES[n]["width"]
     model = bondem.contact.Linear(kn=P["KN"], kt=P["KT"], friction=P["MU"],
                                   damping_ratio=P["ZETA"])
-    sim = bondem.Simulation(contact=model, gravity=(0.0, -9.81), dt=P["DT"], skin=SKIN,
+    sim = bondem.Simulation(contact=model, gravity=(0.0, -9.81), dt=P["DT"], skin=skin,
                             threads=threads)
     sim.add_particles(x=xyr[:, :2], radius=xyr[:, 2], density=2500.0)
     r = sim.particles.radius
@@ -86,7 +86,7 @@ def run_bondem(n: int, threads: int, P: dict, steps: int) -> dict:
     t0 = time.perf_counter()
     sim.run(steps)
     wall = time.perf_counter() - t0
-    return dict(code="bondem", n=n, threads=threads, steps=steps, wall_s=wall,
+    return dict(code="bondem", n=n, threads=threads, skin=sim.skin, steps=steps, wall_s=wall,
                 ps_per_s=n * steps / wall, contacts=count_contacts(sim),
                 rebuilds=sim.n_rebuilds - b0, ke=sim.energy()["kinetic"])
 
@@ -110,7 +110,7 @@ def run_lammps(n: int, P: dict, steps: int) -> dict | None:
     wall = float(loops[-1])
     thermo = re.findall(r"^\s*(\d+)\s+\d+\s+(\S+)\s+(\S+)\s+(\S+)\s*$", text, re.M)
     contacts = float(thermo[-1][2]) if thermo else float("nan")
-    return dict(code="lammps", n=n, threads=1, steps=steps, wall_s=wall,
+    return dict(code="lammps", n=n, threads=1, skin=SKIN, steps=steps, wall_s=wall,
                 ps_per_s=n * steps / wall, contacts=contacts)
 
 
@@ -120,6 +120,9 @@ def main(argv=None) -> int:
     ap.add_argument("--threads", type=int, nargs="+", default=None)
     ap.add_argument("--steps", type=int, default=None, help="override the timed step count")
     ap.add_argument("--no-lammps", action="store_true")
+    ap.add_argument("--skins", type=float, nargs="+", default=[SKIN, 0.0],
+                    help="bondem Verlet skins [m]; 0 = bondem's default (a quarter of the "
+                         "smallest radius); LAMMPS always uses the peers' 0.4 mm")
     ap.add_argument("--json", type=Path, default=None, help="also write the rows as JSON")
     a = ap.parse_args(argv)
     import numba
@@ -133,18 +136,19 @@ def main(argv=None) -> int:
         if lam:
             rows.append(lam)
             print(json.dumps(lam), flush=True)
-        for t in threads:
-            row = run_bondem(n, t, P, steps)
-            if lam:
-                row["ratio_vs_lammps"] = row["ps_per_s"] / lam["ps_per_s"]
-            rows.append(row)
-            print(json.dumps(row), flush=True)
-    print("\n| n | code | threads | p-s/s | ratio vs LAMMPS | contacts |")
-    print("|---|---|---|---|---|---|")
+        for skin in a.skins:
+            for t in threads:
+                row = run_bondem(n, t, P, steps, skin or None)
+                if lam:
+                    row["ratio_vs_lammps"] = row["ps_per_s"] / lam["ps_per_s"]
+                rows.append(row)
+                print(json.dumps(row), flush=True)
+    print("\n| n | code | threads | skin [mm] | p-s/s | ratio vs LAMMPS | contacts |")
+    print("|---|---|---|---|---|---|---|")
     for r in rows:
         ratio = f"{r['ratio_vs_lammps']:.2f}" if "ratio_vs_lammps" in r else "-"
-        print(f"| {r['n']} | {r['code']} | {r['threads']} | {r['ps_per_s']:.3g} | {ratio} | "
-              f"{r['contacts']:.0f} |")
+        print(f"| {r['n']} | {r['code']} | {r['threads']} | {1e3 * r['skin']:.2f} | "
+              f"{r['ps_per_s']:.3g} | {ratio} | {r['contacts']:.0f} |")
     if a.json:
         a.json.write_text(json.dumps(rows, indent=1))
     return 0

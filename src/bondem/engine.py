@@ -122,12 +122,14 @@ def pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, h
                     rs = ri + rj
                     d2 = dx * dx + dy * dy
                     if d2 >= rs * rs:
-                        hist[k, H_FT] = 0.0
-                        hist[k, H_MR] = 0.0
+                        if hist[k, H_FT] != 0.0 or hist[k, H_MR] != 0.0:
+                            hist[k, H_FT] = 0.0  # the contact opened: forget its history
+                            hist[k, H_MR] = 0.0
                         continue
                     d = math.sqrt(d2)
-                    nx = dx / d
-                    ny = dy / d
+                    inv_d = 1.0 / d
+                    nx = dx * inv_d
+                    ny = dy * inv_d
                     ov = rs - d
                     # lever arms to the middle of the overlap: a_i + a_j = d, so the pair
                     # conserves angular momentum
@@ -250,8 +252,9 @@ def second_half(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fex
                 dist = (x[i, 0] - wall_p[w, 0]) * nx + (x[i, 1] - wall_p[w, 1]) * ny
                 ov = ri - dist
                 if ov <= 0.0:
-                    wall_hist[i, w, H_FT] = 0.0
-                    wall_hist[i, w, H_MR] = 0.0
+                    if wall_hist[i, w, H_FT] != 0.0 or wall_hist[i, w, H_MR] != 0.0:
+                        wall_hist[i, w, H_FT] = 0.0
+                        wall_hist[i, w, H_MR] = 0.0
                     continue
                 dvx = v[i, 0] - wall_v[w, 0]
                 dvy = v[i, 1] - wall_v[w, 1]

@@ -34,6 +34,9 @@ HIST_FLIP = (1.0, -1.0)  # sign change of each column under i <-> j
 def contact_force(law, c, ov, vn, vt, wrel, m_eff, r_eff, ft_old, mr_old, dt):
     """Forces of a non-bonded contact with overlap ``ov`` = -δn > 0 [m].
 
+    ``c`` is the pair's coefficient row (columns C_*); ``r_eff`` = R* [m] (only read by
+    Hertz and by rolling resistance).
+
     vn: normal relative velocity [m/s] (> 0 separating); vt: tangential relative velocity of
     the contact point [m/s]; wrel: ω_i - ω_j [rad/s]. ``dt`` = 0 evaluates without advancing
     the springs (a probe). Returns (f_n, f_t, M_r, dissipated by dashpot, by slip, by rolling)
@@ -49,5 +52,8 @@ def contact_force(law, c, ov, vn, vt, wrel, m_eff, r_eff, ft_old, mr_old, dt):
         fn = 0.0
     e_damp = -(fn - fe) * vn * dt
     ft, e_slip = coulomb_spring(ft_old, c[C_KT] * s, vt, dt, c[C_MU] * fn)
-    mr, e_roll = rolling_spring(mr_old, c[C_KR], wrel, dt, c[C_MUR] * r_eff * fn)
+    if c[C_KR] > 0.0:
+        mr, e_roll = rolling_spring(mr_old, c[C_KR], wrel, dt, c[C_MUR] * r_eff * fn)
+    else:
+        mr, e_roll = 0.0, 0.0
     return fn, ft, mr, e_damp, e_slip, e_roll

@@ -1,0 +1,89 @@
+"""Cost per particle-step and peak memory per particle from 10^4 to 10^6 disks.
+
+Each size runs in its own subprocess so its peak resident memory (ru_maxrss) is its own; the
+baseline is the same process after imports and compilation on a 100-disk problem, so the
+difference is what the simulation of n disks costs. The case: a jittered square lattice of
+polydisperse, nearly touching disks in a walled box with small random velocities (a dense
+granular gas: ~Z 4 neighbours, collisions everywhere, the same rebuild rate at every size),
+linear spring-dashpot + Coulomb friction, 1 thread. Cost is relative to the first size.
+
+Usage: python benchmarks/scaling.py [--sizes 10000 100000 1000000] [--steps 300]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+
+def build(n: int, seed: int = 0):
+    import bondem
+
+    rng = np.random.default_rng(seed)
+    ncol = int(np.sqrt(n))
+    pitch = 2.0e-3
+    k = np.arange(n)
+    x = np.column_stack([(k % ncol + 0.5) * pitch, (k // ncol + 0.5) * pitch])
+    x += rng.uniform(-2e-5, 2e-5, x.shape)
+    r = rng.uniform(0.96e-3, 1.0e-3, n)  # touching neighbours: dense from the start
+    sim = bondem.Simulation(contact=bondem.contact.Linear(kn=3000.0, friction=0.5,
+                                                          damping_ratio=0.2),
+                            threads=1)
+    sim.add_particles(x=x, radius=r, density=2500.0, v=rng.normal(0.0, 3e-4, (n, 2)))
+    top = (n // ncol + 1) * pitch
+    for point, normal in (((0, 0), (0, 1)), ((0, 0), (1, 0)), ((ncol * pitch, 0), (-1, 0)),
+                          ((0, top), (0, -1))):
+        sim.add_wall(bondem.walls.Line(point=point, normal=normal))
+    return sim
+
+
+def child(n: int, steps: int) -> None:
+    small = build(100)
+    small.run(10)  # compile (or load the cache) before the baseline
+    base_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    sim = build(n)
+    sim.run(20)
+    t0 = time.perf_counter()
+    sim.run(steps)
+    wall = time.perf_counter() - t0
+    peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    print(json.dumps(dict(n=n, steps=steps, ns_per_particle_step=wall / (n * steps) * 1e9,
+                          bytes_per_particle=(peak_kb - base_kb) * 1024 / n,
+                          pairs_per_particle=sim.n_pairs_listed / n,
+                          rebuilds=sim.n_rebuilds)))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[10_000, 100_000, 1_000_000])
+    ap.add_argument("--steps", type=int, default=600)
+    ap.add_argument("--child", type=int, default=None, help=argparse.SUPPRESS)
+    a = ap.parse_args(argv)
+    if a.child:
+        child(a.child, a.steps)
+        return 0
+    rows = []
+    for n in a.sizes:
+        out = subprocess.run([sys.executable, __file__, "--child", str(n), "--steps",
+                              str(a.steps)], capture_output=True, text=True, check=True)
+        rows.append(json.loads(out.stdout.strip().splitlines()[-1]))
+        print(json.dumps(rows[-1]), flush=True)
+    ref = rows[0]["ns_per_particle_step"]
+    print("\n| n | ns per particle-step | relative to first | bytes per particle | "
+          "listed pairs per particle |")
+    print("|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['n']} | {r['ns_per_particle_step']:.1f} | "
+              f"{r['ns_per_particle_step'] / ref:.2f} | {r['bytes_per_particle']:.0f} | "
+              f"{r['pairs_per_particle']:.2f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
