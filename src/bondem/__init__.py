@@ -4,7 +4,7 @@ Public API: ``Simulation``, ``Material``, ``contact.Linear`` / ``contact.Hertz``
 ``walls.Line``. SI units throughout.
 """
 
-from . import contact, walls
+from . import bonds, contact, walls
 from .materials import Material
 from .simulation import Simulation
 from .state import FIX_ROT, FIX_X, FIX_Y
@@ -12,4 +12,4 @@ from .validation import BondemInputError
 
 __version__ = "0.1.0"
 __all__ = ["FIX_ROT", "FIX_X", "FIX_Y", "BondemInputError", "Material", "Simulation",
-           "contact", "walls"]
+           "bonds", "contact", "walls"]

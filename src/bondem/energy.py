@@ -10,6 +10,7 @@ import numpy as np
 from numba import njit
 
 from . import engine
+from .bonds import layout as BL
 from .contact.normal import HERTZ, elastic_normal_energy
 from .contact.pair import C_KN, C_KR, C_KT, H_FT, H_MR
 
@@ -102,6 +103,21 @@ def contact_table(p, start, partner, hist, internal_pid) -> dict[str, np.ndarray
     return {"i": ij[:, 0], "j": ij[:, 1], "overlap": f[:, 0], "ft": f[:, 1], "moment": f[:, 2]}
 
 
+def bond_elastic_energy(bonds) -> float:
+    """Elastic energy stored in intact bonds [J] (with damage and plastic displacements)."""
+    if len(bonds) == 0:
+        return 0.0
+    st, par = bonds.state, bonds.par
+    kn, kt, kr = par[:, BL.P_KN], par[:, BL.P_KT], par[:, BL.P_KR]
+    dn = st[:, BL.S_DN] - st[:, BL.S_DPN]
+    dt = st[:, BL.S_DT] - st[:, BL.S_DPT]
+    th = st[:, BL.S_TH] - st[:, BL.S_DPR]
+    f = 1.0 - st[:, BL.S_ETA]
+    tension = np.where(dn > 0.0, 0.5 * kn * dn**2, 0.0)
+    e = f * (tension + 0.5 * kt * dt**2 + 0.5 * kr * th**2) + (0.5 * kn * dn**2 - tension)
+    return float(np.sum(e[bonds.intact]))
+
+
 def energy_terms(sim: Simulation) -> dict[str, float]:
     p = sim.particles
     ke_t = 0.5 * float(np.sum(p.mass * np.sum(p.v**2, axis=1)))
@@ -126,10 +142,18 @@ def energy_terms(sim: Simulation) -> dict[str, float]:
         "dissipated_rolling": float(e[engine.E_ROLL]),
         "dissipated_local_damping": float(e[engine.E_LOCAL]),
     }
+    out["elastic_bonds"] = bond_elastic_energy(sim.bonds)
+    be = sim._benergy
+    out["dissipated_bond_damping"] = float(be[BL.B_DAMP])
+    out["dissipated_bond_damage"] = float(be[BL.B_DAMAGE])
+    out["dissipated_bond_plastic"] = float(be[BL.B_PLASTIC])
+    out["released_bond_breaks"] = float(be[BL.B_BREAK])
     out["kinetic"] = ke_t + ke_r
-    out["elastic"] = en + et + er
+    out["elastic"] = en + et + er + out["elastic_bonds"]
     out["dissipated"] = (out["dissipated_damping"] + out["dissipated_friction"]
-                         + out["dissipated_rolling"] + out["dissipated_local_damping"])
+                         + out["dissipated_rolling"] + out["dissipated_local_damping"]
+                         + out["dissipated_bond_damping"] + out["dissipated_bond_damage"]
+                         + out["dissipated_bond_plastic"] + out["released_bond_breaks"])
     out["work"] = out["work_gravity"] + out["work_external"]
     out["balance"] = out["kinetic"] + out["elastic"] + out["dissipated"] - out["work"]
     return out

@@ -16,7 +16,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .contact.pair import H_FT, H_MR, contact_force
+from .bonds.kernel import bond_pass, mark_bonds
+from .contact.pair import H_BOND, H_FT, H_MR, contact_force
 from .neighbors import build_pairs, make_strips, remap_history, spatial_order
 
 FIX_X = 1  # velocity component x held at its prescribed value
@@ -45,6 +46,7 @@ NINFO = 6
 # return codes of run_steps
 DONE = 0
 OVERFLOW = 1
+LOG_FULL = 2  # the break log needs flushing
 
 
 @njit(cache=True)
@@ -55,7 +57,7 @@ def _permute2(a, order):
 @njit(cache=True)
 def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, dof, fext,
             text, xbuild, wall_hist, skin, start, partner, hist, start2, partner2, hist2,
-            pos_of_id, hist_flip, cell_start, strips, info):
+            pos_of_id, hist_flip, cell_start, strips, info, bint):
     """Sort particles into cell order, rebuild the list and carry the history over.
 
     Returns False on overflow (``info[I_NEEDED]`` then says the capacity to allocate); the
@@ -81,6 +83,7 @@ def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, 
     hist[:npair] = hist2[:npair]
     for a in range(n):
         pos_of_id[pid[a]] = a
+    mark_bonds(bint, pos_of_id, start, partner, hist)
     xbuild[:] = x
     info[I_NPAIR] = npair
     info[I_NSTRIP] = make_strips(start[: n + 1], cell_start, nx, ny, strips)
@@ -115,6 +118,8 @@ def pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, h
                 fyi = 0.0
                 ti = 0.0
                 for k in range(start[i], start[i + 1]):
+                    if hist[k, H_BOND] != 0.0:
+                        continue  # an intact bond carries the whole interaction
                     j = partner[k]
                     dx = xi - x[j, 0]
                     dy = yi - x[j, 1]
@@ -353,11 +358,13 @@ def run_steps(nsteps, mid_step, dt, x, v, theta, omega, force, torque, radius, m
               mat, pid, dof, fext, text, xbuild, wall_hist, skin, start, partner, hist,
               start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips, info,
               law, coef, wall_p, wall_n, wall_vt, wall_mat, wall_force, gravity, alpha,
-              energy, estrip, eblock, wblock):
+              energy, estrip, eblock, wblock, bint, bref, bpar, bst, blog, blog_info,
+              benergy, step0):
     """Advance ``nsteps`` velocity-Verlet steps. ``wall_vt[k]`` is the wall velocities of step k.
 
     Returns (steps completed, status). On OVERFLOW the current step has drifted but has no
-    forces yet; call again with ``mid_step=True`` after growing the list.
+    forces yet; call again with ``mid_step=True`` after growing the list. On LOG_FULL the
+    steps are complete; flush the break log and call again.
     """
     half_skin2 = 0.25 * skin * skin
     nw = wall_p.shape[0]
@@ -376,27 +383,34 @@ def run_steps(nsteps, mid_step, dt, x, v, theta, omega, force, torque, radius, m
             if not rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid,
                            dof, fext, text, xbuild, wall_hist, skin, start, partner, hist,
                            start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips,
-                           info):
+                           info, bint):
                 return k, OVERFLOW
+        bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, bpar, bst,
+                  hist, dt, step0 + k + 1, blog, blog_info, benergy)
         pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist,
                     strips, info[I_NSTRIP], law, coef, dt, estrip)
         second_half(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
                     wall_p, wall_n, wall_vt[k], wall_mat, wall_hist, law, coef, gravity,
                     alpha, dt, True, eblock, wblock)
         _reduce(energy, estrip, info[I_NSTRIP], eblock, nb, wblock, wall_force, nw)
+        if blog_info[0] > blog.shape[0] - bint.shape[0]:
+            return k + 1, LOG_FULL
     return nsteps, DONE
 
 
 @njit(cache=True)
-def probe_forces(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
+def probe_forces(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
                  wall_hist, start, partner, hist, strips, info, law, coef, wall_p, wall_n,
-                 wall_v, wall_mat, wall_force, gravity, estrip, eblock, wblock):
+                 wall_v, wall_mat, wall_force, gravity, estrip, eblock, wblock, pos_of_id,
+                 bint, bref, bpar, bst, blog, blog_info, benergy):
     """Forces of the current configuration without advancing time or springs."""
     n = x.shape[0]
     for i in range(n):
         force[i, 0] = 0.0
         force[i, 1] = 0.0
         torque[i] = 0.0
+    bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, bpar, bst,
+              hist, 0.0, 0, blog, blog_info, benergy)
     pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist, strips,
                 info[I_NSTRIP], law, coef, 0.0, estrip)
     eblock[:, 0] = 0.0

@@ -199,6 +199,25 @@ def brute_force_pairs(x, radius, cutoff):
     return out
 
 
+def pairs_within(x, radius, gap: float) -> np.ndarray:
+    """All pairs (k, 2) of row indices with |x_i - x_j| < r_i + r_j + gap, by cell list."""
+    n = x.shape[0]
+    pid = np.arange(n)
+    cell_start = np.zeros(cell_capacity(n), np.int64)
+    order, nx, ny = spatial_order(x, radius, pid, gap, cell_start)
+    xs, rs = np.ascontiguousarray(x[order]), np.ascontiguousarray(radius[order])
+    start = np.zeros(n + 1, np.int64)
+    cap = 4 * n + 64
+    while True:
+        partner = np.zeros(cap, np.int64)
+        npair = build_pairs(xs, rs, gap, cell_start, nx, ny, start, partner)
+        if npair >= 0:
+            break
+        cap = -npair
+    owner = np.repeat(np.arange(n), np.diff(start))
+    return np.column_stack([order[owner], order[partner[:npair]]])
+
+
 def suggested_capacity(n: int, pairs: int) -> int:
     """Pair-list capacity with head-room (reallocations are rare and logged)."""
     return int(max(64, math.ceil(1.3 * pairs)))

@@ -10,10 +10,14 @@ import numba
 import numpy as np
 
 from . import engine
+from .bonds import layout as BL
+from .bonds.kernel import set_reference
+from .bonds.model import BondModel
+from .bonds.store import Bonds
 from .contact.model import ContactModel
 from .integrator import DEFAULT_SAFETY, critical_time_step
 from .materials import Material
-from .neighbors import cell_capacity, suggested_capacity
+from .neighbors import cell_capacity, pairs_within, suggested_capacity
 from .state import FIX_ROT, FIX_X, FIX_Y, Particles
 from .validation import BondemInputError, finite_array, positive
 from .walls import Line
@@ -61,12 +65,18 @@ class Simulation:
         self.walls: list[Line] = []
         self.time = 0.0
         self.step = 0
+        self._step_time: dict[int, float] = {}
         self._energy = np.zeros(engine.NENERGY)
         self._nhist = contact.nhist
         self._hist_flip = np.array(contact.hist_flip)
         self._coef_key = None
         self._coef = np.zeros((0, 0, 0))
         self._fingerprint = None
+        self.bonds = Bonds()
+        self._break_rows: list[np.ndarray] = []
+        self._blog = np.zeros((64, BL.NLOG))
+        self._blog_info = np.zeros(1, np.int64)
+        self._benergy = np.zeros(BL.NBENERGY)
         self._init_neighbours(0, 64)
 
     # ------------------------------------------------------------------ building
@@ -158,6 +168,102 @@ class Simulation:
     def release(self, ids) -> None:
         """Free all DOFs of particles ``ids``."""
         self.particles.dof[self._ids(ids)] = 0
+
+    # ------------------------------------------------------------------ bonds
+    def bond(self, pairs, model: BondModel) -> np.ndarray:
+        """Bond particle pairs ``pairs`` (k, 2) of ids with ``model``; returns bond indices.
+
+        Each bond takes the current configuration as its unstressed reference (eqs. 4-6): its
+        material points I1, I2 coincide on the line of centres, where the disks touch (the
+        middle of the overlap, or of the gap for an interposed binder), and δn is measured
+        from the current distance (R1 + R2 for disks exactly in contact).
+        """
+        if not isinstance(model, BondModel):
+            raise BondemInputError(f"model={model!r}: expected bondem.bonds.BondModel")
+        pairs = np.atleast_2d(np.asarray(pairs))
+        if pairs.size == 0:
+            return np.zeros(0, np.int64)
+        if pairs.ndim != 2 or pairs.shape[1] != 2:
+            raise BondemInputError(f"pairs: expected shape (k, 2), got {pairs.shape}")
+        ids = self._ids(pairs.ravel()).reshape(-1, 2)
+        same = ids[:, 0] == ids[:, 1]
+        if same.any():
+            raise BondemInputError(f"pairs[{int(np.argmax(same))}]: a particle cannot be "
+                                   "bonded to itself")
+        lo, hi = ids.min(axis=1), ids.max(axis=1)
+        key = lo * self.particles.n + hi
+        old = self.bonds.int[:, :2]
+        old_key = old.min(axis=1) * self.particles.n + old.max(axis=1)
+        dup = np.isin(key, old_key) | (np.unique(key, return_counts=True)[1].max() > 1)
+        if np.any(dup):
+            raise BondemInputError("pairs: a pair is given twice or is already bonded")
+        self._validate_state()
+        p = self.particles
+        k = ids.shape[0]
+        r1, r2 = p.radius[ids[:, 0]], p.radius[ids[:, 1]]
+        kn, kt, kr = model.law.stiffness(r1, r2)
+        m1, m2 = p.mass[ids[:, 0]], p.mass[ids[:, 1]]
+        i1, i2 = p.inertia[ids[:, 0]], p.inertia[ids[:, 1]]
+        zeta = model.law.damping_ratio
+        crit = model.criterion
+        par = np.zeros((k, BL.NPAR))
+        par[:, BL.P_KN], par[:, BL.P_KT], par[:, BL.P_KR] = kn, kt, kr
+        par[:, BL.P_CN] = 2 * zeta * np.sqrt(m1 * m2 / (m1 + m2) * kn)
+        par[:, BL.P_CT] = 2 * zeta * np.sqrt(m1 * m2 / (m1 + m2) * kt)
+        par[:, BL.P_CR] = 2 * zeta * np.sqrt(i1 * i2 / (i1 + i2) * kr)
+        par[:, BL.P_FN], par[:, BL.P_FC] = crit.fn_c, crit.fc_c
+        par[:, BL.P_FT], par[:, BL.P_MC] = crit.ft_c, crit.m_c
+        par[:, BL.P_SOFT] = model.damage.softening_ratio if model.damage else 1.0
+        if model.plasticity is not None:
+            par[:, BL.P_HARD] = model.plasticity.hardening
+            par[:, BL.P_PULT] = model.plasticity.ultimate
+        ints = np.zeros((k, BL.NINT), np.int64)
+        ints[:, BL.I_ID1], ints[:, BL.I_ID2] = ids[:, 0], ids[:, 1]
+        ints[:, BL.I_SLOT] = -1
+        ints[:, BL.I_CRIT] = crit.kind
+        ints[:, BL.I_INELASTIC] = model.inelastic_code
+        ints[:, BL.I_REBOND] = int(model.rebond)
+        ref = np.zeros((k, BL.NREF))
+        new = self.bonds.append(ints, ref, par)
+        for b in new:  # few calls, at set-up; the kernel does the geometry
+            set_reference(b, self.bonds.int[b, 0], self.bonds.int[b, 1], p.x, p.theta,
+                          p.radius, self.bonds.int, self.bonds.ref)
+        self._list_valid = False  # the contact list must learn which pairs are bonded
+        return new
+
+    def bond_touching(self, model: BondModel, gap: float = 0.0) -> np.ndarray:
+        """Bond every pair closer than r_i + r_j + ``gap`` [m] (0: touching or overlapping)."""
+        gap = positive("gap", gap, allow_zero=True)
+        p = self.particles
+        self._validate_state()
+        pairs = pairs_within(p.x, p.radius, gap)
+        return self.bond(pairs, model)
+
+    @property
+    def breaks(self) -> dict[str, np.ndarray]:
+        """Every bond failure so far: step, time, bond, particle ids i, j, position x, y [m],
+        mode, and the forces (tension-positive fn, ft [N], moment [N m]) and κ terms at
+        failure."""
+        from .bonds.criteria import MODE_NAMES
+
+        rows = (np.vstack(self._break_rows) if self._break_rows
+                else np.zeros((0, BL.NLOG)))
+        out = {"step": rows[:, BL.L_STEP].astype(np.int64),
+               "bond": rows[:, BL.L_BOND].astype(np.int64),
+               "i": rows[:, BL.L_ID1].astype(np.int64), "j": rows[:, BL.L_ID2].astype(np.int64),
+               "x": rows[:, BL.L_X], "y": rows[:, BL.L_Y],
+               "mode": np.array(MODE_NAMES, dtype=object)[rows[:, BL.L_MODE].astype(int)],
+               "fn": rows[:, BL.L_FN], "ft": rows[:, BL.L_FT], "moment": rows[:, BL.L_M],
+               "kappa_n": rows[:, BL.L_KN], "kappa_t": rows[:, BL.L_KT],
+               "kappa_m": rows[:, BL.L_KM]}
+        out["time"] = np.array([self._step_time.get(int(k), np.nan) for k in out["step"]])
+        return out
+
+    def _flush_breaks(self) -> None:
+        n = int(self._blog_info[0])
+        if n:
+            self._break_rows.append(self._blog[:n].copy())
+            self._blog_info[0] = 0
 
     # ------------------------------------------------------------------ parameters
     @property
@@ -349,17 +455,25 @@ class Simulation:
                 p.material, p.id, p.dof, p.ext_force, p.ext_torque, self._xbuild,
                 self._wall_hist, self.skin, self._start, self._partner, self._hist,
                 self._start2, self._partner2, self._hist2, self._pos_of_id, self._hist_flip,
-                self._cell_start, self._strips, self._info):
+                self._cell_start, self._strips, self._info, self.bonds.int):
             self._grow(int(self._info[engine.I_NEEDED]))
         estrip, eblock, wblock = scratch
         wv = self._wall_velocities(self.time, 0.0, 1)[0]
         engine.probe_forces(
-            p.x, p.v, p.omega, p.force, p.torque, p.radius, p.mass, p.inertia, p.material,
+            p.x, p.v, p.theta, p.omega, p.force, p.torque, p.radius, p.mass, p.inertia, p.material,
             p.dof, p.ext_force, p.ext_torque, self._wall_hist, self._start, self._partner,
             self._hist, self._strips, self._info, self.contact.law, self._coefficients(),
             self._wall_p, self._wall_n, wv, self._wall_mat, self._wall_force, self.gravity,
-            estrip, eblock, wblock)
+            estrip, eblock, wblock, self._pos_of_id, *self._bond_args())
         self._list_valid = True
+
+    def _bond_args(self):
+        b = self.bonds
+        need = len(b) + 64
+        if self._blog.shape[0] < need:
+            self._flush_breaks()
+            self._blog = np.zeros((2 * need, BL.NLOG))
+        return b.int, b.ref, b.par, b.state, self._blog, self._blog_info, self._benergy
 
     def run(self, steps: int, callback: Callable[[Simulation], object] | None = None,
             every: int | None = None) -> None:
@@ -423,14 +537,16 @@ class Simulation:
                 self._hist_flip, self._cell_start, self._strips, self._info,
                 self.contact.law, self._coefficients(), self._wall_p, self._wall_n,
                 wall_vt[done:], self._wall_mat, self._wall_force, self.gravity,
-                self.local_damping, self._energy, estrip, eblock, wblock)
-            if status == engine.OVERFLOW:
+                self.local_damping, self._energy, estrip, eblock, wblock, *self._bond_args(),
+                self.step + done)
+            done += n_done
+            mid = status == engine.OVERFLOW
+            if mid:
                 self._grow(int(self._info[engine.I_NEEDED]))
-                mid = True
-                done += n_done
-            else:
-                done += n_done
-                mid = False
+            if self._blog_info[0]:
+                for s_ in np.unique(self._blog[: self._blog_info[0], BL.L_STEP]):
+                    self._step_time[int(s_)] = self.time + (int(s_) - self.step) * dt
+                self._flush_breaks()
         self.step += k
         self.time += k * dt
 

@@ -26,8 +26,9 @@ NCOEF = 7
 # history columns of a contact
 H_FT = 0  # tangential force [N]
 H_MR = 1  # rolling moment [N m]
-NHIST = 2
-HIST_FLIP = (1.0, -1.0)  # sign change of each column under i <-> j
+H_BOND = 2  # 1 while an intact bond joins the pair: the bond, not this law, acts on it
+NHIST = 3
+HIST_FLIP = (1.0, -1.0, 1.0)  # sign change of each column under i <-> j
 
 
 @njit(cache=True, inline="always")

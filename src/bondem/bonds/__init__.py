@@ -1,0 +1,13 @@
+"""Cohesive bonds (section 3 of the seed): Lagrangian kinematics from a reference state
+(eqs. 4-6), cohesion law ψ (eq. 7), failure criteria κ (eqs. 8-9), damage and plasticity.
+
+Build a ``BondModel(law=LinearElastic(...), criterion=Paraboloid(...))`` and give it to
+``Simulation.bond(pairs, model)`` or ``Simulation.bond_touching(model)``.
+"""
+
+from .criteria import Elliptic, Paraboloid, TensionOnly, Thresholds
+from .model import BondModel, Damage, LinearElastic, Plasticity
+from .store import Bonds
+
+__all__ = ["BondModel", "Bonds", "Damage", "Elliptic", "LinearElastic", "Paraboloid",
+           "Plasticity", "TensionOnly", "Thresholds"]

@@ -1,0 +1,149 @@
+"""Failure criteria κ(f_n, f_t, M) = 0 of eq. 8 of the seed; κ < 0 is intact.
+
+f_n enters **tension-positive** (N = -f_n of the cohesion law), so compression lowers κ.
+Each criterion returns κ and its three terms (normal, shear, moment), whose dominant one
+names the failure mode, and a *load factor* s: the factor by which the forces must be divided
+to lie on the surface (s = 1 on it, s < 1 inside), which drives damage.
+
+Adding a criterion: one code below, one branch in ``kappa_terms`` and ``load_factor``, one
+host class; the bond kernel and its tests use it unchanged.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ..validation import positive
+
+TENSION = 0  # Fig. 4a: tension only
+THRESHOLDS = 1  # Fig. 4b: separate thresholds per DOF (compression included)
+ELLIPTIC = 2  # Fig. 4c: (N/c)² + (f_t/f_t^c)² + (M/M^c)² - 1, c = tension or compression axis
+PARABOLOID = 3  # eq. 9: (f_t/f_t^c)² + (M/M^c)² + N/f_n^c - 1
+
+MODE_NONE = 0
+MODE_TENSION = 1
+MODE_COMPRESSION = 2
+MODE_SHEAR = 3
+MODE_MOMENT = 4
+MODE_MIXED = 5
+MODE_NAMES = ("none", "tension", "compression", "shear", "moment", "mixed")
+MIXED_SHARE = 0.6  # the dominant term must carry this share of κ's positive terms
+
+
+@njit(cache=True, inline="always")
+def _ratio(x, c):
+    return x / c if c < math.inf else 0.0
+
+
+@njit(cache=True)
+def kappa_terms(kind, N, ft, m, fn_c, fc_c, ft_c, m_c):
+    """(κ, normal term, shear term, moment term) for tension-positive N [N]."""
+    if kind == TENSION:
+        tn = _ratio(N, fn_c)
+        return tn - 1.0, tn, 0.0, 0.0
+    if kind == THRESHOLDS:
+        tn = _ratio(N, fn_c) if N >= 0.0 else _ratio(-N, fc_c)
+        tt = _ratio(abs(ft), ft_c)
+        tm = _ratio(abs(m), m_c)
+        return max(tn, tt, tm) - 1.0, tn, tt, tm
+    if kind == ELLIPTIC:
+        tn = _ratio(N, fn_c) if N >= 0.0 else _ratio(N, fc_c)
+        tt = _ratio(ft, ft_c)
+        tm = _ratio(m, m_c)
+        return tn * tn + tt * tt + tm * tm - 1.0, tn * tn, tt * tt, tm * tm
+    # PARABOLOID
+    tn = _ratio(N, fn_c)
+    tt = _ratio(ft, ft_c)
+    tm = _ratio(m, m_c)
+    return tn + tt * tt + tm * tm - 1.0, tn, tt * tt, tm * tm
+
+
+@njit(cache=True)
+def load_factor(kind, tn, tt, tm):
+    """Load factor s from the terms of ``kappa_terms`` (s = 1 on the surface)."""
+    if kind == TENSION:
+        return max(tn, 0.0)
+    if kind == THRESHOLDS:
+        return max(tn, tt, tm)
+    if kind == ELLIPTIC:
+        return math.sqrt(tn + tt + tm)
+    a = tt + tm  # paraboloid: a / s² + tn / s = 1
+    disc = tn * tn + 4.0 * a
+    s = 0.5 * (tn + math.sqrt(disc))
+    return max(s, 0.0)
+
+
+@njit(cache=True)
+def failure_mode(N, tn, tt, tm):
+    """Dominant positive term of κ: tension/compression (by the sign of N), shear, moment,
+    or mixed when none carries MIXED_SHARE of the positive terms."""
+    pn = abs(tn)
+    total = pn + max(tt, 0.0) + max(tm, 0.0)
+    if total <= 0.0:
+        return MODE_NONE
+    best = max(pn, tt, tm)
+    if best < MIXED_SHARE * total:
+        return MODE_MIXED
+    if best == pn:
+        return MODE_TENSION if N >= 0.0 else MODE_COMPRESSION
+    if best == tt:
+        return MODE_SHEAR
+    return MODE_MOMENT
+
+
+class Criterion:
+    """Host-side description of a failure criterion: its code and thresholds (SI)."""
+
+    kind: int = -1
+
+    def __init__(self, fn_c=math.inf, fc_c=math.inf, ft_c=math.inf, m_c=math.inf):
+        self.fn_c = _strength("fn_c", fn_c)
+        self.fc_c = _strength("fc_c", fc_c)
+        self.ft_c = _strength("ft_c", ft_c)
+        self.m_c = _strength("m_c", m_c)
+
+    def __repr__(self) -> str:
+        return (f"{type(self).__name__}(fn_c={self.fn_c}, fc_c={self.fc_c}, "
+                f"ft_c={self.ft_c}, m_c={self.m_c})")
+
+
+def _strength(name, v):
+    v = float(v)
+    if v == math.inf:
+        return v
+    return positive(name, v)
+
+
+class TensionOnly(Criterion):
+    """Fig. 4a: breaks when the tensile force reaches fn_c [N]; never in shear or torsion."""
+
+    kind = TENSION
+
+    def __init__(self, fn_c: float):
+        super().__init__(fn_c=fn_c)
+
+
+class Thresholds(Criterion):
+    """Fig. 4b: independent thresholds: tension fn_c, compression fc_c (binder crushing),
+    shear ft_c [N], moment m_c [N m]; κ = max of the ratios - 1."""
+
+    kind = THRESHOLDS
+
+
+class Elliptic(Criterion):
+    """Fig. 4c: κ = (N/c)² + (f_t/ft_c)² + (M/m_c)² - 1, c = fn_c in tension, fc_c in
+    compression (infinite: compression never contributes)."""
+
+    kind = ELLIPTIC
+
+
+class Paraboloid(Criterion):
+    """Eq. 9 of the seed: κ = (f_t/ft_c)² + (M/m_c)² + N/fn_c - 1 (aluminium cylinders glued
+    with epoxy); compression strength infinite."""
+
+    kind = PARABOLOID
+
+    def __init__(self, fn_c: float, ft_c: float, m_c: float):
+        super().__init__(fn_c=fn_c, ft_c=ft_c, m_c=m_c)

@@ -1,0 +1,239 @@
+"""The compiled bond pass: kinematics (eqs. 4-6), cohesion law ψ (eq. 7), criterion κ (eq. 8),
+damage / plasticity, break hand-over to the contact law, and the break log.
+
+Bonds are evaluated before the pair contacts of the same step: a bond that breaks clears its
+pair's flag in the contact list, so the contact law acts on that pair in the very same step.
+The loop runs serially in bond order, so the result is bitwise independent of threads.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ..contact.pair import H_BOND
+from . import layout as L
+from .criteria import MODE_NONE, failure_mode, kappa_terms
+from .inelastic import (
+    BRITTLE,
+    PLASTIC,
+    damage_from_memory,
+    damage_load_factor,
+    plastic_return,
+)
+
+
+@njit(cache=True, inline="always")
+def _rot(c, s, bx, by):
+    return c * bx - s * by, s * bx + c * by
+
+
+@njit(cache=True)
+def set_reference(b, i, j, x, theta, radius, bint, bref):
+    """Take the current configuration as the bond's reference (unstressed) state.
+
+    The cohesion point is on the line of centres, where the two disks touch (middle of the
+    overlap, or of the gap for a bond across an interposed binder); I1 and I2 coincide there.
+    """
+    dx = x[i, 0] - x[j, 0]
+    dy = x[i, 1] - x[j, 1]
+    d = math.sqrt(dx * dx + dy * dy)
+    nx, ny = dx / d, dy / d
+    # point at distance R1 + (d - R1 - R2)/2 from C1 towards C2
+    a1 = radius[i] + 0.5 * (d - radius[i] - radius[j])
+    px = x[i, 0] - a1 * nx
+    py = x[i, 1] - a1 * ny
+    c1, s1 = math.cos(theta[i]), math.sin(theta[i])
+    c2, s2 = math.cos(theta[j]), math.sin(theta[j])
+    bref[b, L.R_B1X], bref[b, L.R_B1Y] = _rot(c1, -s1, px - x[i, 0], py - x[i, 1])
+    bref[b, L.R_B2X], bref[b, L.R_B2Y] = _rot(c2, -s2, px - x[j, 0], py - x[j, 1])
+    bref[b, L.R_D0] = d
+    bref[b, L.R_TH1] = theta[i]
+    bref[b, L.R_TH2] = theta[j]
+    bint[b, L.I_INTACT] = 1
+    bint[b, L.I_MODE] = MODE_NONE
+
+
+@njit(cache=True)
+def mark_bonds(bint, pos_of_id, start, partner, hist):
+    """After a list rebuild: find each bond's row in the list; flag the intact ones so the
+    contact law skips them."""
+    npair = start[pos_of_id.shape[0]] if pos_of_id.shape[0] > 0 else 0
+    for k in range(npair):
+        hist[k, H_BOND] = 0.0
+    for b in range(bint.shape[0]):
+        i = pos_of_id[bint[b, L.I_ID1]]
+        j = pos_of_id[bint[b, L.I_ID2]]
+        lo, hi = (i, j) if i < j else (j, i)
+        slot = -1
+        for k in range(start[lo], start[lo + 1]):
+            if partner[k] == hi:
+                slot = k
+                break
+        bint[b, L.I_SLOT] = slot
+        if slot >= 0 and bint[b, L.I_INTACT] == 1:
+            hist[slot, H_BOND] = 1.0
+
+
+@njit(cache=True)
+def bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, bpar, bst,
+              hist, dt, step, log, info, benergy):
+    """Bond forces of one step (``dt`` = 0: a probe that breaks nothing and logs nothing).
+
+    info[0] counts the rows of ``log`` in use; a full log stops logging (the caller flushes it
+    after every step chunk and sizes it so that this does not happen).
+    """
+    for b in range(bint.shape[0]):
+        i = pos_of_id[bint[b, L.I_ID1]]
+        j = pos_of_id[bint[b, L.I_ID2]]
+        if bint[b, L.I_INTACT] == 0:
+            if bint[b, L.I_REBOND] == 1 and dt > 0.0:
+                dx = x[i, 0] - x[j, 0]
+                dy = x[i, 1] - x[j, 1]
+                if dx * dx + dy * dy < (radius[i] + radius[j]) ** 2:
+                    set_reference(b, i, j, x, theta, radius, bint, bref)
+                    for c in range(bst.shape[1]):
+                        bst[b, c] = 0.0
+                    if bint[b, L.I_SLOT] >= 0:
+                        hist[bint[b, L.I_SLOT], H_BOND] = 1.0
+            continue
+        # --- kinematics, eqs. 4-6: n = C2C1 / |C2C1|, t = n rotated by +90°
+        dx = x[i, 0] - x[j, 0]
+        dy = x[i, 1] - x[j, 1]
+        d = math.sqrt(dx * dx + dy * dy)
+        nx, ny = dx / d, dy / d
+        tx, ty = -ny, nx
+        c1, s1 = math.cos(theta[i]), math.sin(theta[i])
+        c2, s2 = math.cos(theta[j]), math.sin(theta[j])
+        r1x, r1y = _rot(c1, s1, bref[b, L.R_B1X], bref[b, L.R_B1Y])  # C1 -> I1
+        r2x, r2y = _rot(c2, s2, bref[b, L.R_B2X], bref[b, L.R_B2Y])  # C2 -> I2
+        i1x, i1y = x[i, 0] + r1x, x[i, 1] + r1y
+        i2x, i2y = x[j, 0] + r2x, x[j, 1] + r2y
+        dn = d - bref[b, L.R_D0]
+        dtt = (i2x - i1x) * tx + (i2y - i1y) * ty
+        th = (theta[i] - bref[b, L.R_TH1]) - (theta[j] - bref[b, L.R_TH2])
+        # rates for the dashpots
+        dn_dot = (v[i, 0] - v[j, 0]) * nx + (v[i, 1] - v[j, 1]) * ny
+        vi1x, vi1y = v[i, 0] - omega[i] * r1y, v[i, 1] + omega[i] * r1x
+        vi2x, vi2y = v[j, 0] - omega[j] * r2y, v[j, 1] + omega[j] * r2x
+        dt_dot = (vi2x - vi1x) * tx + (vi2y - vi1y) * ty
+        th_dot = omega[i] - omega[j]
+        # --- cohesion law ψ (eq. 7), "positive" convention N, T, W (see inelastic.py)
+        kn, kt, kr = bpar[b, L.P_KN], bpar[b, L.P_KT], bpar[b, L.P_KR]
+        fn_c, fc_c = bpar[b, L.P_FN], bpar[b, L.P_FC]
+        ft_c, m_c = bpar[b, L.P_FT], bpar[b, L.P_MC]
+        kind = bint[b, L.I_CRIT]
+        inel = bint[b, L.I_INELASTIC]
+        broken = False
+        if inel == BRITTLE:
+            N, T, W = kn * dn, kt * dtt, kr * th
+            kap, tn, tt, tm = kappa_terms(kind, N, T, W, fn_c, fc_c, ft_c, m_c)
+            broken = kap >= 0.0
+            e_release = 0.5 * (kn * dn * dn + kt * dtt * dtt + kr * th * th)
+        elif inel == PLASTIC:
+            q = 1.0 + bpar[b, L.P_HARD] * bst[b, L.S_P]
+            Ntr = kn * (dn - bst[b, L.S_DPN])
+            Ttr = kt * (dtt - bst[b, L.S_DPT])
+            Wtr = kr * (th - bst[b, L.S_DPR])
+            kap, tn, tt, tm = kappa_terms(kind, Ntr, Ttr, Wtr, q * fn_c, q * fc_c, q * ft_c,
+                                          q * m_c)
+            N, T, W = Ntr, Ttr, Wtr
+            if kap > 0.0:
+                N, T, W = plastic_return(kind, Ntr, Ttr, Wtr, kn, kt, kr, q * fn_c,
+                                         q * fc_c, q * ft_c, q * m_c)
+            if kap > 0.0 and dt > 0.0:
+                dpn = (Ntr - N) / kn
+                dpt = (Ttr - T) / kt if kt > 0.0 else 0.0
+                dpr = (Wtr - W) / kr if kr > 0.0 else 0.0
+                bst[b, L.S_DPN] += dpn
+                bst[b, L.S_DPT] += dpt
+                bst[b, L.S_DPR] += dpr
+                benergy[L.B_PLASTIC] += N * dpn + T * dpt + W * dpr
+                dp = 0.0
+                if fn_c < math.inf and N >= 0.0:
+                    dp += abs(dpn) * kn / fn_c
+                if fc_c < math.inf and N < 0.0:
+                    dp += abs(dpn) * kn / fc_c
+                if ft_c < math.inf:
+                    dp += abs(dpt) * kt / ft_c
+                if m_c < math.inf:
+                    dp += abs(dpr) * kr / m_c
+                bst[b, L.S_P] += dp
+                broken = bst[b, L.S_P] >= bpar[b, L.P_PULT]
+                kap = 0.0
+            e_release = 0.5 * (N * N / kn + (T * T / kt if kt > 0.0 else 0.0)
+                               + (W * W / kr if kr > 0.0 else 0.0))
+        else:  # damage
+            N0, T, W = kn * dn, kt * dtt, kr * th
+            s = damage_load_factor(kind, N0, T, W, fn_c, fc_c, ft_c, m_c)
+            if dt > 0.0 and s > bst[b, L.S_SMAX]:
+                bst[b, L.S_SMAX] = s
+            eta = damage_from_memory(inel, bst[b, L.S_SMAX], bpar[b, L.P_SOFT])
+            e0 = 0.5 * ((kn * dn * dn if dn > 0.0 else 0.0) + kt * dtt * dtt + kr * th * th)
+            if dt > 0.0:
+                benergy[L.B_DAMAGE] += e0 * (eta - bst[b, L.S_ETA])
+            bst[b, L.S_ETA] = eta
+            f = 1.0 - eta
+            N = N0 * f if N0 > 0.0 else N0
+            T *= f
+            W *= f
+            kap, tn, tt, tm = kappa_terms(kind, N0, kt * dtt, kr * th, fn_c, fc_c, ft_c, m_c)
+            broken = eta >= 1.0
+            e_release = 0.5 * (kn * dn * dn if dn < 0.0 else 0.0)
+        bst[b, L.S_DN] = dn
+        bst[b, L.S_DT] = dtt
+        bst[b, L.S_TH] = th
+        bst[b, L.S_KAPPA] = kap
+        bst[b, L.S_KN] = tn
+        bst[b, L.S_KT] = tt
+        bst[b, L.S_KM] = tm
+        px, py = 0.5 * (i1x + i2x), 0.5 * (i1y + i2y)
+        if broken and dt > 0.0:
+            # failure: the pair becomes a frictional contact without cohesion, this step
+            bint[b, L.I_INTACT] = 0
+            mode = failure_mode(N, tn, tt, tm)
+            bint[b, L.I_MODE] = mode
+            if bint[b, L.I_SLOT] >= 0:
+                hist[bint[b, L.I_SLOT], H_BOND] = 0.0
+            benergy[L.B_BREAK] += e_release
+            bst[b, L.S_FN] = 0.0
+            bst[b, L.S_FT] = 0.0
+            bst[b, L.S_M] = 0.0
+            row = info[0]
+            if row < log.shape[0]:
+                log[row, L.L_STEP] = step
+                log[row, L.L_BOND] = b
+                log[row, L.L_ID1] = bint[b, L.I_ID1]
+                log[row, L.L_ID2] = bint[b, L.I_ID2]
+                log[row, L.L_X] = px
+                log[row, L.L_Y] = py
+                log[row, L.L_MODE] = mode
+                log[row, L.L_FN] = N
+                log[row, L.L_FT] = T
+                log[row, L.L_M] = -W
+                log[row, L.L_KN] = tn
+                log[row, L.L_KT] = tt
+                log[row, L.L_KM] = tm
+                info[0] = row + 1
+            continue
+        # --- dashpots, then forces on the particles (repulsive-positive f_n)
+        fn = -N - bpar[b, L.P_CN] * dn_dot
+        ft = T + bpar[b, L.P_CT] * dt_dot
+        m1 = -W - bpar[b, L.P_CR] * th_dot
+        if dt > 0.0:
+            benergy[L.B_DAMP] += (bpar[b, L.P_CN] * dn_dot * dn_dot
+                                  + bpar[b, L.P_CT] * dt_dot * dt_dot
+                                  + bpar[b, L.P_CR] * th_dot * th_dot) * dt
+        bst[b, L.S_FN] = fn
+        bst[b, L.S_FT] = ft
+        bst[b, L.S_M] = m1
+        fx = fn * nx + ft * tx
+        fy = fn * ny + ft * ty
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[j, 0] -= fx
+        force[j, 1] -= fy
+        # both forces act at the bond point P: angular momentum is conserved exactly
+        torque[i] += (px - x[i, 0]) * fy - (py - x[i, 1]) * fx + m1
+        torque[j] += -((px - x[j, 0]) * fy - (py - x[j, 1]) * fx) - m1

@@ -1,0 +1,85 @@
+"""Column layout of the bond arrays (one row per bond; all SI).
+
+Bonds are their own topology, separate from the contact list: each row keeps the reference
+state taken at bonding, the model parameters (so several bond models can coexist) and the
+current state. ``Bonds`` (in ``store.py``) exposes the columns as named arrays.
+"""
+
+# integer columns (int64)
+I_ID1 = 0  # particle id of body 1
+I_ID2 = 1  # particle id of body 2
+I_SLOT = 2  # row of the pair in the contact list (-1: not listed)
+I_INTACT = 3  # 1 intact, 0 broken
+I_CRIT = 4  # failure criterion code (criteria.py)
+I_INELASTIC = 5  # 0 brittle, 1 damage (linear softening), 2 damage (exponential), 3 plastic
+I_REBOND = 6  # 1: a broken bond re-forms when its particles touch again
+I_MODE = 7  # failure mode code once broken (criteria.MODE_*)
+NINT = 8
+
+# reference state at bonding
+R_B1X = 0  # material point I1 in the body frame of particle 1 [m]
+R_B1Y = 1
+R_B2X = 2  # material point I2 in the body frame of particle 2 [m]
+R_B2Y = 3
+R_D0 = 4  # reference centre distance [m] (R1 + R2 for a bond made at exact contact)
+R_TH1 = 5  # rotation of particle 1 at bonding [rad]
+R_TH2 = 6
+NREF = 7
+
+# parameters
+P_KN = 0  # normal stiffness [N/m]
+P_KT = 1  # tangential stiffness [N/m]
+P_KR = 2  # rotational stiffness [N m/rad]
+P_CN = 3  # normal dashpot [N s/m]
+P_CT = 4  # tangential dashpot [N s/m]
+P_CR = 5  # rotational dashpot [N m s/rad]
+P_FN = 6  # tensile strength f_n^c [N]
+P_FC = 7  # compressive strength [N] (inf: never crushes)
+P_FT = 8  # shear strength f_t^c [N]
+P_MC = 9  # moment strength M^c [N m]
+P_SOFT = 10  # damage: failure / onset load ratio s_f (> 1); exponential: its scale
+P_HARD = 11  # plasticity: hardening modulus h [-]
+P_PULT = 12  # plasticity: ultimate plastic measure p_u [-]
+NPAR = 13
+
+# state (updated every step)
+S_DN = 0  # δn [m] (eq. 4; > 0 opening)
+S_DT = 1  # δt [m] (eq. 5)
+S_TH = 2  # θ [rad] (eq. 6)
+S_FN = 3  # normal force [N], repulsive positive (the criteria use -S_FN, tension positive)
+S_FT = 4  # tangential force on particle 1 along t [N]
+S_M = 5  # moment on particle 1 [N m]
+S_KAPPA = 6  # κ (eq. 8; < 0 intact)
+S_KN = 7  # normal term of κ
+S_KT = 8  # shear term
+S_KM = 9  # moment term
+S_ETA = 10  # damage η in [0, 1]
+S_SMAX = 11  # damage memory: largest load factor reached
+S_DPN = 12  # plastic displacements δn^p [m], δt^p [m], θ^p [rad]
+S_DPT = 13
+S_DPR = 14
+S_P = 15  # accumulated plastic measure p [-]
+NSTATE = 16
+
+# break log rows
+L_STEP = 0
+L_BOND = 1
+L_ID1 = 2
+L_ID2 = 3
+L_X = 4  # position of the bond point [m]
+L_Y = 5
+L_MODE = 6
+L_FN = 7  # tension-positive normal force at failure [N]
+L_FT = 8
+L_M = 9
+L_KN = 10
+L_KT = 11
+L_KM = 12
+NLOG = 13
+
+# bond energy accumulators
+B_DAMP = 0  # dissipated by bond dashpots
+B_DAMAGE = 1  # dissipated by damage
+B_PLASTIC = 2  # dissipated by plastic flow
+B_BREAK = 3  # elastic energy released by brittle breaks
+NBENERGY = 4

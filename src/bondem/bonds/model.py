@@ -1,0 +1,109 @@
+"""Host-side bond models: the cohesion law ψ, a criterion κ, and an optional inelastic part."""
+
+from __future__ import annotations
+
+import math
+
+from ..validation import BondemInputError, in_range, positive
+from .criteria import Criterion
+from .inelastic import BRITTLE, DAMAGE_EXPONENTIAL, DAMAGE_LINEAR, PLASTIC
+
+
+class LinearElastic:
+    """Linear elastic cohesion law ψ (eq. 7): N = k_n δn, f_t = k_t δt, M = -k_r θ.
+
+    kn [N/m], kt [N/m], kr [N m/rad]; damping_ratio ζ [-] of bond dashpots on the three DOFs
+    (c = 2ζ sqrt(m* k), with m* and I* of the pair); while intact the bond carries tension and
+    compression and the pair is excluded from the contact law.
+    """
+
+    def __init__(self, kn: float, kt: float, kr: float, damping_ratio: float = 0.0):
+        self.kn = positive("kn", kn)
+        self.kt = positive("kt", kt, allow_zero=True)
+        self.kr = positive("kr", kr, allow_zero=True)
+        self.damping_ratio = in_range("damping_ratio", damping_ratio, 0.0, 1.0)
+        self._binder = None
+
+    @classmethod
+    def from_binder(cls, young: float, poisson: float = 0.25, width_ratio: float = 1.0,
+                    thickness: float = 1.0, damping_ratio: float = 0.0) -> LinearElastic:
+        """Stiffness from a binder bridge (PFC parallel-bond / YADE convention).
+
+        The bridge has width w = 2 λ min(R1, R2) (λ = ``width_ratio``), thickness t and
+        length L = R1 + R2: k_n = E w t / L, k_t = G w t / L with G = E / (2(1+ν)),
+        k_r = E t w³ / (12 L). Evaluated per bond from its radii.
+        """
+        law = cls(1.0, 0.0, 0.0, damping_ratio)
+        law._binder = (positive("young", young), in_range("poisson", poisson, 0.0, 0.5),
+                       positive("width_ratio", width_ratio), positive("thickness", thickness))
+        return law
+
+    def stiffness(self, r1, r2):
+        """(k_n, k_t, k_r) arrays for bonds between radii r1 and r2 [m]."""
+        import numpy as np
+
+        if self._binder is None:
+            one = np.ones_like(r1)
+            return self.kn * one, self.kt * one, self.kr * one
+        E, nu, lam, t = self._binder
+        w = 2.0 * lam * np.minimum(r1, r2)
+        length = r1 + r2
+        G = E / (2.0 * (1.0 + nu))
+        return E * w * t / length, G * w * t / length, E * t * w**3 / (12.0 * length)
+
+
+class Damage:
+    """Damage η ∈ [0, 1] between the onset (κ = 0) and failure at a load factor
+    ``softening_ratio`` s_f > 1 times the onset (``law`` "linear" or "exponential"); see
+    ``bondem.bonds.inelastic``. s_f = 1 is the brittle bond."""
+
+    def __init__(self, softening_ratio: float, law: str = "linear"):
+        self.softening_ratio = positive("softening_ratio", softening_ratio)
+        if self.softening_ratio < 1.0:
+            raise BondemInputError(f"softening_ratio={softening_ratio!r}: must be >= 1")
+        if law not in ("linear", "exponential"):
+            raise BondemInputError(f"law={law!r}: allowed 'linear' or 'exponential'")
+        self.code = DAMAGE_LINEAR if law == "linear" else DAMAGE_EXPONENTIAL
+
+
+class Plasticity:
+    """Plastic bond with linear hardening: thresholds scaled by 1 + ``hardening`` p, breaks
+    at p >= ``ultimate`` (p: accumulated plastic displacement in units of the onset
+    displacements); see ``bondem.bonds.inelastic``. ultimate = 0 is the brittle bond."""
+
+    code = PLASTIC
+
+    def __init__(self, hardening: float = 0.0, ultimate: float = math.inf):
+        self.hardening = positive("hardening", hardening, allow_zero=True)
+        u = float(ultimate)
+        self.ultimate = u if u == math.inf else positive("ultimate", u, allow_zero=True)
+
+
+class BondModel:
+    """A bond model: ``law`` (ψ), ``criterion`` (κ), at most one of ``damage`` or
+    ``plasticity``, and ``rebond`` (a broken bond re-forms, unstressed, when its particles
+    touch again: reversible adhesion)."""
+
+    def __init__(self, law: LinearElastic, criterion: Criterion,
+                 damage: Damage | None = None, plasticity: Plasticity | None = None,
+                 rebond: bool = False):
+        if not isinstance(law, LinearElastic):
+            raise BondemInputError(f"law={law!r}: expected bondem.bonds.LinearElastic")
+        if not isinstance(criterion, Criterion):
+            raise BondemInputError(f"criterion={criterion!r}: expected a bondem.bonds "
+                                   "criterion (TensionOnly, Thresholds, Elliptic, Paraboloid)")
+        if damage is not None and plasticity is not None:
+            raise BondemInputError("BondModel: give damage= or plasticity=, not both")
+        self.law = law
+        self.criterion = criterion
+        self.damage = damage
+        self.plasticity = plasticity
+        self.rebond = bool(rebond)
+
+    @property
+    def inelastic_code(self) -> int:
+        if self.damage is not None:
+            return self.damage.code
+        if self.plasticity is not None:
+            return PLASTIC
+        return BRITTLE

@@ -1,0 +1,67 @@
+"""The bond table of a simulation: named views of the bond arrays and the break log."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import layout as L
+from .criteria import MODE_NAMES
+
+
+class Bonds:
+    """Per-bond arrays readable from Python (one row per bond, SI units).
+
+    i, j: particle ids; dn [m], dt [m], theta [rad] (eqs. 4-6); fn [N] (repulsive positive:
+    a bond in tension has fn < 0), ft [N], moment [N m] (on particle i); kappa (eq. 8), its
+    terms kappa_n, kappa_t, kappa_m; damage η; intact (bool); mode (failure mode name, "none"
+    while intact); plastic displacements plastic (n, 3).
+    """
+
+    def __init__(self):
+        self.int = np.zeros((0, L.NINT), np.int64)
+        self.ref = np.zeros((0, L.NREF))
+        self.par = np.zeros((0, L.NPAR))
+        self.state = np.zeros((0, L.NSTATE))
+
+    def __len__(self) -> int:
+        return self.int.shape[0]
+
+    def append(self, ints, ref, par) -> np.ndarray:
+        k0 = len(self)
+        self.int = np.ascontiguousarray(np.vstack([self.int, ints]))
+        self.ref = np.ascontiguousarray(np.vstack([self.ref, ref]))
+        self.par = np.ascontiguousarray(np.vstack([self.par, par]))
+        self.state = np.ascontiguousarray(np.vstack([self.state,
+                                                     np.zeros((len(ints), L.NSTATE))]))
+        return np.arange(k0, len(self))
+
+    i = property(lambda self: self.int[:, L.I_ID1])
+    j = property(lambda self: self.int[:, L.I_ID2])
+    intact = property(lambda self: self.int[:, L.I_INTACT] == 1)
+    dn = property(lambda self: self.state[:, L.S_DN])
+    dt = property(lambda self: self.state[:, L.S_DT])
+    theta = property(lambda self: self.state[:, L.S_TH])
+    fn = property(lambda self: self.state[:, L.S_FN])
+    ft = property(lambda self: self.state[:, L.S_FT])
+    moment = property(lambda self: self.state[:, L.S_M])
+    kappa = property(lambda self: self.state[:, L.S_KAPPA])
+    kappa_n = property(lambda self: self.state[:, L.S_KN])
+    kappa_t = property(lambda self: self.state[:, L.S_KT])
+    kappa_m = property(lambda self: self.state[:, L.S_KM])
+    damage = property(lambda self: self.state[:, L.S_ETA])
+    plastic = property(lambda self: self.state[:, L.S_DPN:L.S_DPR + 1])
+    strength = property(lambda self: self.par[:, L.P_FN:L.P_MC + 1])
+
+    @property
+    def mode(self) -> np.ndarray:
+        return np.array(MODE_NAMES, dtype=object)[self.int[:, L.I_MODE]]
+
+    def counts_by_mode(self) -> dict[str, int]:
+        """Broken bonds per failure mode."""
+        broken = ~self.intact
+        modes = self.int[broken, L.I_MODE]
+        return {name: int(np.sum(modes == k)) for k, name in enumerate(MODE_NAMES) if k}
+
+    @property
+    def broken_fraction(self) -> float:
+        return float(np.mean(~self.intact)) if len(self) else 0.0
