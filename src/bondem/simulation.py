@@ -15,7 +15,7 @@ from .bonds.kernel import set_reference
 from .bonds.model import BondModel
 from .bonds.store import Bonds
 from .contact.model import ContactModel
-from .integrator import DEFAULT_SAFETY, critical_time_step
+from .integrator import DEFAULT_SAFETY, bond_critical_time_step, critical_time_step
 from .materials import Material
 from .neighbors import cell_capacity, pairs_within, suggested_capacity
 from .state import FIX_ROT, FIX_X, FIX_Y, Particles
@@ -232,11 +232,12 @@ class Simulation:
         return new
 
     def bond_touching(self, model: BondModel, gap: float = 0.0) -> np.ndarray:
-        """Bond every pair closer than r_i + r_j + ``gap`` [m] (0: touching or overlapping)."""
+        """Bond every pair closer than r_i + r_j + ``gap`` [m] (0: touching or overlapping;
+        pairs at exact contact count, with a tolerance of 1e-9 of the smallest radius)."""
         gap = positive("gap", gap, allow_zero=True)
         p = self.particles
         self._validate_state()
-        pairs = pairs_within(p.x, p.radius, gap)
+        pairs = pairs_within(p.x, p.radius, gap + 1e-9 * float(p.radius.min()))
         return self.bond(pairs, model)
 
     @property
@@ -280,10 +281,12 @@ class Simulation:
         return self._coef
 
     def critical_dt(self) -> float:
-        """Two-body stable time step [s] (see ``bondem.integrator``)."""
+        """Two-body stable time step [s] of contacts and bonds (see ``bondem.integrator``)."""
         p = self.particles
-        return critical_time_step(self.contact, self._coefficients(), p.radius, p.mass,
-                                  p.inertia, p.material)
+        dt = critical_time_step(self.contact, self._coefficients(), p.radius, p.mass,
+                                p.inertia, p.material)
+        return min(dt, bond_critical_time_step(self.bonds, p.radius, p.mass, p.inertia,
+                                               np.arange(p.n)))
 
     @property
     def dt(self) -> float:
