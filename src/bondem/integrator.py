@@ -2,9 +2,10 @@
 
 The stable step of central differences for one contact (or bond) oscillator of angular
 frequency ω and damping ratio ζ is dt_crit = 2 (sqrt(1 + ζ²) - ζ) / ω. bondem takes ω from
-the stiffest two-body mode (normal, tangential + rotation, rolling) of the lightest pair of each material;
-a dt above that is unstable whatever the packing, so it is refused. Dense packings are stiffer
-than one contact (several contacts per particle), hence the default safety factor.
+the stiffest two-body mode (normal, tangential + rotation, rolling; and the bonds' modes) of
+the lightest pairs; a dt above that is unstable whatever the packing, so it is refused. Dense
+packings are stiffer than one contact (several contacts per particle), hence the default
+safety factor.
 """
 
 from __future__ import annotations
