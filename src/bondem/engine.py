@@ -182,8 +182,8 @@ def _local_damping(f, vel, alpha, dt):
 
 
 @njit(cache=True, parallel=True)
-def first_half(x, v, theta, omega, force, torque, mass, inertia, dof, xbuild, alpha, dt,
-               eblock):
+def first_half(x, v, theta, omega, force, torque, mass, inertia, dof, fext, text, xbuild,
+               alpha, dt, eblock):
     """v += dt/2 F/m, x += dt v; zero forces; returns the largest squared displacement since
     the last rebuild."""
     n = x.shape[0]
@@ -193,20 +193,29 @@ def first_half(x, v, theta, omega, force, torque, mass, inertia, dof, xbuild, al
     for b in prange(nb):
         dm = 0.0
         eloc = 0.0
+        wext = 0.0
         for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
             fl = dof[i]
+            # a prescribed DOF: the driver's work uses the trapezoid of the old and new
+            # reaction (this half, then the other half in second_half)
             if not fl & FIX_X:
                 fx, e = _local_damping(force[i, 0], v[i, 0], alpha, h)
                 eloc += e
                 v[i, 0] += h * fx / mass[i]
+            else:
+                wext -= (force[i, 0] - fext[i, 0]) * v[i, 0] * h
             if not fl & FIX_Y:
                 fy, e = _local_damping(force[i, 1], v[i, 1], alpha, h)
                 eloc += e
                 v[i, 1] += h * fy / mass[i]
+            else:
+                wext -= (force[i, 1] - fext[i, 1]) * v[i, 1] * h
             if not fl & FIX_ROT:
                 tq, e = _local_damping(torque[i], omega[i], alpha, h)
                 eloc += e
                 omega[i] += h * tq / inertia[i]
+            else:
+                wext -= (torque[i] - text[i]) * omega[i] * h
             x[i, 0] += dt * v[i, 0]
             x[i, 1] += dt * v[i, 1]
             theta[i] += dt * omega[i]
@@ -218,6 +227,7 @@ def first_half(x, v, theta, omega, force, torque, mass, inertia, dof, xbuild, al
             dm = max(dm, ddx * ddx + ddy * ddy)
         dmax[b] = dm
         eblock[b, 0] = eloc
+        eblock[b, 2] = wext
     return dmax.max()
 
 
@@ -237,7 +247,7 @@ def second_half(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fex
     for b in prange(nb):
         eloc = eblock[b, 0]
         wg = 0.0
-        wext = 0.0
+        wext = eblock[b, 2]
         e_damp = 0.0
         e_slip = 0.0
         e_roll = 0.0
@@ -285,21 +295,21 @@ def second_half(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fex
                 wblock[b, w, 2] += (wfx * wall_v[w, 0] + wfy * wall_v[w, 1]) * dt
             fl = dof[i]
             if fl & FIX_X:
-                wext -= fx * v[i, 0] * dt  # the driver supplies the reaction
+                wext -= fx * v[i, 0] * h  # the driver supplies the reaction
                 fx += fext[i, 0]
             else:
                 fx += mi * gravity[0] + fext[i, 0]
                 wg += mi * gravity[0] * v[i, 0] * dt
                 wext += fext[i, 0] * v[i, 0] * dt
             if fl & FIX_Y:
-                wext -= fy * v[i, 1] * dt
+                wext -= fy * v[i, 1] * h
                 fy += fext[i, 1]
             else:
                 fy += mi * gravity[1] + fext[i, 1]
                 wg += mi * gravity[1] * v[i, 1] * dt
                 wext += fext[i, 1] * v[i, 1] * dt
             if fl & FIX_ROT:
-                wext -= tq * omega[i] * dt
+                wext -= tq * omega[i] * h
                 tq += text[i]
             else:
                 tq += text[i]
@@ -371,8 +381,8 @@ def run_steps(nsteps, mid_step, dt, x, v, theta, omega, force, torque, radius, m
     nb = eblock.shape[0]
     for k in range(nsteps):
         if not (mid_step and k == 0):
-            dmax2 = first_half(x, v, theta, omega, force, torque, mass, inertia, dof, xbuild,
-                               alpha, dt, eblock)
+            dmax2 = first_half(x, v, theta, omega, force, torque, mass, inertia, dof, fext,
+                               text, xbuild, alpha, dt, eblock)
             for w in range(nw):
                 wall_p[w, 0] += dt * wall_vt[k, w, 0]
                 wall_p[w, 1] += dt * wall_vt[k, w, 1]
@@ -414,6 +424,7 @@ def probe_forces(x, v, theta, omega, force, torque, radius, mass, inertia, mat, 
     pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist, strips,
                 info[I_NSTRIP], law, coef, 0.0, estrip)
     eblock[:, 0] = 0.0
+    eblock[:, 2] = 0.0
     second_half(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
                 wall_p, wall_n, wall_v, wall_mat, wall_hist, law, coef, gravity, 0.0, 0.0,
                 False, eblock, wblock)

@@ -171,8 +171,12 @@ def bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, 
                 bst[b, L.S_SMAX] = s
             eta = damage_from_memory(inel, bst[b, L.S_SMAX], bpar[b, L.P_SOFT])
             e0 = 0.5 * ((kn * dn * dn if dn > 0.0 else 0.0) + kt * dtt * dtt + kr * th * th)
-            if dt > 0.0:
-                benergy[L.B_DAMAGE] += e0 * (eta - bst[b, L.S_ETA])
+            if dt > 0.0 and eta > bst[b, L.S_ETA]:
+                # dissipation E0 dη, E0 at mid-step (trapezoid with the last step's state)
+                dn0, dt0, th0 = bst[b, L.S_DN], bst[b, L.S_DT], bst[b, L.S_TH]
+                e_prev = 0.5 * ((kn * dn0 * dn0 if dn0 > 0.0 else 0.0) + kt * dt0 * dt0
+                                + kr * th0 * th0)
+                benergy[L.B_DAMAGE] += 0.5 * (e0 + e_prev) * (eta - bst[b, L.S_ETA])
             bst[b, L.S_ETA] = eta
             f = 1.0 - eta
             N = N0 * f if N0 > 0.0 else N0
