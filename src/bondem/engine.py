@@ -369,7 +369,7 @@ def run_steps(nsteps, mid_step, dt, x, v, theta, omega, force, torque, radius, m
               start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips, info,
               law, coef, wall_p, wall_n, wall_vt, wall_mat, wall_force, gravity, alpha,
               energy, estrip, eblock, wblock, bint, bref, bpar, bst, blog, blog_info,
-              benergy, step0):
+              benergy, step0, cs):
     """Advance ``nsteps`` velocity-Verlet steps. ``wall_vt[k]`` is the wall velocities of step k.
 
     Returns (steps completed, status). On OVERFLOW the current step has drifted but has no
@@ -396,7 +396,7 @@ def run_steps(nsteps, mid_step, dt, x, v, theta, omega, force, torque, radius, m
                            info, bint):
                 return k, OVERFLOW
         bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, bpar, bst,
-                  hist, dt, step0 + k + 1, blog, blog_info, benergy)
+                  hist, dt, step0 + k + 1, blog, blog_info, benergy, cs)
         pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist,
                     strips, info[I_NSTRIP], law, coef, dt, estrip)
         second_half(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
@@ -412,7 +412,7 @@ def run_steps(nsteps, mid_step, dt, x, v, theta, omega, force, torque, radius, m
 def probe_forces(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
                  wall_hist, start, partner, hist, strips, info, law, coef, wall_p, wall_n,
                  wall_v, wall_mat, wall_force, gravity, estrip, eblock, wblock, pos_of_id,
-                 bint, bref, bpar, bst, blog, blog_info, benergy):
+                 bint, bref, bpar, bst, blog, blog_info, benergy, cs):
     """Forces of the current configuration without advancing time or springs."""
     n = x.shape[0]
     for i in range(n):
@@ -420,7 +420,7 @@ def probe_forces(x, v, theta, omega, force, torque, radius, mass, inertia, mat, 
         force[i, 1] = 0.0
         torque[i] = 0.0
     bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, bpar, bst,
-              hist, 0.0, 0, blog, blog_info, benergy)
+              hist, 0.0, 0, blog, blog_info, benergy, cs)
     pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist, strips,
                 info[I_NSTRIP], law, coef, 0.0, estrip)
     eblock[:, 0] = 0.0

@@ -446,6 +446,7 @@ class Simulation:
 
     def _scratch(self):
         n = self.particles.n
+        self._cos_sin = np.zeros((n if len(self.bonds) else 0, 2))
         nb = (n + engine.BLOCK - 1) // engine.BLOCK
         nw = len(self.walls)
         return (np.zeros((64, 3)), np.zeros((max(nb, 1), 6)), np.zeros((max(nb, 1), nw, 3)))
@@ -467,7 +468,7 @@ class Simulation:
             p.dof, p.ext_force, p.ext_torque, self._wall_hist, self._start, self._partner,
             self._hist, self._strips, self._info, self.contact.law, self._coefficients(),
             self._wall_p, self._wall_n, wv, self._wall_mat, self._wall_force, self.gravity,
-            estrip, eblock, wblock, self._pos_of_id, *self._bond_args())
+            estrip, eblock, wblock, self._pos_of_id, *self._bond_args(), self._cos_sin)
         self._list_valid = True
 
     def _bond_args(self):
@@ -541,7 +542,7 @@ class Simulation:
                 self.contact.law, self._coefficients(), self._wall_p, self._wall_n,
                 wall_vt[done:], self._wall_mat, self._wall_force, self.gravity,
                 self.local_damping, self._energy, estrip, eblock, wblock, *self._bond_args(),
-                self.step + done)
+                self.step + done, self._cos_sin)
             done += n_done
             mid = status == engine.OVERFLOW
             if mid:

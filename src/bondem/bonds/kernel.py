@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from numba import njit, prange
 
 from ..contact.pair import H_BOND
 from . import layout as L
@@ -76,14 +76,25 @@ def mark_bonds(bint, pos_of_id, start, partner, hist):
             hist[slot, H_BOND] = 1.0
 
 
+@njit(cache=True, parallel=True)
+def _cos_sin(theta, cs):
+    for i in prange(theta.shape[0]):
+        cs[i, 0] = math.cos(theta[i])
+        cs[i, 1] = math.sin(theta[i])
+
+
 @njit(cache=True)
 def bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, bpar, bst,
-              hist, dt, step, log, info, benergy):
+              hist, dt, step, log, info, benergy, cs):
     """Bond forces of one step (``dt`` = 0: a probe that breaks nothing and logs nothing).
 
     info[0] counts the rows of ``log`` in use; a full log stops logging (the caller flushes it
-    after every step chunk and sizes it so that this does not happen).
+    after every step chunk and sizes it so that this does not happen). ``cs`` is scratch for
+    the particles' (cos θ, sin θ), computed once per step rather than twice per bond.
     """
+    if bint.shape[0] == 0:
+        return
+    _cos_sin(theta, cs)
     for b in range(bint.shape[0]):
         i = pos_of_id[bint[b, L.I_ID1]]
         j = pos_of_id[bint[b, L.I_ID2]]
@@ -104,8 +115,8 @@ def bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, 
         d = math.sqrt(dx * dx + dy * dy)
         nx, ny = dx / d, dy / d
         tx, ty = -ny, nx
-        c1, s1 = math.cos(theta[i]), math.sin(theta[i])
-        c2, s2 = math.cos(theta[j]), math.sin(theta[j])
+        c1, s1 = cs[i, 0], cs[i, 1]
+        c2, s2 = cs[j, 0], cs[j, 1]
         r1x, r1y = _rot(c1, s1, bref[b, L.R_B1X], bref[b, L.R_B1Y])  # C1 -> I1
         r2x, r2y = _rot(c2, s2, bref[b, L.R_B2X], bref[b, L.R_B2Y])  # C2 -> I2
         i1x, i1y = x[i, 0] + r1x, x[i, 1] + r1y
