@@ -11,16 +11,20 @@ from numba import njit
 
 from . import engine
 from .bonds import layout as BL
-from .contact.normal import HERTZ, elastic_normal_energy
-from .contact.pair import C_KN, C_KR, C_KT, H_FT, H_MR
+from .contact.normal import HERTZ, LUDING, elastic_normal_energy, luding_k2, luding_potential
+from .contact.pair import C_K2, C_KC, C_KN, C_KR, C_KT, C_PHIF, H_BOND, H_DMAX, H_FT, H_MR
 
 if TYPE_CHECKING:
     from .simulation import Simulation
 
 
 @njit(cache=True, inline="always")
-def _spring_energies(law, c, ov, r_eff, ft, mr):
-    en = elastic_normal_energy(law, c[C_KN], ov, r_eff)
+def _spring_energies(law, c, ov, r_eff, ft, mr, dmax):
+    if law == LUDING:
+        k2 = luding_k2(c[C_KN], c[C_K2], c[C_PHIF], r_eff, dmax)
+        en = luding_potential(c[C_KN], k2, c[C_KC], dmax, ov)
+    else:
+        en = elastic_normal_energy(law, c[C_KN], ov, r_eff)
     kt = c[C_KT] * (math.sqrt(r_eff * ov) if law == HERTZ else 1.0)
     et = 0.5 * ft * ft / kt if kt > 0.0 else 0.0
     er = 0.5 * mr * mr / c[C_KR] if c[C_KR] > 0.0 else 0.0
@@ -40,6 +44,8 @@ def elastic_energy(x, radius, mat, start, partner, hist, idx, law, coef, wall_p,
     for a in range(n):
         i = idx[a]
         for k in range(start[a], start[a + 1]):
+            if hist[k, H_BOND] != 0.0:
+                continue  # a bonded pair: its energy is the bond's
             j = idx[partner[k]]
             dx = x[i, 0] - x[j, 0]
             dy = x[i, 1] - x[j, 1]
@@ -49,7 +55,7 @@ def elastic_energy(x, radius, mat, start, partner, hist, idx, law, coef, wall_p,
                 continue
             e1, e2, e3 = _spring_energies(law, coef[mat[i], mat[j]], ov,
                                           radius[i] * radius[j] / rs, hist[k, H_FT],
-                                          hist[k, H_MR])
+                                          hist[k, H_MR], hist[k, H_DMAX])
             en += e1
             et += e2
             er += e3
@@ -61,7 +67,8 @@ def elastic_energy(x, radius, mat, start, partner, hist, idx, law, coef, wall_p,
                 continue
             wm = wall_mat[w] if wall_mat[w] >= 0 else mat[i]
             e1, e2, e3 = _spring_energies(law, coef[mat[i], wm], ov, radius[i],
-                                          wall_hist[i, w, H_FT], wall_hist[i, w, H_MR])
+                                          wall_hist[i, w, H_FT], wall_hist[i, w, H_MR],
+                                          wall_hist[i, w, H_DMAX])
             en += e1
             et += e2
             er += e3
@@ -77,10 +84,10 @@ def _touching(x, radius, start, partner, hist, idx, pid):
             i, j = idx[a], idx[partner[k]]
             dx = x[i, 0] - x[j, 0]
             dy = x[i, 1] - x[j, 1]
-            if math.sqrt(dx * dx + dy * dy) < radius[i] + radius[j]:
+            if math.sqrt(dx * dx + dy * dy) < radius[i] + radius[j] and hist[k, H_BOND] == 0:
                 cnt += 1
     out_ij = np.empty((cnt, 2), np.int64)
-    out_f = np.empty((cnt, 3))
+    out_f = np.empty((cnt, 4))
     c = 0
     for a in range(n):
         for k in range(start[a], start[a + 1]):
@@ -88,19 +95,22 @@ def _touching(x, radius, start, partner, hist, idx, pid):
             dx = x[i, 0] - x[j, 0]
             dy = x[i, 1] - x[j, 1]
             ov = radius[i] + radius[j] - math.sqrt(dx * dx + dy * dy)
-            if ov > 0.0:
+            if ov > 0.0 and hist[k, H_BOND] == 0:
                 out_ij[c, 0] = pid[i]
                 out_ij[c, 1] = pid[j]
                 out_f[c, 0] = ov
                 out_f[c, 1] = hist[k, H_FT]
                 out_f[c, 2] = hist[k, H_MR]
+                out_f[c, 3] = hist[k, H_DMAX]
                 c += 1
     return out_ij, out_f
 
 
 def contact_table(p, start, partner, hist, internal_pid) -> dict[str, np.ndarray]:
+    """Touching non-bonded pairs; see ``Simulation.contacts``."""
     ij, f = _touching(p.x, p.radius, start, partner, hist, internal_pid, p.id)
-    return {"i": ij[:, 0], "j": ij[:, 1], "overlap": f[:, 0], "ft": f[:, 1], "moment": f[:, 2]}
+    return {"i": ij[:, 0], "j": ij[:, 1], "overlap": f[:, 0], "ft": f[:, 1], "moment": f[:, 2],
+            "dmax": f[:, 3]}
 
 
 def bond_elastic_energy(bonds) -> float:
@@ -141,6 +151,7 @@ def energy_terms(sim: Simulation) -> dict[str, float]:
         "dissipated_friction": float(e[engine.E_SLIP]),
         "dissipated_rolling": float(e[engine.E_ROLL]),
         "dissipated_local_damping": float(e[engine.E_LOCAL]),
+        "dissipated_plastic_contacts": float(e[engine.E_HYST]),
     }
     out["elastic_bonds"] = bond_elastic_energy(sim.bonds)
     be = sim._benergy
@@ -152,6 +163,7 @@ def energy_terms(sim: Simulation) -> dict[str, float]:
     out["elastic"] = en + et + er + out["elastic_bonds"]
     out["dissipated"] = (out["dissipated_damping"] + out["dissipated_friction"]
                          + out["dissipated_rolling"] + out["dissipated_local_damping"]
+                         + out["dissipated_plastic_contacts"]
                          + out["dissipated_bond_damping"] + out["dissipated_bond_damage"]
                          + out["dissipated_bond_plastic"] + out["released_bond_breaks"])
     out["work"] = out["work_gravity"] + out["work_external"]

@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit, prange
 
 from .bonds.kernel import bond_pass, mark_bonds
-from .contact.pair import H_BOND, H_FT, H_MR, contact_force
+from .contact.pair import H_BOND, H_DMAX, H_FT, H_MR, contact_force
 from .neighbors import build_pairs, make_strips, remap_history, spatial_order
 
 FIX_X = 1  # velocity component x held at its prescribed value
@@ -32,7 +32,8 @@ E_ROLL = 2  # dissipated by rolling friction
 E_LOCAL = 3  # dissipated by local (Cundall) damping
 W_GRAV = 4  # work of gravity
 W_EXT = 5  # work of external forces, moving walls and prescribed velocities
-NENERGY = 6
+E_HYST = 6  # dissipated by plastic hysteresis of contacts (Luding)
+NENERGY = 7
 
 # integer status words in ``nbr_info``
 I_NPAIR = 0
@@ -105,6 +106,7 @@ def pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, h
             e_damp = 0.0
             e_slip = 0.0
             e_roll = 0.0
+            e_hyst = 0.0
             for i in range(strips[s], strips[s + 1]):
                 xi = x[i, 0]
                 yi = x[i, 1]
@@ -127,9 +129,11 @@ def pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, h
                     rs = ri + rj
                     d2 = dx * dx + dy * dy
                     if d2 >= rs * rs:
-                        if hist[k, H_FT] != 0.0 or hist[k, H_MR] != 0.0:
+                        if hist[k, H_FT] != 0.0 or hist[k, H_MR] != 0.0 or \
+                                hist[k, H_DMAX] != 0.0:
                             hist[k, H_FT] = 0.0  # the contact opened: forget its history
                             hist[k, H_MR] = 0.0
+                            hist[k, H_DMAX] = 0.0
                         continue
                     d = math.sqrt(d2)
                     inv_d = 1.0 / d
@@ -146,14 +150,16 @@ def pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, h
                     vn = dvx * nx + dvy * ny
                     vt = -dvx * ny + dvy * nx - ai * wi - aj * wj
                     mj = mass[j]
-                    fn, ft, mr, ed, es, er = contact_force(
+                    fn, ft, mr, dm, ed, es, er, eh = contact_force(
                         law, coef[mati, mat[j]], ov, vn, vt, wi - wj, mi * mj / (mi + mj),
-                        ri * rj / rs, hist[k, H_FT], hist[k, H_MR], dt)
+                        ri * rj / rs, hist[k, H_FT], hist[k, H_MR], hist[k, H_DMAX], dt)
                     hist[k, H_FT] = ft
                     hist[k, H_MR] = mr
+                    hist[k, H_DMAX] = dm
                     e_damp += ed
                     e_slip += es
                     e_roll += er
+                    e_hyst += eh
                     fx = fn * nx - ft * ny
                     fy = fn * ny + ft * nx
                     fxi += fx
@@ -168,6 +174,7 @@ def pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, h
             estrip[s, 0] = e_damp
             estrip[s, 1] = e_slip
             estrip[s, 2] = e_roll
+            estrip[s, 3] = e_hyst
 
 
 @njit(cache=True, inline="always")
@@ -238,7 +245,8 @@ def second_half(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fex
     """Wall contacts, gravity, external forces, then v += dt/2 F/m (if ``kick``).
 
     ``dt`` = 0 is a probe: forces are evaluated, springs and energies are not advanced.
-    eblock[b] = (local damping, gravity work, external work, dashpot, slip, rolling).
+    eblock[b] = (local damping, gravity work, external work, dashpot, slip, rolling,
+    hysteresis).
     """
     n = x.shape[0]
     nw = wall_p.shape[0]
@@ -251,6 +259,7 @@ def second_half(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fex
         e_damp = 0.0
         e_slip = 0.0
         e_roll = 0.0
+        e_hyst = 0.0
         for w in range(nw):
             wblock[b, w, 0] = 0.0
             wblock[b, w, 1] = 0.0
@@ -267,23 +276,27 @@ def second_half(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fex
                 dist = (x[i, 0] - wall_p[w, 0]) * nx + (x[i, 1] - wall_p[w, 1]) * ny
                 ov = ri - dist
                 if ov <= 0.0:
-                    if wall_hist[i, w, H_FT] != 0.0 or wall_hist[i, w, H_MR] != 0.0:
+                    if wall_hist[i, w, H_FT] != 0.0 or wall_hist[i, w, H_MR] != 0.0 or \
+                            wall_hist[i, w, H_DMAX] != 0.0:
                         wall_hist[i, w, H_FT] = 0.0
                         wall_hist[i, w, H_MR] = 0.0
+                        wall_hist[i, w, H_DMAX] = 0.0
                     continue
                 dvx = v[i, 0] - wall_v[w, 0]
                 dvy = v[i, 1] - wall_v[w, 1]
                 vn = dvx * nx + dvy * ny
                 vt = -dvx * ny + dvy * nx - dist * omega[i]
                 wm = wall_mat[w] if wall_mat[w] >= 0 else mat[i]
-                fn, ft, mr, ed, es, er = contact_force(
+                fn, ft, mr, dm, ed, es, er, eh = contact_force(
                     law, coef[mat[i], wm], ov, vn, vt, omega[i], mi, ri,
-                    wall_hist[i, w, H_FT], wall_hist[i, w, H_MR], dt)
+                    wall_hist[i, w, H_FT], wall_hist[i, w, H_MR], wall_hist[i, w, H_DMAX], dt)
                 wall_hist[i, w, H_FT] = ft
                 wall_hist[i, w, H_MR] = mr
+                wall_hist[i, w, H_DMAX] = dm
                 e_damp += ed
                 e_slip += es
                 e_roll += er
+                e_hyst += eh
                 wfx = fn * nx - ft * ny
                 wfy = fn * ny + ft * nx
                 fx += wfx
@@ -336,6 +349,7 @@ def second_half(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fex
         eblock[b, 3] = e_damp
         eblock[b, 4] = e_slip
         eblock[b, 5] = e_roll
+        eblock[b, 6] = e_hyst
 
 
 @njit(cache=True)
@@ -348,10 +362,12 @@ def _reduce(energy, estrip, nstrip, eblock, nb, wblock, wall_force, nw):
         energy[E_DAMP] += eblock[b, 3]
         energy[E_SLIP] += eblock[b, 4]
         energy[E_ROLL] += eblock[b, 5]
+        energy[E_HYST] += eblock[b, 6]
     for s in range(nstrip):
         energy[E_DAMP] += estrip[s, 0]
         energy[E_SLIP] += estrip[s, 1]
         energy[E_ROLL] += estrip[s, 2]
+        energy[E_HYST] += estrip[s, 3]
     for w in range(nw):
         fxw = 0.0
         fyw = 0.0

@@ -449,7 +449,7 @@ class Simulation:
         self._cos_sin = np.zeros((n if len(self.bonds) else 0, 2))
         nb = (n + engine.BLOCK - 1) // engine.BLOCK
         nw = len(self.walls)
-        return (np.zeros((64, 3)), np.zeros((max(nb, 1), 6)), np.zeros((max(nb, 1), nw, 3)))
+        return (np.zeros((64, 4)), np.zeros((max(nb, 1), 7)), np.zeros((max(nb, 1), nw, 3)))
 
     def _rebuild_and_probe(self, scratch) -> None:
         """Fresh list (canonical order, history kept by id) and forces without advancing."""
@@ -593,8 +593,9 @@ class Simulation:
         return int(self._info[engine.I_NBUILD])
 
     def contacts(self) -> dict[str, np.ndarray]:
-        """Touching particle pairs (by id) with their overlap [m] and stored tangential force
-        [N] and rolling moment [N m] (pair orientation: first id's frame)."""
+        """Touching non-bonded particle pairs (by id) with their overlap [m], stored tangential
+        force [N], rolling moment [N m] (pair orientation: first id's frame) and, for Luding's
+        law, the memory δmax [m]."""
         from .energy import contact_table
 
         p = self.particles

@@ -2,6 +2,6 @@
 rolling). ``Linear`` and ``Hertz`` are the models users build; the role modules hold the
 compiled kernels."""
 
-from .model import ContactModel, Hertz, Linear
+from .model import ContactModel, Hertz, Linear, Luding
 
-__all__ = ["ContactModel", "Hertz", "Linear"]
+__all__ = ["ContactModel", "Hertz", "Linear", "Luding"]

@@ -14,7 +14,21 @@ import numpy as np
 from ..materials import Material
 from ..validation import BondemInputError, in_range, positive
 from . import normal
-from .pair import C_DA, C_DB, C_KN, C_KR, C_KT, C_MU, C_MUR, HIST_FLIP, NCOEF, NHIST
+from .pair import (
+    C_DA,
+    C_DB,
+    C_K2,
+    C_KC,
+    C_KN,
+    C_KR,
+    C_KT,
+    C_MU,
+    C_MUR,
+    C_PHIF,
+    HIST_FLIP,
+    NCOEF,
+    NHIST,
+)
 from .restitution import hertz_damping_for_restitution, linear_zeta_for_restitution
 
 
@@ -180,4 +194,63 @@ class Hertz(ContactModel):
                                 coef_max[:, C_KR] * 2.0 / inertia])
         # c / (2 sqrt(m* k_tan)) with c = A sqrt(m* 4/3 E* a): ζ = A sqrt(2/3) / 2
         zeta = 0.5 * math.sqrt(2.0 / 3.0) * coef_max[:, C_DA]
+        return w2, zeta
+
+
+class Luding(ContactModel):
+    """Luding's elasto-plastic adhesive contact (eq. 10 of the seed; Luding 2008, Granular
+    Matter 10:235).
+
+    k1 [N/m]: plastic loading slope; k2 [N/m]: elastic un/reloading slope (k1 <= k2; k1 = k2
+    with kc = 0 is the linear contact); kc [N/m]: adhesive slope (>= 0); phi_f [-]: plastic
+    flow limit overlap for Luding's k2(δmax) option (k2 grows from k1 to k2 up to
+    δ* = k2/(k2-k1) φ_f 2R*); None (default) keeps k2 constant as in the seed. The largest
+    overlap δmax is a per-contact memory kept across neighbour-list rebuilds.
+    kt [N/m] (default k1/2), friction μ with the adhesion-aware limit μ (f_n + kc ov);
+    damping: damping_ratio ζ (c = 2ζ sqrt(m* k1)) or damping_coefficient c [N s/m].
+    """
+
+    law = normal.LUDING
+
+    def __init__(self, k1: float, k2: float, kc: float = 0.0, phi_f: float | None = None,
+                 kt: float | None = None, friction: float | None = None,
+                 damping_ratio: float | None = None, damping_coefficient: float | None = None,
+                 rolling_stiffness: float = 0.0, rolling_friction: float = 0.0):
+        super().__init__(friction, rolling_stiffness, rolling_friction)
+        self.k1 = positive("k1", k1)
+        self.k2 = positive("k2", k2)
+        if self.k1 > self.k2:
+            raise BondemInputError(f"k1={k1!r} > k2={k2!r}: Luding's law needs k1 <= k2 "
+                                   "(plastic loading softer than elastic unloading)")
+        self.kc = positive("kc", kc, allow_zero=True)
+        self.phi_f = 0.0 if phi_f is None else positive("phi_f", phi_f)
+        self.kt = 0.5 * self.k1 if kt is None else positive("kt", kt, allow_zero=True)
+        if damping_ratio is not None and damping_coefficient is not None:
+            raise BondemInputError("Luding: give damping_ratio or damping_coefficient, not both")
+        self.damping_ratio = 0.0 if damping_ratio is None else in_range(
+            "damping_ratio", damping_ratio, 0.0, 0.999)
+        self.damping_coefficient = 0.0 if damping_coefficient is None else positive(
+            "damping_coefficient", damping_coefficient, allow_zero=True)
+
+    def table(self, mats: Sequence[Material]) -> np.ndarray:
+        n = len(mats)
+        coef = np.zeros((n, n, NCOEF))
+        coef[:, :, C_KN] = self.k1
+        coef[:, :, C_K2] = self.k2
+        coef[:, :, C_KC] = self.kc
+        coef[:, :, C_PHIF] = self.phi_f
+        coef[:, :, C_KT] = self.kt
+        coef[:, :, C_DA] = 2.0 * self.damping_ratio
+        coef[:, :, C_DB] = self.damping_coefficient
+        self._common(coef, mats)
+        return coef
+
+    def omega2_and_zeta(self, coef_max, radius, mass, inertia):
+        m_eff = 0.5 * mass
+        kn = np.maximum(coef_max[:, C_K2], coef_max[:, C_KC])  # stiffest branch
+        w2 = np.maximum.reduce([kn / m_eff,
+                                coef_max[:, C_KT] * (2.0 / mass + 2.0 * radius**2 / inertia),
+                                coef_max[:, C_KR] * 2.0 / inertia])
+        zeta = (0.5 * coef_max[:, C_DA] * np.sqrt(coef_max[:, C_KN] / kn)
+                + coef_max[:, C_DB] / (2.0 * np.sqrt(m_eff * kn)))
         return w2, zeta

@@ -6,10 +6,12 @@ Coefficient rows ``c = coef[mat_i, mat_j]`` are produced once by the host-side m
 
 from __future__ import annotations
 
+import math
+
 from numba import njit
 
 from .damping import damping_coefficient
-from .normal import elastic_normal
+from .normal import LUDING, elastic_normal, luding_force
 from .rolling import rolling_spring
 from .tangential import coulomb_spring
 
@@ -21,40 +23,61 @@ C_DA = 3  # dashpot factor A [-] (see damping.py)
 C_DB = 4  # constant dashpot coefficient B [N s/m] (linear only)
 C_KR = 5  # rolling stiffness [N m/rad]
 C_MUR = 6  # rolling friction coefficient [-] (limit μ_r R* f_n)
-NCOEF = 7
+C_K2 = 7  # Luding: unloading stiffness k2 (its largest value k̂2 with the k2(δmax) option)
+C_KC = 8  # Luding: adhesive stiffness k_c [N/m]
+C_PHIF = 9  # Luding: plastic flow limit overlap φ_f [-] (0: constant k2)
+NCOEF = 10
 
 # history columns of a contact
 H_FT = 0  # tangential force [N]
 H_MR = 1  # rolling moment [N m]
 H_BOND = 2  # 1 while an intact bond joins the pair: the bond, not this law, acts on it
-NHIST = 3
-HIST_FLIP = (1.0, -1.0, 1.0)  # sign change of each column under i <-> j
+H_DMAX = 3  # Luding: largest overlap δmax reached (memory of the plastic deformation) [m]
+NHIST = 4
+HIST_FLIP = (1.0, -1.0, 1.0, 1.0)  # sign change of each column under i <-> j
 
 
 @njit(cache=True, inline="always")
-def contact_force(law, c, ov, vn, vt, wrel, m_eff, r_eff, ft_old, mr_old, dt):
+def contact_force(law, c, ov, vn, vt, wrel, m_eff, r_eff, ft_old, mr_old, dmax_old, dt):
     """Forces of a non-bonded contact with overlap ``ov`` = -δn > 0 [m].
 
     ``c`` is the pair's coefficient row (columns C_*); ``r_eff`` = R* [m] (only read by
-    Hertz and by rolling resistance).
+    Hertz, Luding's k2(δmax) option and rolling resistance).
 
     vn: normal relative velocity [m/s] (> 0 separating); vt: tangential relative velocity of
     the contact point [m/s]; wrel: ω_i - ω_j [rad/s]. ``dt`` = 0 evaluates without advancing
-    the springs (a probe). Returns (f_n, f_t, M_r, dissipated by dashpot, by slip, by rolling)
-    with f_n >= 0 repulsive: f_n = f_e + f_d + f_c (eq. 1), clipped at 0 because a non-cohesive
-    contact never attracts (f_c = 0 here).
+    the springs (a probe). Returns (f_n, f_t, M_r, δmax, dissipated by dashpot, by slip, by
+    rolling, by plastic hysteresis) with f_n repulsive positive: f_n = f_e + f_d + f_c
+    (eq. 1). Linear and Hertz contacts never attract: f_c = 0 and the sum is clipped at 0.
+    Luding's law splits its hysteretic force into f_e = max(f, 0) and f_c = min(f, 0) and may
+    attract; its friction limit is μ (f_n + k_c ov) (Luding 2008).
     """
-    fe, s = elastic_normal(law, c[C_KN], ov, r_eff)
-    cd = damping_coefficient(law, c[C_DA], c[C_DB], c[C_KN], s, m_eff)
-    fd = -cd * vn
-    fc = 0.0
-    fn = fe + fd + fc
-    if fn < 0.0:
-        fn = 0.0
-    e_damp = -(fn - fe) * vn * dt
-    ft, e_slip = coulomb_spring(ft_old, c[C_KT] * s, vt, dt, c[C_MU] * fn)
+    e_hyst = 0.0
+    dmax = dmax_old
+    if law == LUDING:
+        f, dmax, e_hyst = luding_force(c[C_KN], c[C_K2], c[C_KC], c[C_PHIF], r_eff, ov,
+                                       dmax_old, vn * dt)
+        fe = max(f, 0.0)
+        fc = min(f, 0.0)
+        cd = c[C_DA] * math.sqrt(m_eff * c[C_KN]) + c[C_DB]
+        fd = -cd * vn
+        fn = fe + fd + fc
+        limit = c[C_MU] * max(fn + c[C_KC] * ov, 0.0)
+        s = 1.0
+    else:
+        fe, s = elastic_normal(law, c[C_KN], ov, r_eff)
+        cd = damping_coefficient(law, c[C_DA], c[C_DB], c[C_KN], s, m_eff)
+        fd = -cd * vn
+        fc = 0.0
+        fn = fe + fd + fc
+        if fn < 0.0:
+            fn = 0.0
+        limit = c[C_MU] * fn
+    e_damp = -(fn - fe - fc) * vn * dt
+    ft, e_slip = coulomb_spring(ft_old, c[C_KT] * s, vt, dt, limit)
     if c[C_KR] > 0.0:
-        mr, e_roll = rolling_spring(mr_old, c[C_KR], wrel, dt, c[C_MUR] * r_eff * fn)
+        mr, e_roll = rolling_spring(mr_old, c[C_KR], wrel, dt,
+                                    c[C_MUR] * r_eff * max(fn, 0.0))
     else:
         mr, e_roll = 0.0, 0.0
-    return fn, ft, mr, e_damp, e_slip, e_roll
+    return fn, ft, mr, dmax, e_damp, e_slip, e_roll, e_hyst
