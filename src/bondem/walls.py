@@ -32,14 +32,18 @@ class Line:
         if norm == 0.0:
             raise BondemInputError(f"Line.normal={normal!r}: must be a non-zero vector")
         self.normal = n / norm
+        self.set_velocity(velocity)
+        self.material = material
+        self.force = np.zeros(2)
+
+    def set_velocity(self, velocity: Velocity) -> None:
+        """Change the wall's motion (between runs): constant (vx, vy) [m/s] or f(t)."""
         if callable(velocity):
             self.velocity_of_time = velocity
             self._constant = None
         else:
             self._constant = finite_array("Line.velocity", [velocity], (2,))[0]
             self.velocity_of_time = None
-        self.material = material
-        self.force = np.zeros(2)
 
     def velocities(self, t_mid: np.ndarray) -> np.ndarray:
         """Velocities [m/s] at the mid-times ``t_mid`` of a chunk of steps, shape (k, 2)."""
