@@ -12,11 +12,13 @@ and reduced in a fixed order, so trajectories are bitwise identical for any thre
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 from numba import njit, prange
 
 from .bonds.kernel import bond_pass, mark_bonds
+from .contact.normal import HERTZ, LINEAR, LUDING
 from .contact.pair import H_BOND, H_DMAX, H_FT, H_MR, contact_force
 from .neighbors import build_pairs, make_strips, remap_history, spatial_order
 
@@ -95,88 +97,6 @@ def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, 
     return True
 
 
-@njit(cache=True, parallel=True)
-def pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist, strips,
-                nstrip, law, coef, dt, estrip):
-    """Add the pair contact forces into ``force``/``torque`` (strip scheme, see module doc)."""
-    for phase in range(2):
-        nh = (nstrip - phase + 1) // 2
-        for hs in prange(nh):
-            s = 2 * hs + phase
-            e_damp = 0.0
-            e_slip = 0.0
-            e_roll = 0.0
-            e_hyst = 0.0
-            for i in range(strips[s], strips[s + 1]):
-                xi = x[i, 0]
-                yi = x[i, 1]
-                vxi = v[i, 0]
-                vyi = v[i, 1]
-                wi = omega[i]
-                ri = radius[i]
-                mi = mass[i]
-                mati = mat[i]
-                fxi = 0.0
-                fyi = 0.0
-                ti = 0.0
-                for k in range(start[i], start[i + 1]):
-                    if hist[k, H_BOND] != 0.0:
-                        continue  # an intact bond carries the whole interaction
-                    j = partner[k]
-                    dx = xi - x[j, 0]
-                    dy = yi - x[j, 1]
-                    rj = radius[j]
-                    rs = ri + rj
-                    d2 = dx * dx + dy * dy
-                    if d2 >= rs * rs:
-                        if hist[k, H_FT] != 0.0 or hist[k, H_MR] != 0.0 or \
-                                hist[k, H_DMAX] != 0.0:
-                            hist[k, H_FT] = 0.0  # the contact opened: forget its history
-                            hist[k, H_MR] = 0.0
-                            hist[k, H_DMAX] = 0.0
-                        continue
-                    d = math.sqrt(d2)
-                    inv_d = 1.0 / d
-                    nx = dx * inv_d
-                    ny = dy * inv_d
-                    ov = rs - d
-                    # lever arms to the middle of the overlap: a_i + a_j = d, so the pair
-                    # conserves angular momentum
-                    ai = ri - 0.5 * ov
-                    aj = rj - 0.5 * ov
-                    dvx = vxi - v[j, 0]
-                    dvy = vyi - v[j, 1]
-                    wj = omega[j]
-                    vn = dvx * nx + dvy * ny
-                    vt = -dvx * ny + dvy * nx - ai * wi - aj * wj
-                    mj = mass[j]
-                    fn, ft, mr, dm, ed, es, er, eh = contact_force(
-                        law, coef[mati, mat[j]], ov, vn, vt, wi - wj, mi * mj / (mi + mj),
-                        ri * rj / rs, hist[k, H_FT], hist[k, H_MR], hist[k, H_DMAX], dt)
-                    hist[k, H_FT] = ft
-                    hist[k, H_MR] = mr
-                    hist[k, H_DMAX] = dm
-                    e_damp += ed
-                    e_slip += es
-                    e_roll += er
-                    e_hyst += eh
-                    fx = fn * nx - ft * ny
-                    fy = fn * ny + ft * nx
-                    fxi += fx
-                    fyi += fy
-                    ti += mr - ai * ft
-                    force[j, 0] -= fx
-                    force[j, 1] -= fy
-                    torque[j] -= mr + aj * ft
-                force[i, 0] += fxi
-                force[i, 1] += fyi
-                torque[i] += ti
-            estrip[s, 0] = e_damp
-            estrip[s, 1] = e_slip
-            estrip[s, 2] = e_roll
-            estrip[s, 3] = e_hyst
-
-
 @njit(cache=True, inline="always")
 def _local_damping(f, vel, alpha, dt):
     """Cundall's non-viscous local damping f - α|f| sign(v); returns (f', dissipated)."""
@@ -238,120 +158,6 @@ def first_half(x, v, theta, omega, force, torque, mass, inertia, dof, fext, text
     return dmax.max()
 
 
-@njit(cache=True, parallel=True)
-def second_half(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
-                wall_p, wall_n, wall_v, wall_mat, wall_hist, law, coef, gravity, alpha, dt,
-                kick, eblock, wblock):
-    """Wall contacts, gravity, external forces, then v += dt/2 F/m (if ``kick``).
-
-    ``dt`` = 0 is a probe: forces are evaluated, springs and energies are not advanced.
-    eblock[b] = (local damping, gravity work, external work, dashpot, slip, rolling,
-    hysteresis).
-    """
-    n = x.shape[0]
-    nw = wall_p.shape[0]
-    nb = (n + BLOCK - 1) // BLOCK
-    h = 0.5 * dt
-    for b in prange(nb):
-        eloc = eblock[b, 0]
-        wg = 0.0
-        wext = eblock[b, 2]
-        e_damp = 0.0
-        e_slip = 0.0
-        e_roll = 0.0
-        e_hyst = 0.0
-        for w in range(nw):
-            wblock[b, w, 0] = 0.0
-            wblock[b, w, 1] = 0.0
-            wblock[b, w, 2] = 0.0
-        for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
-            fx = force[i, 0]
-            fy = force[i, 1]
-            tq = torque[i]
-            ri = radius[i]
-            mi = mass[i]
-            for w in range(nw):
-                nx = wall_n[w, 0]
-                ny = wall_n[w, 1]
-                dist = (x[i, 0] - wall_p[w, 0]) * nx + (x[i, 1] - wall_p[w, 1]) * ny
-                ov = ri - dist
-                if ov <= 0.0:
-                    if wall_hist[i, w, H_FT] != 0.0 or wall_hist[i, w, H_MR] != 0.0 or \
-                            wall_hist[i, w, H_DMAX] != 0.0:
-                        wall_hist[i, w, H_FT] = 0.0
-                        wall_hist[i, w, H_MR] = 0.0
-                        wall_hist[i, w, H_DMAX] = 0.0
-                    continue
-                dvx = v[i, 0] - wall_v[w, 0]
-                dvy = v[i, 1] - wall_v[w, 1]
-                vn = dvx * nx + dvy * ny
-                vt = -dvx * ny + dvy * nx - dist * omega[i]
-                wm = wall_mat[w] if wall_mat[w] >= 0 else mat[i]
-                fn, ft, mr, dm, ed, es, er, eh = contact_force(
-                    law, coef[mat[i], wm], ov, vn, vt, omega[i], mi, ri,
-                    wall_hist[i, w, H_FT], wall_hist[i, w, H_MR], wall_hist[i, w, H_DMAX], dt)
-                wall_hist[i, w, H_FT] = ft
-                wall_hist[i, w, H_MR] = mr
-                wall_hist[i, w, H_DMAX] = dm
-                e_damp += ed
-                e_slip += es
-                e_roll += er
-                e_hyst += eh
-                wfx = fn * nx - ft * ny
-                wfy = fn * ny + ft * nx
-                fx += wfx
-                fy += wfy
-                tq += mr - dist * ft
-                wblock[b, w, 0] -= wfx
-                wblock[b, w, 1] -= wfy
-                # power of the wall on the particle: its force times the wall's velocity
-                wblock[b, w, 2] += (wfx * wall_v[w, 0] + wfy * wall_v[w, 1]) * dt
-            fl = dof[i]
-            if fl & FIX_X:
-                wext -= fx * v[i, 0] * h  # the driver supplies the reaction
-                fx += fext[i, 0]
-            else:
-                fx += mi * gravity[0] + fext[i, 0]
-                wg += mi * gravity[0] * v[i, 0] * dt
-                wext += fext[i, 0] * v[i, 0] * dt
-            if fl & FIX_Y:
-                wext -= fy * v[i, 1] * h
-                fy += fext[i, 1]
-            else:
-                fy += mi * gravity[1] + fext[i, 1]
-                wg += mi * gravity[1] * v[i, 1] * dt
-                wext += fext[i, 1] * v[i, 1] * dt
-            if fl & FIX_ROT:
-                wext -= tq * omega[i] * h
-                tq += text[i]
-            else:
-                tq += text[i]
-                wext += text[i] * omega[i] * dt
-            force[i, 0] = fx
-            force[i, 1] = fy
-            torque[i] = tq
-            if kick:
-                if not fl & FIX_X:
-                    f2, e = _local_damping(fx, v[i, 0], alpha, h)
-                    eloc += e
-                    v[i, 0] += h * f2 / mi
-                if not fl & FIX_Y:
-                    f2, e = _local_damping(fy, v[i, 1], alpha, h)
-                    eloc += e
-                    v[i, 1] += h * f2 / mi
-                if not fl & FIX_ROT:
-                    t2, e = _local_damping(tq, omega[i], alpha, h)
-                    eloc += e
-                    omega[i] += h * t2 / inertia[i]
-        eblock[b, 0] = eloc
-        eblock[b, 1] = wg
-        eblock[b, 2] = wext
-        eblock[b, 3] = e_damp
-        eblock[b, 4] = e_slip
-        eblock[b, 5] = e_roll
-        eblock[b, 6] = e_hyst
-
-
 @njit(cache=True)
 def _reduce(energy, estrip, nstrip, eblock, nb, wblock, wall_force, nw):
     """Fixed-order sums of the per-strip and per-block partials."""
@@ -379,77 +185,292 @@ def _reduce(energy, estrip, nstrip, eblock, nb, wblock, wall_force, nw):
         wall_force[w, 1] = fyw
 
 
-@njit(cache=True)
-def run_steps(nsteps, mid_step, dt, x, v, theta, omega, force, torque, radius, mass, inertia,
-              mat, pid, dof, fext, text, xbuild, wall_hist, skin, start, partner, hist,
-              start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips, info,
-              law, coef, wall_p, wall_n, wall_vt, wall_mat, wall_force, gravity, alpha,
-              energy, estrip, eblock, wblock, bint, bref, bpar, bst, blog, blog_info,
-              benergy, step0, cs):
-    """Advance ``nsteps`` velocity-Verlet steps. ``wall_vt[k]`` is the wall velocities of step k.
+def _kernels(LAW: int):
+    """The step kernels of one contact law: ``LAW`` is a constant of the closure, so each law
+    is compiled on its own, without the other laws' branches (and cached separately)."""
 
-    Returns (steps completed, status). On OVERFLOW the current step has drifted but has no
-    forces yet; call again with ``mid_step=True`` after growing the list. On LOG_FULL the
-    steps are complete; flush the break log and call again.
-    """
-    half_skin2 = 0.25 * skin * skin
-    nw = wall_p.shape[0]
-    nb = eblock.shape[0]
-    for k in range(nsteps):
-        if not (mid_step and k == 0):
-            dmax2 = first_half(x, v, theta, omega, force, torque, mass, inertia, dof, fext,
-                               text, xbuild, alpha, dt, eblock)
+    @njit(cache=True, parallel=True)
+    def pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist, strips,
+                    nstrip, coef, dt, estrip):
+        """Add the pair contact forces into ``force``/``torque`` (strip scheme, see module doc).
+
+        Only a law with a memory of the overlap (Luding) has the history column H_DMAX."""
+        luding = LAW == LUDING
+        for phase in range(2):
+            nh = (nstrip - phase + 1) // 2
+            for hs in prange(nh):
+                s = 2 * hs + phase
+                e_damp = 0.0
+                e_slip = 0.0
+                e_roll = 0.0
+                e_hyst = 0.0
+                for i in range(strips[s], strips[s + 1]):
+                    xi = x[i, 0]
+                    yi = x[i, 1]
+                    vxi = v[i, 0]
+                    vyi = v[i, 1]
+                    wi = omega[i]
+                    ri = radius[i]
+                    mi = mass[i]
+                    mati = mat[i]
+                    fxi = 0.0
+                    fyi = 0.0
+                    ti = 0.0
+                    for k in range(start[i], start[i + 1]):
+                        if hist[k, H_BOND] != 0.0:
+                            continue  # an intact bond carries the whole interaction
+                        j = partner[k]
+                        dx = xi - x[j, 0]
+                        dy = yi - x[j, 1]
+                        rj = radius[j]
+                        rs = ri + rj
+                        d2 = dx * dx + dy * dy
+                        if d2 >= rs * rs:
+                            if hist[k, H_FT] != 0.0 or hist[k, H_MR] != 0.0:
+                                hist[k, H_FT] = 0.0  # the contact opened: forget its history
+                                hist[k, H_MR] = 0.0
+                            if luding:
+                                hist[k, H_DMAX] = 0.0
+                            continue
+                        d = math.sqrt(d2)
+                        inv_d = 1.0 / d
+                        nx = dx * inv_d
+                        ny = dy * inv_d
+                        ov = rs - d
+                        # lever arms to the middle of the overlap: a_i + a_j = d, so the pair
+                        # conserves angular momentum
+                        ai = ri - 0.5 * ov
+                        aj = rj - 0.5 * ov
+                        dvx = vxi - v[j, 0]
+                        dvy = vyi - v[j, 1]
+                        wj = omega[j]
+                        vn = dvx * nx + dvy * ny
+                        vt = -dvx * ny + dvy * nx - ai * wi - aj * wj
+                        mj = mass[j]
+                        fn, ft, mr, dm, ed, es, er, eh = contact_force(
+                            LAW, coef[mati, mat[j]], ov, vn, vt, wi - wj, mi * mj / (mi + mj),
+                            ri * rj / rs, hist[k, H_FT], hist[k, H_MR],
+                            hist[k, H_DMAX] if luding else 0.0, dt)
+                        hist[k, H_FT] = ft
+                        hist[k, H_MR] = mr
+                        if luding:
+                            hist[k, H_DMAX] = dm
+                        e_damp += ed
+                        e_slip += es
+                        e_roll += er
+                        e_hyst += eh
+                        fx = fn * nx - ft * ny
+                        fy = fn * ny + ft * nx
+                        fxi += fx
+                        fyi += fy
+                        ti += mr - ai * ft
+                        force[j, 0] -= fx
+                        force[j, 1] -= fy
+                        torque[j] -= mr + aj * ft
+                    force[i, 0] += fxi
+                    force[i, 1] += fyi
+                    torque[i] += ti
+                estrip[s, 0] = e_damp
+                estrip[s, 1] = e_slip
+                estrip[s, 2] = e_roll
+                estrip[s, 3] = e_hyst
+
+
+    @njit(cache=True, parallel=True)
+    def second_half(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
+                    wall_p, wall_n, wall_v, wall_mat, wall_hist, coef, gravity, alpha, dt,
+                    kick, eblock, wblock):
+        """Wall contacts, gravity, external forces, then v += dt/2 F/m (if ``kick``).
+
+        ``dt`` = 0 is a probe: forces are evaluated, springs and energies are not advanced.
+        eblock[b] = (local damping, gravity work, external work, dashpot, slip, rolling,
+        hysteresis).
+        """
+        n = x.shape[0]
+        nw = wall_p.shape[0]
+        nb = (n + BLOCK - 1) // BLOCK
+        h = 0.5 * dt
+        luding = LAW == LUDING
+        for b in prange(nb):
+            eloc = eblock[b, 0]
+            wg = 0.0
+            wext = eblock[b, 2]
+            e_damp = 0.0
+            e_slip = 0.0
+            e_roll = 0.0
+            e_hyst = 0.0
             for w in range(nw):
-                wall_p[w, 0] += dt * wall_vt[k, w, 0]
-                wall_p[w, 1] += dt * wall_vt[k, w, 1]
-            need = dmax2 > half_skin2
-        else:
-            need = True
-        if need:
-            if not rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid,
-                           dof, fext, text, xbuild, wall_hist, skin, start, partner, hist,
-                           start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips,
-                           info, bint):
-                return k, OVERFLOW
+                wblock[b, w, 0] = 0.0
+                wblock[b, w, 1] = 0.0
+                wblock[b, w, 2] = 0.0
+            for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
+                fx = force[i, 0]
+                fy = force[i, 1]
+                tq = torque[i]
+                ri = radius[i]
+                mi = mass[i]
+                for w in range(nw):
+                    nx = wall_n[w, 0]
+                    ny = wall_n[w, 1]
+                    dist = (x[i, 0] - wall_p[w, 0]) * nx + (x[i, 1] - wall_p[w, 1]) * ny
+                    ov = ri - dist
+                    if ov <= 0.0:
+                        if wall_hist[i, w, H_FT] != 0.0 or wall_hist[i, w, H_MR] != 0.0:
+                            wall_hist[i, w, H_FT] = 0.0
+                            wall_hist[i, w, H_MR] = 0.0
+                        if luding:
+                            wall_hist[i, w, H_DMAX] = 0.0
+                        continue
+                    dvx = v[i, 0] - wall_v[w, 0]
+                    dvy = v[i, 1] - wall_v[w, 1]
+                    vn = dvx * nx + dvy * ny
+                    vt = -dvx * ny + dvy * nx - dist * omega[i]
+                    wm = wall_mat[w] if wall_mat[w] >= 0 else mat[i]
+                    fn, ft, mr, dm, ed, es, er, eh = contact_force(
+                        LAW, coef[mat[i], wm], ov, vn, vt, omega[i], mi, ri,
+                        wall_hist[i, w, H_FT], wall_hist[i, w, H_MR],
+                        wall_hist[i, w, H_DMAX] if luding else 0.0, dt)
+                    wall_hist[i, w, H_FT] = ft
+                    wall_hist[i, w, H_MR] = mr
+                    if luding:
+                        wall_hist[i, w, H_DMAX] = dm
+                    e_damp += ed
+                    e_slip += es
+                    e_roll += er
+                    e_hyst += eh
+                    wfx = fn * nx - ft * ny
+                    wfy = fn * ny + ft * nx
+                    fx += wfx
+                    fy += wfy
+                    tq += mr - dist * ft
+                    wblock[b, w, 0] -= wfx
+                    wblock[b, w, 1] -= wfy
+                    # power of the wall on the particle: its force times the wall's velocity
+                    wblock[b, w, 2] += (wfx * wall_v[w, 0] + wfy * wall_v[w, 1]) * dt
+                fl = dof[i]
+                if fl & FIX_X:
+                    wext -= fx * v[i, 0] * h  # the driver supplies the reaction
+                    fx += fext[i, 0]
+                else:
+                    fx += mi * gravity[0] + fext[i, 0]
+                    wg += mi * gravity[0] * v[i, 0] * dt
+                    wext += fext[i, 0] * v[i, 0] * dt
+                if fl & FIX_Y:
+                    wext -= fy * v[i, 1] * h
+                    fy += fext[i, 1]
+                else:
+                    fy += mi * gravity[1] + fext[i, 1]
+                    wg += mi * gravity[1] * v[i, 1] * dt
+                    wext += fext[i, 1] * v[i, 1] * dt
+                if fl & FIX_ROT:
+                    wext -= tq * omega[i] * h
+                    tq += text[i]
+                else:
+                    tq += text[i]
+                    wext += text[i] * omega[i] * dt
+                force[i, 0] = fx
+                force[i, 1] = fy
+                torque[i] = tq
+                if kick:
+                    if not fl & FIX_X:
+                        f2, e = _local_damping(fx, v[i, 0], alpha, h)
+                        eloc += e
+                        v[i, 0] += h * f2 / mi
+                    if not fl & FIX_Y:
+                        f2, e = _local_damping(fy, v[i, 1], alpha, h)
+                        eloc += e
+                        v[i, 1] += h * f2 / mi
+                    if not fl & FIX_ROT:
+                        t2, e = _local_damping(tq, omega[i], alpha, h)
+                        eloc += e
+                        omega[i] += h * t2 / inertia[i]
+            eblock[b, 0] = eloc
+            eblock[b, 1] = wg
+            eblock[b, 2] = wext
+            eblock[b, 3] = e_damp
+            eblock[b, 4] = e_slip
+            eblock[b, 5] = e_roll
+            eblock[b, 6] = e_hyst
+
+
+    @njit(cache=True)
+    def run_steps(nsteps, mid_step, dt, x, v, theta, omega, force, torque, radius, mass, inertia,
+                  mat, pid, dof, fext, text, xbuild, wall_hist, skin, start, partner, hist,
+                  start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips, info,
+                  coef, wall_p, wall_n, wall_vt, wall_mat, wall_force, gravity, alpha,
+                  energy, estrip, eblock, wblock, bint, bref, bpar, bst, blog, blog_info,
+                  benergy, step0, cs):
+        """Advance ``nsteps`` velocity-Verlet steps; ``wall_vt[k]``: wall velocities of step k.
+
+        Returns (steps completed, status). On OVERFLOW the current step has drifted but has no
+        forces yet; call again with ``mid_step=True`` after growing the list. On LOG_FULL the
+        steps are complete; flush the break log and call again.
+        """
+        half_skin2 = 0.25 * skin * skin
+        nw = wall_p.shape[0]
+        nb = eblock.shape[0]
+        for k in range(nsteps):
+            if not (mid_step and k == 0):
+                dmax2 = first_half(x, v, theta, omega, force, torque, mass, inertia, dof, fext,
+                                   text, xbuild, alpha, dt, eblock)
+                for w in range(nw):
+                    wall_p[w, 0] += dt * wall_vt[k, w, 0]
+                    wall_p[w, 1] += dt * wall_vt[k, w, 1]
+                need = dmax2 > half_skin2
+            else:
+                need = True
+            if need:
+                if not rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid,
+                               dof, fext, text, xbuild, wall_hist, skin, start, partner, hist,
+                               start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips,
+                               info, bint):
+                    return k, OVERFLOW
+            bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, bpar, bst,
+                      hist, dt, step0 + k + 1, blog, blog_info, benergy, cs)
+            pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist,
+                        strips, info[I_NSTRIP], coef, dt, estrip)
+            second_half(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
+                        wall_p, wall_n, wall_vt[k], wall_mat, wall_hist, coef, gravity,
+                        alpha, dt, True, eblock, wblock)
+            _reduce(energy, estrip, info[I_NSTRIP], eblock, nb, wblock, wall_force, nw)
+            if blog_info[0] > blog.shape[0] - bint.shape[0]:
+                return k + 1, LOG_FULL
+        return nsteps, DONE
+
+
+    @njit(cache=True)
+    def probe_forces(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
+                     wall_hist, start, partner, hist, strips, info, coef, wall_p, wall_n,
+                     wall_v, wall_mat, wall_force, gravity, estrip, eblock, wblock, pos_of_id,
+                     bint, bref, bpar, bst, blog, blog_info, benergy, cs):
+        """Forces of the current configuration without advancing time or springs."""
+        n = x.shape[0]
+        for i in range(n):
+            force[i, 0] = 0.0
+            force[i, 1] = 0.0
+            torque[i] = 0.0
         bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, bpar, bst,
-                  hist, dt, step0 + k + 1, blog, blog_info, benergy, cs)
-        pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist,
-                    strips, info[I_NSTRIP], law, coef, dt, estrip)
+                  hist, 0.0, 0, blog, blog_info, benergy, cs)
+        pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist, strips,
+                    info[I_NSTRIP], coef, 0.0, estrip)
+        eblock[:, 0] = 0.0
+        eblock[:, 2] = 0.0
         second_half(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
-                    wall_p, wall_n, wall_vt[k], wall_mat, wall_hist, law, coef, gravity,
-                    alpha, dt, True, eblock, wblock)
-        _reduce(energy, estrip, info[I_NSTRIP], eblock, nb, wblock, wall_force, nw)
-        if blog_info[0] > blog.shape[0] - bint.shape[0]:
-            return k + 1, LOG_FULL
-    return nsteps, DONE
+                    wall_p, wall_n, wall_v, wall_mat, wall_hist, coef, gravity, 0.0, 0.0,
+                    False, eblock, wblock)
+        nw = wall_p.shape[0]
+        for w in range(nw):
+            fxw = 0.0
+            fyw = 0.0
+            for b in range(eblock.shape[0]):
+                fxw += wblock[b, w, 0]
+                fyw += wblock[b, w, 1]
+            wall_force[w, 0] = fxw
+            wall_force[w, 1] = fyw
+
+    return SimpleNamespace(pair_forces=pair_forces, second_half=second_half,
+                           run_steps=run_steps, probe_forces=probe_forces)
 
 
-@njit(cache=True)
-def probe_forces(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
-                 wall_hist, start, partner, hist, strips, info, law, coef, wall_p, wall_n,
-                 wall_v, wall_mat, wall_force, gravity, estrip, eblock, wblock, pos_of_id,
-                 bint, bref, bpar, bst, blog, blog_info, benergy, cs):
-    """Forces of the current configuration without advancing time or springs."""
-    n = x.shape[0]
-    for i in range(n):
-        force[i, 0] = 0.0
-        force[i, 1] = 0.0
-        torque[i] = 0.0
-    bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, bpar, bst,
-              hist, 0.0, 0, blog, blog_info, benergy, cs)
-    pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist, strips,
-                info[I_NSTRIP], law, coef, 0.0, estrip)
-    eblock[:, 0] = 0.0
-    eblock[:, 2] = 0.0
-    second_half(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
-                wall_p, wall_n, wall_v, wall_mat, wall_hist, law, coef, gravity, 0.0, 0.0,
-                False, eblock, wblock)
-    nw = wall_p.shape[0]
-    for w in range(nw):
-        fxw = 0.0
-        fyw = 0.0
-        for b in range(eblock.shape[0]):
-            fxw += wblock[b, w, 0]
-            fyw += wblock[b, w, 1]
-        wall_force[w, 0] = fxw
-        wall_force[w, 1] = fyw
+# one set of kernels per contact law, compiled on first use
+KERNELS = {law: _kernels(law) for law in (LINEAR, HERTZ, LUDING)}

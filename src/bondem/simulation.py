@@ -463,10 +463,10 @@ class Simulation:
             self._grow(int(self._info[engine.I_NEEDED]))
         estrip, eblock, wblock = scratch
         wv = self._wall_velocities(self.time, 0.0, 1)[0]
-        engine.probe_forces(
+        engine.KERNELS[self.contact.law].probe_forces(
             p.x, p.v, p.theta, p.omega, p.force, p.torque, p.radius, p.mass, p.inertia, p.material,
             p.dof, p.ext_force, p.ext_torque, self._wall_hist, self._start, self._partner,
-            self._hist, self._strips, self._info, self.contact.law, self._coefficients(),
+            self._hist, self._strips, self._info, self._coefficients(),
             self._wall_p, self._wall_n, wv, self._wall_mat, self._wall_force, self.gravity,
             estrip, eblock, wblock, self._pos_of_id, *self._bond_args(), self._cos_sin)
         self._list_valid = True
@@ -533,13 +533,13 @@ class Simulation:
         estrip, eblock, wblock = self._scratch_arrays
         done, mid = 0, False
         while done < k:
-            n_done, status = engine.run_steps(
+            n_done, status = engine.KERNELS[self.contact.law].run_steps(
                 k - done, mid, dt, p.x, p.v, p.theta, p.omega, p.force, p.torque, p.radius,
                 p.mass, p.inertia, p.material, p.id, p.dof, p.ext_force, p.ext_torque,
                 self._xbuild, self._wall_hist, self.skin, self._start, self._partner,
                 self._hist, self._start2, self._partner2, self._hist2, self._pos_of_id,
                 self._hist_flip, self._cell_start, self._strips, self._info,
-                self.contact.law, self._coefficients(), self._wall_p, self._wall_n,
+                self._coefficients(), self._wall_p, self._wall_n,
                 wall_vt[done:], self._wall_mat, self._wall_force, self.gravity,
                 self.local_damping, self._energy, estrip, eblock, wblock, *self._bond_args(),
                 self.step + done, self._cos_sin)

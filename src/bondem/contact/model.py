@@ -211,6 +211,8 @@ class Luding(ContactModel):
     """
 
     law = normal.LUDING
+    nhist = NHIST + 1  # + δmax
+    hist_flip = (*HIST_FLIP, 1.0)
 
     def __init__(self, k1: float, k2: float, kc: float = 0.0, phi_f: float | None = None,
                  kt: float | None = None, friction: float | None = None,

@@ -32,9 +32,9 @@ NCOEF = 10
 H_FT = 0  # tangential force [N]
 H_MR = 1  # rolling moment [N m]
 H_BOND = 2  # 1 while an intact bond joins the pair: the bond, not this law, acts on it
-H_DMAX = 3  # Luding: largest overlap δmax reached (memory of the plastic deformation) [m]
-NHIST = 4
-HIST_FLIP = (1.0, -1.0, 1.0, 1.0)  # sign change of each column under i <-> j
+NHIST = 3  # the columns every law has
+HIST_FLIP = (1.0, -1.0, 1.0)  # sign change of each column under i <-> j
+H_DMAX = 3  # Luding only: largest overlap δmax reached (memory of plastic deformation) [m]
 
 
 @njit(cache=True, inline="always")
