@@ -66,6 +66,7 @@ class Simulation:
         self.time = 0.0
         self.step = 0
         self._step_time: dict[int, float] = {}
+        self._t_base, self._s_base, self._dt_last = 0.0, 0, None
         self._energy = np.zeros(engine.NENERGY)
         self._nhist = contact.nhist
         self._hist_flip = np.array(contact.hist_flip)
@@ -551,8 +552,11 @@ class Simulation:
                 for s_ in np.unique(self._blog[: self._blog_info[0], BL.L_STEP]):
                     self._step_time[int(s_)] = self.time + (int(s_) - self.step) * dt
                 self._flush_breaks()
+        # time from a fixed origin, not accumulated per call: split runs stay bitwise equal
+        if dt != self._dt_last:
+            self._t_base, self._s_base, self._dt_last = self.time, self.step, dt
         self.step += k
-        self.time += k * dt
+        self.time = self._t_base + (self.step - self._s_base) * dt
 
     def _check_finite(self) -> None:
         p = self.particles
@@ -572,6 +576,56 @@ class Simulation:
         self._resize_particle_side()
         self._enter()
         self._to_ids()
+
+    # ------------------------------------------------------------------ checkpoints
+    def save_checkpoint(self, path) -> None:
+        """Write everything needed to continue bitwise as if never stopped: particles,
+        contact list and history (tangential force, rolling moment, Luding's δmax), bonds
+        with their reference state, damage and plastic state, break log, energies, walls,
+        time and step. Written atomically (temporary file, fsync, rename): a killed run
+        never leaves a corrupt checkpoint. Format: a pickle of the Simulation (this version
+        of bondem); walls moving with a Python function need that function to be picklable
+        (a module-level function, not a lambda).
+        """
+        import os
+        import pickle
+        import tempfile
+        from pathlib import Path
+
+        path = Path(path)
+        self._flush_breaks()
+        try:
+            data = pickle.dumps(self, protocol=pickle.HIGHEST_PROTOCOL)
+        except (pickle.PicklingError, AttributeError, TypeError) as e:
+            raise BondemInputError(f"save_checkpoint: the simulation cannot be saved ({e}); "
+                                   "wall velocity functions must be module-level functions"
+                                   ) from None
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                f.write(data)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+
+    @staticmethod
+    def load_checkpoint(path) -> Simulation:
+        """Read a checkpoint written by ``save_checkpoint`` (trusted files only: pickle)."""
+        import pickle
+        from pathlib import Path
+
+        sim = pickle.loads(Path(path).read_bytes())
+        if not isinstance(sim, Simulation):
+            raise BondemInputError(f"{path}: not a bondem checkpoint")
+        return sim
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state.pop("_scratch_arrays", None)  # rebuilt at the next run
+        return state
 
     # ------------------------------------------------------------------ outputs
     @property
