@@ -10,26 +10,12 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from . import Simulation, contact, walls
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+from .io import atomic_write
 
 
 def build_pile(n: int = 2000, seed: int = 1, width: float = 0.06) -> Simulation:
@@ -78,8 +64,8 @@ def run_demo(out: Path, n: int = 2000, steps: int = 60_000, every: int = 2_000) 
     w = csv.DictWriter(buf, fieldnames=list(rows[0]))
     w.writeheader()
     w.writerows(rows)
-    _atomic_write(out / "history.csv", buf.getvalue().encode())
-    _atomic_write(out / "summary.json", json.dumps(summary, indent=2).encode())
+    atomic_write(out / "history.csv", buf.getvalue().encode())
+    atomic_write(out / "summary.json", json.dumps(summary, indent=2).encode())
     _plot(sim, out / "pile.png")
     return summary
 
@@ -111,4 +97,4 @@ def _plot(sim: Simulation, path: Path) -> None:
     buf = io.BytesIO()
     fig.savefig(buf, dpi=110, bbox_inches="tight")
     plt.close(fig)
-    _atomic_write(path, buf.getvalue())
+    atomic_write(path, buf.getvalue())

@@ -587,12 +587,10 @@ class Simulation:
         of bondem); walls moving with a Python function need that function to be picklable
         (a module-level function, not a lambda).
         """
-        import os
         import pickle
-        import tempfile
-        from pathlib import Path
 
-        path = Path(path)
+        from .io import atomic_write
+
         self._flush_breaks()
         try:
             data = pickle.dumps(self, protocol=pickle.HIGHEST_PROTOCOL)
@@ -600,16 +598,7 @@ class Simulation:
             raise BondemInputError(f"save_checkpoint: the simulation cannot be saved ({e}); "
                                    "wall velocity functions must be module-level functions"
                                    ) from None
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                f.write(data)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        atomic_write(path, data)
 
     @staticmethod
     def load_checkpoint(path) -> Simulation:
