@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 
 import numba
 import numpy as np
@@ -156,10 +156,10 @@ class Simulation:
         if velocity is not None:
             for c, bit in ((0, FIX_X), (1, FIX_Y)):
                 if velocity[c] is not None:
-                    p.v[ids, c] = positive_or_any("velocity", velocity[c])
+                    p.v[ids, c] = finite_value("velocity", velocity[c])
                     p.dof[ids] |= bit
         if omega is not None:
-            p.omega[ids] = positive_or_any("omega", omega)
+            p.omega[ids] = finite_value("omega", omega)
             p.dof[ids] |= FIX_ROT
 
     def fix(self, ids) -> None:
@@ -381,7 +381,7 @@ class Simulation:
             else:
                 setattr(p, name, b)
 
-    def _to_internal(self) -> None:
+    def _to_internal(self) -> bool:
         """Enter the run: validate, then reorder arrays into the list's internal order."""
         self._resize_particle_side()
         self._validate_state()
@@ -654,7 +654,8 @@ class Simulation:
         return energy_terms(self)
 
 
-def positive_or_any(name: str, value) -> float:
+def finite_value(name: str, value) -> float:
+    """``value`` as a float; any sign allowed, NaN and Inf refused."""
     v = float(value)
     if not math.isfinite(v):
         raise BondemInputError(f"{name}={value!r}: must be finite")
@@ -662,4 +663,3 @@ def positive_or_any(name: str, value) -> float:
 
 
 __all__ = ["Simulation"]
-_ = Sequence

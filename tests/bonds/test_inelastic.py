@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from helpers import KN, KT, bonded_pair, drive
 
-import bondem
 from bondem.bonds import Damage, Paraboloid, Plasticity, TensionOnly
 
 FN = 2.0
@@ -144,4 +143,3 @@ def test_bond_energy_balance_in_a_cycle():
     # the driver's work is a trapezoid sum: O(dt²) per step, ~1e-6 of the work here
     assert e["balance"] - b0 == pytest.approx(0.0, abs=1e-4 * e["work_external"])
     assert e["dissipated_bond_damping"] > 0
-    _ = bondem, KT
