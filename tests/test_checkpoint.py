@@ -74,3 +74,14 @@ def test_checkpoint_is_written_atomically(tmp_path, rng):
     with pytest.raises(BondemInputError, match="module-level"):
         sim.save_checkpoint(tmp_path / "bad.pkl")
     assert [p.name for p in tmp_path.iterdir()] == ["ck.pkl"]
+
+
+def test_written_files_get_normal_permissions(tmp_path):
+    import os
+
+    from bondem.io import atomic_write
+
+    atomic_write(tmp_path / "a.txt", b"x")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert (tmp_path / "a.txt").stat().st_mode & 0o777 == 0o666 & ~umask
