@@ -36,4 +36,6 @@ def test_demo_writes_results(tmp_path):
     assert json.loads((tmp_path / "summary.json").read_text())["n_particles"] == 300
     assert (tmp_path / "history.csv").read_text().count("\n") == 6  # header + 5 rows
     assert (tmp_path / "pile.png").stat().st_size > 10_000
+    # the demo runs at 0.2 x the critical step: the first-order error of the dissipation
+    # terms (half-step velocity) is a few % of the work of gravity, never 10 %
     assert s["energy_balance_error_rel"] < 0.1

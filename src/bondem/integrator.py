@@ -26,16 +26,16 @@ def critical_time_step(model, coef: np.ndarray, radius: np.ndarray, mass: np.nda
     return float(dt.min())
 
 
-def bond_critical_time_step(bonds, radius, mass, inertia, pos) -> float:
+def bond_critical_time_step(bonds, radius, mass, inertia) -> float:
     """Two-body stable step [s] of the bonds: normal k_n/m*, shear with the rotations of both
     disks about their centres k_t (1/m1 + 1/m2 + a1²/I1 + a2²/I2), bending k_r (1/I1 + 1/I2);
-    a = lever arm to the bond point. ``pos`` maps particle ids to rows."""
+    a = lever arm to the bond point. Particle arrays in id order (as between runs)."""
     from .bonds import layout as BL
 
     if len(bonds) == 0:
         return np.inf
-    i = pos[bonds.int[:, BL.I_ID1]]
-    j = pos[bonds.int[:, BL.I_ID2]]
+    i = bonds.int[:, BL.I_ID1]
+    j = bonds.int[:, BL.I_ID2]
     kn, kt, kr = (bonds.par[:, c] for c in (BL.P_KN, BL.P_KT, BL.P_KR))
     a1 = np.hypot(bonds.ref[:, BL.R_B1X], bonds.ref[:, BL.R_B1Y])
     a2 = np.hypot(bonds.ref[:, BL.R_B2X], bonds.ref[:, BL.R_B2Y])

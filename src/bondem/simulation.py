@@ -286,8 +286,7 @@ class Simulation:
         p = self.particles
         dt = critical_time_step(self.contact, self._coefficients(), p.radius, p.mass,
                                 p.inertia, p.material)
-        return min(dt, bond_critical_time_step(self.bonds, p.radius, p.mass, p.inertia,
-                                               np.arange(p.n)))
+        return min(dt, bond_critical_time_step(self.bonds, p.radius, p.mass, p.inertia))
 
     @property
     def dt(self) -> float:
@@ -381,10 +380,12 @@ class Simulation:
             else:
                 setattr(p, name, b)
 
-    def _to_internal(self) -> bool:
-        """Enter the run: validate, then reorder arrays into the list's internal order."""
+    def _to_internal(self, validated: bool = False) -> bool:
+        """Enter the run: validate (unless just done), then reorder arrays into the list's
+        internal order."""
         self._resize_particle_side()
-        self._validate_state()
+        if not validated:
+            self._validate_state()
         clean = self._list_valid and self._fingerprint == self._fingerprint_now()
         if clean:
             self._permute_all(self._internal_pid)
@@ -495,7 +496,7 @@ class Simulation:
         self._set_threads()
         done_total = 0
         while True:
-            self._enter()
+            self._enter(validated=done_total == 0)  # _checked_dt validated the first chunk
             k_target = min(steps - done_total, every or MAX_CHUNK, MAX_CHUNK)
             self._advance(k_target, dt)
             done_total += k_target
@@ -518,12 +519,12 @@ class Simulation:
                 f"{self.safety} x that)")
         return self.dt
 
-    def _enter(self) -> None:
+    def _enter(self, validated: bool = False) -> None:
         self._wall_p, self._wall_n, self._wall_mat = self._wall_arrays()
         self._wall_force = np.zeros((len(self.walls), 2))
         for w, wall in enumerate(self.walls):
             self._wall_force[w] = wall.force
-        clean = self._to_internal()
+        clean = self._to_internal(validated)
         self._scratch_arrays = self._scratch()
         if not clean:
             self._rebuild_and_probe(self._scratch_arrays)
