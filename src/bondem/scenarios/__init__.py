@@ -1,0 +1,1 @@
+"""Laboratory tests run on samples: uniaxial compression, tension, Brazilian, biaxial, bonded pair."""
