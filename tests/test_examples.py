@@ -18,7 +18,7 @@ def load(name):
 
 
 @pytest.mark.parametrize("name,files", [
-    ("glued_compression", ["force_strain.png", "cracks.png"]),
+    ("glued_compression", ["stress_strain.png", "sample.png", "broken_bonds.png"]),
     ("tablet_compaction", ["tablet.png"]),
 ])
 def test_example_writes_its_figures(tmp_path, name, files):
@@ -27,11 +27,10 @@ def test_example_writes_its_figures(tmp_path, name, files):
         assert (tmp_path / f).stat().st_size > 10_000  # a real picture, not an empty file
 
 
-def test_demo_writes_results(tmp_path):
+def test_settle_pile_writes_results(tmp_path):
     import json
 
-    from bondem.demo import run_demo
-
+    run_demo = load("settle_pile").run_demo
     s = run_demo(tmp_path, n=300, steps=20_000, every=5_000)
     assert json.loads((tmp_path / "summary.json").read_text())["n_particles"] == 300
     assert (tmp_path / "history.csv").read_text().count("\n") == 6  # header + 5 rows

@@ -11,11 +11,13 @@ and reduced in a fixed order, so trajectories are bitwise identical for any thre
 
 from __future__ import annotations
 
+import hashlib
 import math
 from types import SimpleNamespace
 
 import numpy as np
 from numba import njit, prange
+from numba.core.caching import FunctionCache
 
 from .bonds.kernel import bond_pass, mark_bonds
 from .contact.normal import HERTZ, LINEAR, LUDING
@@ -50,6 +52,7 @@ NINFO = 6
 DONE = 0
 OVERFLOW = 1
 LOG_FULL = 2  # the break log needs flushing
+BLOWUP = 3  # a displacement is NaN or absurd: stop before the cell grid sees it
 
 
 @njit(cache=True)
@@ -407,6 +410,12 @@ def _kernels(LAW: int):
         steps are complete; flush the break log and call again.
         """
         half_skin2 = 0.25 * skin * skin
+        # since the last build a particle moves at most half the skin plus one step; a step
+        # longer than two radii is a blow-up (contacts would be jumped over)
+        rmax = 0.0
+        for i in range(radius.shape[0]):
+            rmax = max(rmax, radius[i])
+        blowup2 = (0.5 * skin + 2.0 * rmax) ** 2
         nw = wall_p.shape[0]
         nb = eblock.shape[0]
         for k in range(nsteps):
@@ -416,6 +425,8 @@ def _kernels(LAW: int):
                 for w in range(nw):
                     wall_p[w, 0] += dt * wall_vt[k, w, 0]
                     wall_p[w, 1] += dt * wall_vt[k, w, 1]
+                if not dmax2 < blowup2:  # NaN compares false
+                    return k, BLOWUP
                 need = dmax2 > half_skin2
             else:
                 need = True
@@ -468,8 +479,25 @@ def _kernels(LAW: int):
             wall_force[w, 0] = fxw
             wall_force[w, 1] = fyw
 
+    for d in (run_steps, probe_forces):
+        d._cache = _LawCache(d.py_func, LAW)
     return SimpleNamespace(pair_forces=pair_forces, second_half=second_half,
                            run_steps=run_steps, probe_forces=probe_forces)
+
+
+class _LawCache(FunctionCache):
+    """numba keys the cache of a closure on its pickled cell contents; the cells of
+    ``run_steps`` / ``probe_forces`` hold the law's dispatchers, whose pickles carry a random
+    per-process uuid, so every process missed the cache and added a new entry. Their cells
+    are fixed by the law (and this file, whose stamp numba checks), so the key uses that."""
+
+    def __init__(self, py_func, law: int):
+        super().__init__(py_func)
+        self._law = law
+
+    def _index_key(self, sig, codegen):
+        code = hashlib.sha256(self._py_func.__code__.co_code).hexdigest()
+        return (sig, codegen.magic_tuple(), (code, f"contact law {self._law}"))
 
 
 # one set of kernels per contact law, compiled on first use

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .validation import BondemInputError, in_range, positive
+from .validation import BondemInputError, in_range, positive, real
 
 
 @dataclass(frozen=True)
@@ -28,10 +28,12 @@ class Material:
         if self.young is not None:
             positive("Material.young", self.young)
         if self.poisson is not None:
-            nu = float(self.poisson)
+            nu = real("Material.poisson", self.poisson)
             if not -1.0 < nu < 0.5:
                 raise BondemInputError(f"Material.poisson={self.poisson!r}: must be in (-1, 0.5)")
         if self.friction is not None:
             positive("Material.friction", self.friction, allow_zero=True)
         if self.restitution is not None:
             in_range("Material.restitution", self.restitution, 0.0, 1.0)
+        if not isinstance(self.name, str):
+            raise BondemInputError(f"Material.name={self.name!r}: expected a string")

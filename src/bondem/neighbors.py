@@ -36,15 +36,21 @@ def cell_grid(x, radius, skin):
         ymax = max(ymax, x[i, 1])
         rmax = max(rmax, radius[i])
     cs = 2.0 * rmax + skin
-    nx = int((xmax - xmin) / cs) + 1
-    ny = int((ymax - ymin) / cs) + 1
-    # a sparse cloud would need more cells than particles: coarsen (still O(N))
+    fx = (xmax - xmin) / cs
+    fy = (ymax - ymin) / cs
+    if n == 0:
+        return 0.0, 0.0, cs, 1, 1
+    if not (0.0 <= fx < 1e18 and 0.0 <= fy < 1e18):  # NaN, Inf, or too many cells for int64
+        raise ValueError("cell_grid: particle coordinates are not finite or too far apart "
+                         "for the cell grid (bondem validates positions before any kernel)")
+    # a sparse cloud would need more cells than particles: coarsen (still O(N)); counted in
+    # floats, so that nx * ny cannot overflow
     limit = 2 * n + 64
-    while nx * ny > limit:
+    while (math.floor(fx) + 1.0) * (math.floor(fy) + 1.0) > limit:
         cs *= 1.5
-        nx = int((xmax - xmin) / cs) + 1
-        ny = int((ymax - ymin) / cs) + 1
-    return xmin, ymin, cs, nx, ny
+        fx = (xmax - xmin) / cs
+        fy = (ymax - ymin) / cs
+    return xmin, ymin, cs, int(fx) + 1, int(fy) + 1
 
 
 @njit(cache=True)

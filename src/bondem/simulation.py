@@ -19,11 +19,24 @@ from .integrator import DEFAULT_SAFETY, bond_critical_time_step, critical_time_s
 from .materials import Material
 from .neighbors import cell_capacity, pairs_within, suggested_capacity
 from .state import FIX_ROT, FIX_X, FIX_Y, Particles
-from .validation import BondemInputError, finite_array, positive
+from .validation import (
+    COINCIDENT_TOLERANCE,
+    MAX_COORDINATE_RADII,
+    BondemInputError,
+    finite,
+    finite_array,
+    has_bool,
+    integer,
+    positive,
+)
 from .walls import Line
 
 MAX_CHUNK = 20_000  # steps per compiled call when no callback is due (bounds wall tables)
 PAIRS_PER_PARTICLE = 4.0  # initial list capacity; the list grows on overflow
+# below this many particles a run uses one thread unless ``threads`` is given: a parallel
+# region costs more than it saves there, and much more on a loaded machine (a thread waits
+# for a core); trajectories do not depend on the thread count
+PARALLEL_MIN_PARTICLES = 2000
 
 
 class Simulation:
@@ -33,7 +46,8 @@ class Simulation:
     gravity [m/s²]; thickness t [m] of the disks (mass ρ π R² t); dt [s] (default:
     ``safety`` × the critical step, recomputed when particles change); skin [m] of the
     Verlet list (default: a quarter of the smallest radius); local_damping α [-] of
-    Cundall's non-viscous damping (0 = off); threads: numba threads (default: all).
+    Cundall's non-viscous damping (0 = off); threads: numba threads (default: all, or one
+    below 2000 particles; the trajectory is the same for any number).
     """
 
     def __init__(self, contact: ContactModel, gravity=(0.0, 0.0), thickness: float = 1.0,
@@ -55,10 +69,7 @@ class Simulation:
         if self.local_damping >= 1.0:
             raise BondemInputError(f"local_damping={local_damping!r}: must be in [0, 1)")
         if threads is not None:
-            threads = int(threads)
-            if not 1 <= threads <= numba.config.NUMBA_NUM_THREADS:
-                raise BondemInputError(f"threads={threads}: must be in "
-                                       f"[1, {numba.config.NUMBA_NUM_THREADS}]")
+            threads = integer("threads", threads, 1, numba.config.NUMBA_NUM_THREADS)
         self.threads = threads
         self.particles = Particles()
         self.materials: list[Material] = []
@@ -97,12 +108,16 @@ class Simulation:
         """Add disks at centres ``x`` [m] (n, 2) with ``radius`` [m] (scalar or (n,)).
 
         Give ``density`` [kg/m³] or a ``material`` (whose density is used). Returns their ids.
+        Coordinates must lie within ±1e9 smallest radii of the origin (float64 resolution).
+        Disks with coincident centres (a duplicate) or centres on or behind a wall are refused
+        when the state is next used (``run``, ``compute_forces``, ``bond``); a large overlap
+        is not: the contact law pushes the disks apart.
         """
         x = finite_array("x", x, (2,))
         n = x.shape[0]
         if n == 0:
             raise BondemInputError("x: no particles given (shape (0, 2))")
-        r = finite_array("radius", np.broadcast_to(np.asarray(radius, float), (n,)), ())
+        r = finite_array("radius", radius, (), n)
         if (r <= 0).any():
             k = int(np.argmax(r <= 0))
             raise BondemInputError(f"radius[{k}]={float(r[k])!r}: radii must be > 0")
@@ -112,8 +127,30 @@ class Simulation:
             material = Material(density=positive("density", density))
         elif density is not None:
             raise BondemInputError("add_particles: give density= or material=, not both")
+        elif not isinstance(material, Material):
+            raise BondemInputError(f"material={material!r}: expected bondem.Material")
+        rmin = min(float(r.min()), float(self.particles.radius.min()) if self.particles.n
+                   else math.inf)
+        big = np.abs(x) > MAX_COORDINATE_RADII * rmin
+        if big.any():
+            k, c = (int(v) for v in np.argwhere(big)[0])
+            raise BondemInputError(
+                f"x[{k}, {c}]={float(x[k, c])!r}: coordinates must be within "
+                f"±{MAX_COORDINATE_RADII:.0e} × the smallest radius "
+                f"({MAX_COORDINATE_RADII * rmin:.6g} m), or float64 positions cannot resolve "
+                "the overlaps; move the origin near the particles")
+        with np.errstate(over="ignore", under="ignore"):
+            mass = material.density * math.pi * r**2 * self.thickness
+            inertia = 0.5 * mass * r**2
+        bad = ~(np.isfinite(mass) & (mass > 0) & np.isfinite(inertia) & (inertia > 0))
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise BondemInputError(
+                f"radius[{k}]={float(r[k])!r}: with density {material.density!r} kg/m³ and "
+                f"thickness {self.thickness!r} m the mass ρπR²t = {float(mass[k])!r} kg or "
+                f"the inertia mR²/2 = {float(inertia[k])!r} kg m² is not a finite number > 0 "
+                "in float64 (SI units: metres, kg/m³)")
         mat = self.add_material(material)
-        mass = material.density * math.pi * r**2 * self.thickness
         zeros2 = np.zeros((n, 2))
         ids = np.arange(self.particles.n, self.particles.n + n)
         self.particles.append(
@@ -121,7 +158,7 @@ class Simulation:
             force=zeros2, ext_force=zeros2,
             theta=np.zeros(n) if theta is None else finite_array("theta", theta, (), n),
             omega=np.zeros(n) if omega is None else finite_array("omega", omega, (), n),
-            torque=np.zeros(n), radius=r, mass=mass, inertia=0.5 * mass * r**2,
+            torque=np.zeros(n), radius=r, mass=mass, inertia=inertia,
             ext_torque=np.zeros(n), material=np.full(n, mat), dof=np.zeros(n, np.int64),
             id=ids)
         return ids
@@ -130,20 +167,33 @@ class Simulation:
         """Add a wall; returns its index in ``walls``."""
         if not isinstance(wall, Line):
             raise BondemInputError(f"wall={wall!r}: expected bondem.walls.Line")
+        if any(w is wall for w in self.walls):
+            raise BondemInputError(f"wall={wall!r}: this Line is already sim.walls"
+                                   f"[{[w is wall for w in self.walls].index(True)}] "
+                                   "(make a new Line for a second wall)")
+        if wall.velocity_of_time is not None:  # a bad function is refused now, not mid-run
+            wall.velocities(np.array([self.time]))
         if wall.material is not None:
             self.add_material(wall.material)
         self.walls.append(wall)
         return len(self.walls) - 1
 
-    def _ids(self, ids) -> np.ndarray:
-        ids = np.atleast_1d(np.asarray(ids))
-        if ids.dtype.kind not in "iu":
-            raise BondemInputError(f"ids: expected integer particle ids, got {ids.dtype}")
-        bad = (ids < 0) | (ids >= self.particles.n)
+    def _ids(self, ids, name: str = "ids") -> np.ndarray:
+        try:
+            a = np.atleast_1d(np.asarray(ids))
+        except (TypeError, ValueError):  # ragged nesting
+            raise BondemInputError(f"{name}={ids!r:.80}: expected integer particle ids"
+                                   ) from None
+        if a.size == 0:
+            return np.zeros(a.shape, np.int64)  # nothing to do
+        if a.dtype.kind not in "iu" or has_bool(ids):
+            raise BondemInputError(f"{name}={ids!r:.80}: expected integer particle ids, got "
+                                   f"{a.dtype} (bools and floats are refused)")
+        bad = (a < 0) | (a >= self.particles.n)
         if bad.any():
-            raise BondemInputError(f"ids: particle {int(ids[bad][0])} does not exist "
+            raise BondemInputError(f"{name}: particle {int(a[bad][0])} does not exist "
                                    f"(ids are 0..{self.particles.n - 1})")
-        return ids
+        return a.astype(np.int64, copy=False)
 
     def prescribe(self, ids, velocity=None, omega=None) -> None:
         """Hold the velocity [m/s] and/or angular velocity [rad/s] of particles ``ids``.
@@ -153,13 +203,26 @@ class Simulation:
         """
         ids = self._ids(ids)
         p = self.particles
+        vel = None
         if velocity is not None:
+            try:
+                pair = (not isinstance(velocity, str | bytes | dict)
+                        and np.ndim(velocity) == 1 and len(velocity) == 2)
+            except (TypeError, ValueError):  # ragged
+                pair = False
+            if not pair:
+                raise BondemInputError(f"velocity={velocity!r:.80}: expected (vx, vy) [m/s], "
+                                       "each a number or None (free)")
+            vel = [None if c is None else finite_value(f"velocity[{k}]", c)
+                   for k, c in enumerate(velocity)]
+        w = None if omega is None else finite_value("omega", omega)
+        if vel is not None:  # all checked before anything is changed
             for c, bit in ((0, FIX_X), (1, FIX_Y)):
-                if velocity[c] is not None:
-                    p.v[ids, c] = finite_value("velocity", velocity[c])
+                if vel[c] is not None:
+                    p.v[ids, c] = vel[c]
                     p.dof[ids] |= bit
-        if omega is not None:
-            p.omega[ids] = finite_value("omega", omega)
+        if w is not None:
+            p.omega[ids] = w
             p.dof[ids] |= FIX_ROT
 
     def fix(self, ids) -> None:
@@ -181,12 +244,17 @@ class Simulation:
         """
         if not isinstance(model, BondModel):
             raise BondemInputError(f"model={model!r}: expected bondem.bonds.BondModel")
-        pairs = np.atleast_2d(np.asarray(pairs))
+        given = pairs
+        try:
+            pairs = np.atleast_2d(np.asarray(pairs))
+        except (TypeError, ValueError):  # ragged nesting
+            raise BondemInputError(f"pairs={given!r:.80}: expected (k, 2) integer particle "
+                                   "ids") from None
         if pairs.size == 0:
             return np.zeros(0, np.int64)
         if pairs.ndim != 2 or pairs.shape[1] != 2:
             raise BondemInputError(f"pairs: expected shape (k, 2), got {pairs.shape}")
-        ids = self._ids(pairs.ravel()).reshape(-1, 2)
+        ids = self._ids(pairs.ravel(), "pairs").reshape(-1, 2)
         same = ids[:, 0] == ids[:, 1]
         if same.any():
             raise BondemInputError(f"pairs[{int(np.argmax(same))}]: a particle cannot be "
@@ -202,7 +270,15 @@ class Simulation:
         p = self.particles
         k = ids.shape[0]
         r1, r2 = p.radius[ids[:, 0]], p.radius[ids[:, 1]]
-        kn, kt, kr = model.law.stiffness(r1, r2)
+        with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+            kn, kt, kr = model.law.stiffness(r1, r2)
+        for name, k_ in (("kn", kn), ("kt", kt), ("kr", kr)):
+            if not (np.isfinite(k_).all() and (k_ >= 0).all()):
+                b = int(np.argmax(~(np.isfinite(k_) & (k_ >= 0))))
+                raise BondemInputError(
+                    f"model.law: bond {name}={float(k_[b])!r} for the radii "
+                    f"{float(r1[b])!r}, {float(r2[b])!r} m of pairs[{b}] is not a finite "
+                    "number >= 0 (binder young × width_ratio too large for float64?)")
         m1, m2 = p.mass[ids[:, 0]], p.mass[ids[:, 1]]
         i1, i2 = p.inertia[ids[:, 0]], p.inertia[ids[:, 1]]
         zeta = model.law.damping_ratio
@@ -237,6 +313,8 @@ class Simulation:
         pairs at exact contact count, with a tolerance of 1e-9 of the smallest radius)."""
         gap = positive("gap", gap, allow_zero=True)
         p = self.particles
+        if p.n == 0:
+            return self.bond(np.zeros((0, 2), np.int64), model)  # checks the model
         self._validate_state()
         pairs = pairs_within(p.x, p.radius, gap + 1e-9 * float(p.radius.min()))
         return self.bond(pairs, model)
@@ -416,6 +494,61 @@ class Simulation:
             setattr(p, name, a)
         if n and (p.material.min() < 0 or p.material.max() >= len(self.materials)):
             raise BondemInputError("particles.material: index out of range of sim.materials")
+        if n:
+            self._validate_geometry()
+        if len(self.bonds):  # ``strength`` is writable per bond
+            st = self.bonds.strength
+            bad = ~(st > 0.0)  # NaN compares false; inf: never reached
+            if bad.any():
+                b, c = (int(v) for v in np.argwhere(bad)[0])
+                name = ("fn_c", "fc_c", "ft_c", "m_c")[c]
+                raise BondemInputError(
+                    f"bonds.strength[{b}, {c}]={float(st[b, c])!r}: bond strengths ({name} "
+                    "of bond " f"{b}) must be > 0 (inf: never reached)")
+
+    def _validate_geometry(self) -> None:
+        """Refuse what the kernels cannot handle: coordinates too large for float64 to
+        resolve the radii, coincident centres (no contact normal) and centres on or behind a
+        wall (the wall would push them through with a force of the order of k_n × distance).
+        A large but finite overlap is left to the contact law (the disks are pushed apart;
+        a run that blows up stops with FloatingPointError)."""
+        p = self.particles
+        rmin = float(p.radius.min())
+        lim = MAX_COORDINATE_RADII * rmin
+        big = np.abs(p.x) > lim
+        if big.any():
+            k, c = (int(v) for v in np.argwhere(big)[0])
+            raise BondemInputError(
+                f"particles.x[{k}, {c}]={float(p.x[k, c])!r}: coordinates must be within "
+                f"±{MAX_COORDINATE_RADII:.0e} × the smallest radius ({lim:.6g} m), or float64 "
+                "positions cannot resolve the overlaps; move the origin near the particles")
+        if self._skin_user is not None and self._skin_user < 1e-12 * rmin:
+            raise BondemInputError(f"skin={self._skin_user!r}: must be >= 1e-12 × the smallest "
+                                   f"radius ({1e-12 * rmin:.6g} m)")
+        for w, wall in enumerate(self.walls):
+            dist = (p.x - wall.point) @ wall.normal
+            behind = ~(dist > 0.0)
+            if behind.any():
+                k = int(np.argmax(behind))
+                raise BondemInputError(
+                    f"particles.x[{k}]={p.x[k].tolist()}: the centre of particle {k} is on or "
+                    f"behind wall {w} ({wall!r}; signed distance {float(dist[k]):.6g} m along "
+                    "its normal); a wall pushes the particles on the side its normal points "
+                    "to: move the particle or the wall, or flip the normal")
+        if p.n > 1:
+            pairs = pairs_within(p.x, p.radius, 0.0)
+            if len(pairs):
+                i, j = pairs[:, 0], pairs[:, 1]
+                d = np.hypot(p.x[i, 0] - p.x[j, 0], p.x[i, 1] - p.x[j, 1])
+                close = d <= COINCIDENT_TOLERANCE * np.minimum(p.radius[i], p.radius[j])
+                if close.any():
+                    k = int(np.argmax(close))
+                    a, b = sorted((int(i[k]), int(j[k])))
+                    raise BondemInputError(
+                        f"particles.x: particles {a} and {b} have coincident centres "
+                        f"({p.x[a].tolist()} and {p.x[b].tolist()}, distance {float(d[k])!r} m "
+                        f"<= {COINCIDENT_TOLERANCE:g} × the smaller radius): a contact has no "
+                        "normal; remove the duplicate or move it")
 
     # ------------------------------------------------------------------ walls
     def _wall_arrays(self):
@@ -443,6 +576,8 @@ class Simulation:
     def _set_threads(self):
         if self.threads is not None:
             numba.set_num_threads(self.threads)
+        elif self.particles.n < PARALLEL_MIN_PARTICLES:
+            numba.set_num_threads(1)
         else:
             numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
 
@@ -486,22 +621,41 @@ class Simulation:
         """Advance ``steps`` time steps, compiled; call ``callback(sim)`` every ``every`` steps."""
         if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 0:
             raise BondemInputError(f"steps={steps!r}: must be an integer >= 0")
-        if every is not None and (not isinstance(every, int | np.integer) or every < 1):
-            raise BondemInputError(f"every={every!r}: must be an integer >= 1")
+        steps = int(steps)
+        if every is not None:
+            if isinstance(every, bool) or not isinstance(every, int | np.integer) or every < 1:
+                raise BondemInputError(f"every={every!r}: must be an integer >= 1")
+            every = int(every)
+        if callback is not None and not callable(callback):
+            raise BondemInputError(f"callback={callback!r:.80}: expected a function f(sim) "
+                                   "or None")
         if callback is not None and every is None:
             every = steps or 1
         if self.particles.n == 0:
             raise BondemInputError("run: the simulation has no particles")
         dt = self._checked_dt()
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise BondemInputError(
+                f"dt={dt!r} s: the time step must be finite and > 0; the stable step "
+                f"{self.critical_dt()!r} s of these stiffnesses and masses is not (stiffness "
+                "too large or masses too small for float64: check the units)")
         self._set_threads()
         done_total = 0
         while True:
-            self._enter(validated=done_total == 0)  # _checked_dt validated the first chunk
             k_target = min(steps - done_total, every or MAX_CHUNK, MAX_CHUNK)
-            self._advance(k_target, dt)
+            self._blown_up = False
+            try:
+                self._enter(validated=done_total == 0)  # _checked_dt validated chunk one
+                self._advance(k_target, dt)
+            finally:  # whatever failed (a wall velocity function...), arrays back to id order
+                self._to_ids()
             done_total += k_target
-            self._to_ids()
             self._check_finite()
+            if self._blown_up:
+                raise FloatingPointError(
+                    f"step {self.step}: a particle jumped more than two radii in one step: "
+                    f"the run blew up (dt {dt:.3g} s vs critical "
+                    f"{self.critical_dt():.3g} s; check stiffness and overlaps)")
             if callback is not None and (done_total % every == 0 or done_total == steps) \
                     and k_target > 0:
                 callback(self)
@@ -533,6 +687,9 @@ class Simulation:
         p = self.particles
         wall_vt = self._wall_velocities(self.time, dt, k)
         estrip, eblock, wblock = self._scratch_arrays
+        # time from a fixed origin, not accumulated per call: split runs stay bitwise equal
+        if dt != self._dt_last:
+            self._t_base, self._s_base, self._dt_last = self.time, self.step, dt
         done, mid = 0, False
         while done < k:
             n_done, status = engine.KERNELS[self.contact.law].run_steps(
@@ -546,16 +703,17 @@ class Simulation:
                 self.local_damping, self._energy, estrip, eblock, wblock, *self._bond_args(),
                 self.step + done, self._cos_sin)
             done += n_done
+            if status == engine.BLOWUP:
+                k = done
+                self._blown_up = True
+                break
             mid = status == engine.OVERFLOW
             if mid:
                 self._grow(int(self._info[engine.I_NEEDED]))
             if self._blog_info[0]:
                 for s_ in np.unique(self._blog[: self._blog_info[0], BL.L_STEP]):
-                    self._step_time[int(s_)] = self.time + (int(s_) - self.step) * dt
+                    self._step_time[int(s_)] = self._t_base + (int(s_) - self._s_base) * dt
                 self._flush_breaks()
-        # time from a fixed origin, not accumulated per call: split runs stay bitwise equal
-        if dt != self._dt_last:
-            self._t_base, self._s_base, self._dt_last = self.time, self.step, dt
         self.step += k
         self.time = self._t_base + (self.step - self._s_base) * dt
 
@@ -575,44 +733,40 @@ class Simulation:
         if self.particles.n == 0:
             raise BondemInputError("compute_forces: the simulation has no particles")
         self._resize_particle_side()
-        self._enter()
-        self._to_ids()
+        try:
+            self._enter()
+        finally:
+            self._to_ids()
 
     # ------------------------------------------------------------------ checkpoints
     def save_checkpoint(self, path) -> None:
         """Write everything needed to continue bitwise as if never stopped: particles,
         contact list and history (tangential force, rolling moment, Luding's δmax), bonds
         with their reference state, damage and plastic state, break log, energies, walls,
-        time and step. Written atomically (temporary file, fsync, rename): a killed run
-        never leaves a corrupt checkpoint. Format: a pickle of the Simulation (this version
-        of bondem); walls moving with a Python function need that function to be picklable
-        (a module-level function, not a lambda).
+        time and step, and the fingerprint that decides whether the next run reuses the
+        list. Written atomically (temporary file, fsync, rename): a killed run never leaves
+        a corrupt checkpoint. Format (``bondem.io.checkpoint``, documented there): one
+        ``.npz`` archive of the state arrays plus a JSON manifest of the rest, readable with
+        plain NumPy, no pickle; written at exactly ``path`` (``.npz`` by convention). A wall
+        moving with a Python function is stored by its ``module:qualname``: it must be a
+        module-level function (not a lambda or closure). ``bondem.io.checkpoint.save`` also
+        stores a caller's ``extra`` dict.
         """
-        import pickle
+        from .io import checkpoint
 
-        from .io import atomic_write
-
-        self._flush_breaks()
-        try:
-            data = pickle.dumps(self, protocol=pickle.HIGHEST_PROTOCOL)
-        except (pickle.PicklingError, AttributeError, TypeError) as e:
-            raise BondemInputError(f"save_checkpoint: the simulation cannot be saved ({e}); "
-                                   "wall velocity functions must be module-level functions"
-                                   ) from None
-        atomic_write(path, data)
+        checkpoint.save(path, self)
 
     @staticmethod
     def load_checkpoint(path) -> Simulation:
-        """Read a checkpoint written by ``save_checkpoint`` (trusted files only: pickle)."""
-        import pickle
-        from pathlib import Path
+        """Read a checkpoint written by ``save_checkpoint`` (or ``bondem.io.checkpoint.save``,
+        whose ``extra`` ``bondem.io.checkpoint.load`` returns). A corrupt or truncated file,
+        or an unknown format version, raises ``BondemInputError``."""
+        from .io import checkpoint
 
-        sim = pickle.loads(Path(path).read_bytes())
-        if not isinstance(sim, Simulation):
-            raise BondemInputError(f"{path}: not a bondem checkpoint")
-        return sim
+        return checkpoint.load(path)[0]
 
     def __getstate__(self):
+        """The state saved by checkpoints (and pickle, copy): everything but scratch."""
         state = self.__dict__.copy()
         state.pop("_scratch_arrays", None)  # rebuilt at the next run
         return state
@@ -656,11 +810,8 @@ class Simulation:
 
 
 def finite_value(name: str, value) -> float:
-    """``value`` as a float; any sign allowed, NaN and Inf refused."""
-    v = float(value)
-    if not math.isfinite(v):
-        raise BondemInputError(f"{name}={value!r}: must be finite")
-    return v
+    """``value`` as a float; any sign allowed; NaN, Inf and non-numbers refused."""
+    return finite(name, value)
 
 
 __all__ = ["Simulation"]

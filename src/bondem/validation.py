@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Iterable
 
 import numpy as np
@@ -12,37 +13,118 @@ class BondemInputError(ValueError):
     """Raised for invalid user input (a parameter value, shape or combination)."""
 
 
+# |x| / smallest radius above which float64 positions no longer resolve overlaps (the
+# spacing of doubles near |x| is |x| 2.2e-16: 2.2e-7 of the radius at the limit) and the cell
+# grid of the neighbour search would overflow
+MAX_COORDINATE_RADII = 1e9
+# centre distance / smaller radius below which two disks count as coincident (no contact
+# normal: refused)
+COINCIDENT_TOLERANCE = 1e-9
+
+
+def _short(value, limit: int = 80) -> str:
+    r = repr(value)
+    return r if len(r) <= limit else r[: limit - 3] + "..."
+
+
+def real(name: str, value) -> float:
+    """``value`` as a float: a real number (Python or NumPy, or a 0-d array). Strings, bools,
+    None, complex numbers and sequences are refused (NaN and Inf pass: see ``finite``)."""
+    if (isinstance(value, bool | np.bool_ | str | bytes)
+            or (isinstance(value, np.ndarray) and value.ndim != 0)
+            or not isinstance(value, numbers.Real | np.ndarray)):
+        raise BondemInputError(f"{name}={_short(value)}: expected a number, got "
+                               f"{type(value).__name__}")
+    try:
+        return float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise BondemInputError(f"{name}={_short(value)}: expected a number") from None
+
+
+def finite(name: str, value) -> float:
+    """``value`` as a float; any sign allowed, NaN and Inf refused."""
+    v = real(name, value)
+    if not math.isfinite(v):
+        raise BondemInputError(f"{name}={_short(value)}: must be finite (no NaN or Inf)")
+    return v
+
+
 def positive(name: str, value, allow_zero: bool = False) -> float:
     """Return ``value`` as float if finite and > 0 (>= 0 with ``allow_zero``)."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise BondemInputError(f"{name}={value!r}: expected a number") from None
+    v = real(name, value)
     ok = math.isfinite(v) and (v >= 0.0 if allow_zero else v > 0.0)
     if not ok:
         need = ">= 0" if allow_zero else "> 0"
-        raise BondemInputError(f"{name}={value!r}: must be finite and {need}")
+        raise BondemInputError(f"{name}={_short(value)}: must be finite and {need}")
     return v
 
 
 def in_range(name: str, value, lo: float, hi: float) -> float:
-    v = positive(name, value, allow_zero=True) if lo >= 0 else float(value)
+    """Return ``value`` as float if finite and in [lo, hi]."""
+    v = real(name, value)
     if not (math.isfinite(v) and lo <= v <= hi):
-        raise BondemInputError(f"{name}={value!r}: must be in [{lo}, {hi}]")
+        raise BondemInputError(f"{name}={_short(value)}: must be in [{lo}, {hi}]")
     return v
+
+
+def integer(name: str, value, lo: int | None = None, hi: int | None = None) -> int:
+    """Return ``value`` as a Python int (Python or NumPy integer, not a bool or a float) in
+    [lo, hi] (either bound may be None)."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral):
+        raise BondemInputError(f"{name}={_short(value)}: expected an integer, got "
+                               f"{type(value).__name__}")
+    v = int(value)
+    if (lo is not None and v < lo) or (hi is not None and v > hi):
+        allowed = (f"in [{lo}, {hi}]" if lo is not None and hi is not None
+                   else f">= {lo}" if lo is not None else f"<= {hi}")
+        raise BondemInputError(f"{name}={v}: must be an integer {allowed}")
+    return v
+
+
+def has_bool(value) -> bool:
+    """Whether a (nested) sequence holds a bool (numpy converts them to numbers silently)."""
+    if isinstance(value, bool | np.bool_):
+        return True
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind == "b"
+    if isinstance(value, list | tuple):
+        return any(has_bool(v) for v in value)
+    return False
 
 
 def finite_array(name: str, value, shape_tail: tuple[int, ...], n: int | None = None
                  ) -> np.ndarray:
-    """Return a float64 C array of shape (n, *shape_tail), broadcasting a single row."""
-    try:
-        a = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise BondemInputError(f"{name}: expected numbers, got {value!r:.80}") from None
+    """Return a float64 C array of shape (n, *shape_tail), broadcasting a single row.
+
+    Numbers only: strings, bools, None and complex values are refused, as are NaN and Inf.
+    """
+    want = "(n, " + ", ".join(map(str, shape_tail)) + ")" if shape_tail else "(n,)"
+    if isinstance(value, np.ndarray) and value.dtype == np.float64:
+        a = value  # the common case (state arrays): no per-element checks
+    else:
+        try:
+            raw = np.asarray(value)
+        except (TypeError, ValueError):  # ragged nesting
+            raise BondemInputError(f"{name}: expected numbers of shape {want}, got "
+                                   f"{_short(value)}") from None
+        if raw.dtype.kind in "iuf":  # a (nested) list: numpy silently turns bools into 0/1
+            numeric = isinstance(value, np.ndarray) or not has_bool(value)
+        else:
+            numeric = raw.dtype.kind == "O" and all(
+                isinstance(e, numbers.Real) and not isinstance(e, bool | np.bool_)
+                for e in raw.ravel())
+        if not numeric:
+            raise BondemInputError(f"{name}: expected numbers, got {_short(value)}")
+        try:
+            a = np.array(raw, dtype=np.float64)
+        except (TypeError, ValueError, OverflowError):
+            raise BondemInputError(f"{name}: expected numbers, got {_short(value)}") from None
     if a.ndim == len(shape_tail) and n is not None:
+        if a.shape != shape_tail:
+            raise BondemInputError(f"{name}: expected shape {want} or {shape_tail}, got "
+                                   f"{a.shape}")
         a = np.broadcast_to(a, (n, *shape_tail)).copy()
     if a.ndim != len(shape_tail) + 1 or a.shape[1:] != shape_tail:
-        want = "(n, " + ", ".join(map(str, shape_tail)) + ")" if shape_tail else "(n,)"
         raise BondemInputError(f"{name}: expected shape {want}, got {a.shape}")
     if n is not None and a.shape[0] != n:
         raise BondemInputError(f"{name}: expected {n} rows, got {a.shape[0]}")

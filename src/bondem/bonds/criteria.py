@@ -15,7 +15,7 @@ import math
 
 from numba import njit
 
-from ..validation import positive
+from ..validation import BondemInputError, real
 
 TENSION = 0  # Fig. 4a: tension only
 THRESHOLDS = 1  # Fig. 4b: separate thresholds per DOF (compression included)
@@ -109,11 +109,12 @@ class Criterion:
                 f"ft_c={self.ft_c}, m_c={self.m_c})")
 
 
-def _strength(name, v):
-    v = float(v)
-    if v == math.inf:
-        return v
-    return positive(name, v)
+def _strength(name, value):
+    """A strength: finite and > 0, or +inf (never reached)."""
+    v = real(name, value)
+    if not v > 0.0:  # NaN compares false
+        raise BondemInputError(f"{name}={value!r}: must be > 0 (inf: never reached)")
+    return v
 
 
 class TensionOnly(Criterion):

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import math
 
-from ..validation import BondemInputError, in_range, positive
+import numpy as np
+
+from ..validation import BondemInputError, in_range, positive, real
 from .criteria import Criterion
 from .inelastic import BRITTLE, DAMAGE_EXPONENTIAL, DAMAGE_LINEAR, PLASTIC
 
@@ -40,8 +42,6 @@ class LinearElastic:
 
     def stiffness(self, r1, r2):
         """(k_n, k_t, k_r) arrays for bonds between radii r1 and r2 [m]."""
-        import numpy as np
-
         if self._binder is None:
             one = np.ones_like(r1)
             return self.kn * one, self.kt * one, self.kr * one
@@ -61,7 +61,7 @@ class Damage:
         self.softening_ratio = positive("softening_ratio", softening_ratio)
         if self.softening_ratio < 1.0:
             raise BondemInputError(f"softening_ratio={softening_ratio!r}: must be >= 1")
-        if law not in ("linear", "exponential"):
+        if not isinstance(law, str) or law not in ("linear", "exponential"):
             raise BondemInputError(f"law={law!r}: allowed 'linear' or 'exponential'")
         self.code = DAMAGE_LINEAR if law == "linear" else DAMAGE_EXPONENTIAL
 
@@ -75,8 +75,10 @@ class Plasticity:
 
     def __init__(self, hardening: float = 0.0, ultimate: float = math.inf):
         self.hardening = positive("hardening", hardening, allow_zero=True)
-        u = float(ultimate)
-        self.ultimate = u if u == math.inf else positive("ultimate", u, allow_zero=True)
+        u = real("ultimate", ultimate)
+        if not u >= 0.0:  # NaN compares false
+            raise BondemInputError(f"ultimate={ultimate!r}: must be >= 0 (inf: never breaks)")
+        self.ultimate = u
 
 
 class BondModel:
@@ -92,8 +94,15 @@ class BondModel:
         if not isinstance(criterion, Criterion):
             raise BondemInputError(f"criterion={criterion!r}: expected a bondem.bonds "
                                    "criterion (TensionOnly, Thresholds, Elliptic, Paraboloid)")
+        if damage is not None and not isinstance(damage, Damage):
+            raise BondemInputError(f"damage={damage!r}: expected bondem.bonds.Damage or None")
+        if plasticity is not None and not isinstance(plasticity, Plasticity):
+            raise BondemInputError(f"plasticity={plasticity!r}: expected "
+                                   "bondem.bonds.Plasticity or None")
         if damage is not None and plasticity is not None:
             raise BondemInputError("BondModel: give damage= or plasticity=, not both")
+        if not isinstance(rebond, bool | np.bool_):
+            raise BondemInputError(f"rebond={rebond!r}: expected True or False")
         self.law = law
         self.criterion = criterion
         self.damage = damage

@@ -6,13 +6,14 @@ method returns ``coef[mat_i, mat_j, :]`` (columns in ``pair.py``) for the compil
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
 import numpy as np
 
 from ..materials import Material
-from ..validation import BondemInputError, in_range, positive
+from ..validation import BondemInputError, in_range, positive, real
 from . import normal
 from .pair import (
     C_DA,
@@ -29,7 +30,38 @@ from .pair import (
     NCOEF,
     NHIST,
 )
-from .restitution import hertz_damping_for_restitution, linear_zeta_for_restitution
+from .restitution import (
+    HERTZ_A_MAX,
+    LINEAR_ZETA_MAX,
+    hertz_damped_collision,
+    hertz_damping_for_restitution,
+    linear_clipped_collision,
+    linear_zeta_for_restitution,
+)
+
+
+@functools.cache
+def _lowest_restitution(law: str) -> float:
+    """The smallest restitution the dashpot of ``law`` can give (clipped collision)."""
+    if law == "linear":
+        return float(linear_clipped_collision(LINEAR_ZETA_MAX)[0])
+    return float(hertz_damped_collision(HERTZ_A_MAX)[0])
+
+
+def _restitution(name: str, value, law: str) -> float:
+    """A target restitution in the range the dashpot of ``law`` can reach."""
+    e = in_range(name, value, 0.0, 1.0)
+    lo = _lowest_restitution(law)
+    if e < lo:
+        raise BondemInputError(f"{name}={value!r}: the {law} contact's dashpot reaches "
+                               f"restitutions in [{lo:.4f}, 1] only")
+    return e
+
+
+def _check_materials(mats: Sequence[Material], law: str) -> None:
+    for m in mats:
+        if m.restitution is not None:
+            _restitution(f"Material({m.name!r}).restitution", m.restitution, law)
 
 
 def _pair_value(own, mats: Sequence[Material], attr: str, default: float, mix):
@@ -97,12 +129,15 @@ class Linear(ContactModel):
             raise BondemInputError(f"Linear: give at most one of {given}, not all of them")
         self.damping_ratio = None if damping_ratio is None else in_range(
             "damping_ratio", damping_ratio, 0.0, 0.999)
-        self.restitution = None if restitution is None else in_range(
-            "restitution", restitution, 0.0, 1.0)
+        self.restitution = None if restitution is None else _restitution(
+            "restitution", restitution, "linear")
         self.damping_coefficient = None if damping_coefficient is None else positive(
             "damping_coefficient", damping_coefficient, allow_zero=True)
 
     def table(self, mats: Sequence[Material]) -> np.ndarray:
+        if self.restitution is None and self.damping_ratio is None \
+                and self.damping_coefficient is None:
+            _check_materials(mats, "linear")
         n = len(mats)
         coef = np.zeros((n, n, NCOEF))
         coef[:, :, C_KN] = self.kn
@@ -148,11 +183,11 @@ class Hertz(ContactModel):
                  overlap_ratio: float = 0.05):
         super().__init__(friction, rolling_stiffness, rolling_friction)
         self.young = None if young is None else positive("young", young)
-        self.poisson = None if poisson is None else float(poisson)
+        self.poisson = None if poisson is None else real("poisson", poisson)
         if self.poisson is not None and not -1.0 < self.poisson < 0.5:
             raise BondemInputError(f"poisson={poisson!r}: must be in (-1, 0.5)")
-        self.restitution = None if restitution is None else in_range(
-            "restitution", restitution, 0.0, 1.0)
+        self.restitution = None if restitution is None else _restitution(
+            "restitution", restitution, "Hertz")
         self.overlap_ratio = in_range("overlap_ratio", overlap_ratio, 1e-6, 1.0)
 
     def _elastic(self, m: Material) -> tuple[float, float]:
@@ -164,6 +199,8 @@ class Hertz(ContactModel):
         return E, nu
 
     def table(self, mats: Sequence[Material]) -> np.ndarray:
+        if self.restitution is None:
+            _check_materials(mats, "Hertz")
         n = len(mats)
         coef = np.zeros((n, n, NCOEF))
         el = [self._elastic(m) for m in mats]

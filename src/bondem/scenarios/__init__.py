@@ -1,1 +1,2 @@
-"""Laboratory tests run on samples: uniaxial compression, tension, Brazilian, biaxial, bonded pair."""
+"""Laboratory tests on samples: uniaxial compression, direct tension, Brazilian, biaxial
+(``lab``, ``runner``, scenario ``schema``) and the bonded-pair envelope (``bonded_pair``)."""

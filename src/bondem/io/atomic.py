@@ -1,0 +1,111 @@
+"""Atomic file writes. Every file bondem writes goes through here: write to a temporary file
+in the same folder, fsync, then rename over the target (and fsync the folder), so a killed run
+never leaves a corrupt or half-written file: the target is the old file or the new one."""
+
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import BinaryIO
+
+
+def _umask() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return umask
+
+
+def _fsync_folder(folder: Path) -> None:
+    """Make the rename durable (POSIX); a no-op where folders cannot be opened (Windows)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+@contextmanager
+def atomic_path(path: str | os.PathLike, suffix: str = ".tmp") -> Iterator[Path]:
+    """Yield a temporary path beside ``path`` for a writer that takes a file name (meshio);
+    on success it is fsynced and renamed over ``path``; on any exception it is removed and
+    ``path`` is left as it was."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
+    os.close(fd)
+    tmp = Path(tmp)
+    try:
+        os.chmod(tmp, 0o666 & ~_umask())  # the permissions of a normally created file
+        yield tmp
+        fd = os.open(tmp, os.O_RDWR)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    _fsync_folder(path.parent)
+
+
+@contextmanager
+def atomic_file(path: str | os.PathLike) -> Iterator[BinaryIO]:
+    """Yield a binary file open for writing that replaces ``path`` atomically when the block
+    ends without an exception (flushed and fsynced first); on an exception ``path`` is left
+    as it was and the temporary file is removed."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        os.chmod(tmp, 0o666 & ~_umask())
+        with os.fdopen(fd, "wb") as f:
+            yield f
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    _fsync_folder(path.parent)
+
+
+def atomic_write(path: str | os.PathLike, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically."""
+    with atomic_file(path) as f:
+        f.write(data)
+
+
+# the temporary names of atomic_file / atomic_path: "." + target name + "." + mkstemp's
+# 8 random characters + suffix (".tmp", or the suffix given to atomic_path)
+_TEMPORARY = re.compile(r"^\.(?P<target>.+)\.[a-z0-9_]{8}(?P<suffix>\.[A-Za-z0-9]+)$")
+
+
+def stale_temporaries(folder: str | os.PathLike) -> list[Path]:
+    """Temporary files of atomic writes in ``folder`` that were never renamed: a process
+    killed outright (``kill -9``, power loss) mid-write leaves one; the target itself is
+    intact (the previous version)."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return []
+    return sorted(p for p in folder.iterdir() if p.is_file() and _TEMPORARY.match(p.name))
+
+
+def remove_stale_temporaries(folder: str | os.PathLike) -> list[Path]:
+    """Remove ``stale_temporaries(folder)`` (call it only when no other process writes to
+    ``folder``); returns what was removed."""
+    stale = stale_temporaries(folder)
+    for p in stale:
+        p.unlink(missing_ok=True)
+    return stale
+
+
+__all__ = ["atomic_file", "atomic_path", "atomic_write", "remove_stale_temporaries",
+           "stale_temporaries"]

@@ -1,0 +1,289 @@
+"""The laboratory tests on a glued sample: how each is built, driven and measured.
+
+Sign conventions of the records: ``axial_strain`` > 0 shortens the sample in compression
+tests and lengthens it in tension; ``axial_stress`` [Pa] is compression-positive in the
+compression tests (uniaxial, biaxial: σ1; Brazilian: the splitting tensile stress
+σ_t = 2F/(π D t) of the diametral load F) and tension-positive in the direct tension test.
+The Love–Weber tensor ``sxx, syy, sxy`` is always tension-positive (``bondem.measure``).
+
+Control: platens and grips move symmetrically at ± v/2 with v = ε̇ H0, the velocity ramped
+up linearly over ``ramp_strain``; the biaxial lateral walls are servo-controlled on the
+confining stress (as in PFC and YADE), the wall velocity of each control period correcting
+``servo_gain`` of the stress error with an estimate of the stiffness the wall sees: its
+contacts (k_n each for a linear law, 1.5 f/δ for Hertz) in series with the sample (modulus
+≈ k_n / t of the bonds), plus an integral term so the servo does not lag behind a sample
+that dilates. The history records the lateral stress: the user sees how close to σ3 it
+stayed.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import bonds as B
+from .. import contact as C
+from .. import generation, measure
+from ..bonds import layout as BL
+from ..materials import Material
+from ..simulation import Simulation
+from ..validation import BondemInputError
+from ..walls import Line
+from .schema import Scenario
+
+CONSOLIDATION_TOLERANCE = 0.02  # biaxial: |σ/σ3 - 1| below which loading starts
+SERVO_INTEGRAL = 0.2  # integral share per control period of the servo's correction
+
+
+def contact_model(sc: Scenario):
+    c = sc.contact
+    if c.law == "hertz":
+        return C.Hertz(young=c.young, poisson=c.poisson, restitution=c.restitution,
+                       rolling_stiffness=c.rolling_stiffness,
+                       rolling_friction=c.rolling_friction)
+    return C.Linear(kn=c.kn, kt=c.kt, damping_ratio=c.damping_ratio, restitution=c.restitution,
+                    rolling_stiffness=c.rolling_stiffness, rolling_friction=c.rolling_friction)
+
+
+def bond_model(sc: Scenario) -> B.BondModel:
+    b = sc.bond
+    if b.binder_young is not None:
+        law = B.LinearElastic.from_binder(b.binder_young, b.binder_poisson, b.width_ratio,
+                                          sc.sample.thickness, b.damping_ratio)
+    else:
+        law = B.LinearElastic(kn=b.kn, kt=b.kt, kr=b.kr, damping_ratio=b.damping_ratio)
+    inf = math.inf
+    crit = {"paraboloid": lambda: B.Paraboloid(b.fn_c, b.ft_c, b.m_c),
+            "elliptic": lambda: B.Elliptic(b.fn_c, b.fc_c or inf, b.ft_c, b.m_c),
+            "thresholds": lambda: B.Thresholds(b.fn_c, b.fc_c or inf, b.ft_c, b.m_c),
+            "tension": lambda: B.TensionOnly(b.fn_c)}[b.criterion]()
+    damage = None if b.damage is None else B.Damage(b.damage.softening_ratio, b.damage.law)
+    plastic = None if b.plasticity is None else B.Plasticity(b.plasticity.hardening,
+                                                             b.plasticity.ultimate)
+    return B.BondModel(law=law, criterion=crit, damage=damage, plasticity=plastic,
+                       rebond=b.rebond)
+
+
+def build(sc: Scenario) -> tuple[Simulation, dict]:
+    """Prepare the compacted, bonded sample and the test's boundaries. Returns the simulation
+    and the test state (plain numbers, stored in checkpoints)."""
+    if sc.test == "biaxial" and sc.loading.confining_stress <= 0:
+        raise BondemInputError("loading.confining_stress=0: the biaxial test needs a "
+                               "confining stress > 0 (use test='uniaxial' without one)")
+    rng = np.random.default_rng(sc.seed)
+    s = sc.sample
+    height = s.width if sc.test == "brazilian" else s.height
+    packing = generation.dense_rectangle(
+        s.width, height, s.distribution, rng, contact=contact_model(sc), density=s.density,
+        pressure=s.compaction_pressure, friction=s.compaction_friction,
+        porosity=s.compaction_porosity,
+        thickness=s.thickness, **s.size_kwargs())
+    if sc.test == "brazilian":
+        packing = generation.carve_disk(packing)
+    grain = Material(density=s.density, friction=sc.contact.friction, name="grain")
+    platen = Material(density=s.density, friction=sc.loading.platen_friction, name="platen")
+    sim = Simulation(contact=contact_model(sc), thickness=s.thickness,
+                     local_damping=sc.loading.local_damping, safety=sc.loading.safety,
+                     threads=sc.threads)
+    sim.add_particles(x=packing.x, radius=packing.radius, material=grain)
+    gap = sc.bond.gap_ratio * 2.0 * float(packing.radius.mean())
+    generation.bond_packing(sim, bond_model(sc), gap=gap,
+                            weibull_modulus=sc.bond.weibull_modulus or None, rng=rng)
+    x, r = packing.x, packing.radius
+    x0, x1 = float((x[:, 0] - r).min()), float((x[:, 0] + r).max())
+    y0, y1 = float((x[:, 1] - r).min()), float((x[:, 1] + r).max())
+    lab = {"test": sc.test, "width0": x1 - x0, "height0": y1 - y0, "phase": "loading",
+           "t_load": 0.0, "n_particles": packing.n, "n_bonds": len(sim.bonds),
+           "compaction_pressure": packing.pressure, "compaction_steps": packing.steps,
+           "porosity": packing.porosity, "coordination": packing.coordination,
+           "mean_diameter": 2.0 * float(r.mean()), "x0": x0, "y0": y0}
+    if sc.test == "tension":
+        depth = sc.loading.grip_layers * 2.0 * float(r.max())
+        bottom = np.flatnonzero(x[:, 1] - r < y0 + depth)
+        top = np.flatnonzero(x[:, 1] + r > y1 - depth)
+        sim.prescribe(bottom, velocity=(0.0, 0.0), omega=0.0)
+        sim.prescribe(top, velocity=(0.0, 0.0), omega=0.0)
+        lab["grip_bottom"] = bottom.tolist()
+        lab["grip_top"] = top.tolist()
+        lab["gauge0"] = float(x[top, 1].mean() - x[bottom, 1].mean())
+    else:
+        sim.add_wall(Line(point=(0.0, y0), normal=(0.0, 1.0), material=platen))
+        sim.add_wall(Line(point=(0.0, y1), normal=(0.0, -1.0), material=platen))
+        if sc.test == "biaxial":
+            sim.add_wall(Line(point=(x0, 0.0), normal=(1.0, 0.0), material=platen))
+            sim.add_wall(Line(point=(x1, 0.0), normal=(-1.0, 0.0), material=platen))
+            lab["phase"] = "consolidation"
+    return sim, lab
+
+
+def platen_velocity(sc: Scenario, lab: dict, t_mid: float) -> float:
+    """Relative velocity [m/s] of the platens (or grips), ramped from 0 over ramp_strain."""
+    length0 = lab.get("gauge0", lab["height0"]) if sc.test == "tension" else lab["height0"]
+    v = sc.loading.strain_rate * length0
+    t_ramp = sc.loading.ramp_strain / sc.loading.strain_rate
+    return v * min(1.0, t_mid / t_ramp) if t_ramp > 0 else v
+
+
+def control(sim: Simulation, sc: Scenario, lab: dict, steps: int) -> None:
+    """Set the boundary velocities for the next ``steps`` steps."""
+    dt = sim.dt
+    t_mid = lab["t_load"] + 0.5 * steps * dt
+    if lab["phase"] == "consolidation":
+        v = 0.0
+    else:
+        v = platen_velocity(sc, lab, t_mid)
+        lab["t_load"] += steps * dt
+    if sc.test == "tension":
+        p = sim.particles
+        p.v[np.asarray(lab["grip_bottom"]), 1] = -0.5 * v
+        p.v[np.asarray(lab["grip_top"]), 1] = 0.5 * v
+        return
+    sim.walls[0].set_velocity((0.0, 0.5 * v))
+    sim.walls[1].set_velocity((0.0, -0.5 * v))
+    if sc.test == "biaxial":
+        target = sc.loading.confining_stress
+        period = steps * dt
+        for w in (2, 3):
+            sim.walls[w].set_velocity(_servo(sim, lab, w, target, period, sc))
+        if lab["phase"] == "consolidation":  # isotropic: the platens follow the servo too
+            vt = _servo(sim, lab, 1, target, period, sc)
+            sim.walls[1].set_velocity(vt)
+            sim.walls[0].set_velocity((0.0, 0.0))
+
+
+def _servo(sim, lab, w, target, period, sc) -> tuple[float, float]:
+    """Velocity of wall ``w`` (along its normal, towards the sample for a stress below
+    target) that removes servo_gain of the stress error in one control period."""
+    wall = sim.walls[w]
+    dims = _dimensions(sim, lab)
+    length = dims[1] if w in (2, 3) else dims[0]
+    sigma = float(wall.force @ wall.normal) / (length * sim.thickness)
+    sigma = abs(sigma)
+    # the wall contacts in series with the sample: E ≈ k_n / t for bonded disks (k_n of the
+    # bonds, else of the contacts), each wall compressing half the sample
+    k_ref = float(np.median(sim.bonds.par[:, BL.P_KN])) if len(sim.bonds) else sc.contact.kn
+    across = dims[0] if w in (2, 3) else dims[1]
+    k_sample = 2.0 * k_ref * length / across
+    k = 1.0 / (1.0 / _wall_stiffness(sim, wall, sc) + 1.0 / k_sample)
+    # proportional-integral in velocity form: the integral removes the lag behind a sample
+    # that keeps dilating (a ramp disturbance), and the stiffness estimate's error
+    e = sc.loading.servo_gain * (target - sigma) * length * sim.thickness / k
+    integral = lab.setdefault("servo_integral", {})
+    acc = integral.get(str(w), 0.0) + SERVO_INTEGRAL * e
+    integral[str(w)] = acc
+    dx = float(np.clip(e + acc, -0.01 * lab["mean_diameter"], 0.01 * lab["mean_diameter"]))
+    return (dx / period * wall.normal[0], dx / period * wall.normal[1])
+
+
+def _wall_stiffness(sim, wall, sc) -> float:
+    """Tangent normal stiffness [N/m] of all contacts on ``wall`` (at least one contact's)."""
+    p = sim.particles
+    ov = p.radius - (p.x - wall.point) @ wall.normal
+    touching = ov > 0
+    if sc.contact.law == "linear":
+        return max(int(touching.sum()), 1) * sc.contact.kn
+    f = abs(float(wall.force @ wall.normal))
+    if touching.sum() == 0 or f == 0.0:
+        r = float(p.radius.mean())
+        return 4.0 / 3.0 * sc.contact.young * math.sqrt(r * 1e-3 * r)  # 0.1 % overlap
+    return 1.5 * f / float(ov[touching].mean())
+
+
+def _dimensions(sim, lab) -> tuple[float, float]:
+    """Current sample width and height [m] (between the walls when there are walls)."""
+    if lab["test"] == "biaxial":
+        w = sim.walls
+        return float(w[3].point[0] - w[2].point[0]), float(w[1].point[1] - w[0].point[1])
+    if lab["test"] == "tension":
+        return lab["width0"], lab["height0"]
+    return lab["width0"], float(sim.walls[1].point[1] - sim.walls[0].point[1])
+
+
+def _lateral_width(sim) -> float:
+    """Width [m] of the middle half (in height) of a sample with free sides: mean of the
+    outermost 5 disks on each side, which smooths the ragged edge."""
+    p = sim.particles
+    y = p.x[:, 1]
+    lo, hi = np.quantile(y, [0.25, 0.75])
+    mid = (y > lo) & (y < hi)
+    left = np.sort(p.x[mid, 0] - p.radius[mid])[:5]
+    right = np.sort(p.x[mid, 0] + p.radius[mid])[-5:]
+    return float(right.mean() - left.mean())
+
+
+def record(sim: Simulation, sc: Scenario, lab: dict) -> dict[str, float]:
+    """One row of the history: time, strains, stresses, breaks by mode, quasi-static checks."""
+    width, height = _dimensions(sim, lab)
+    t = sim.thickness
+    row = {"step": float(sim.step), "time": sim.time}
+    if sc.test == "tension":
+        p = sim.particles
+        top, bot = np.asarray(lab["grip_top"]), np.asarray(lab["grip_bottom"])
+        gauge = float(p.x[top, 1].mean() - p.x[bot, 1].mean())
+        row["axial_strain"] = (gauge - lab["gauge0"]) / lab["gauge0"]
+        force = 0.5 * float(p.force[bot, 1].sum() - p.force[top, 1].sum())
+        row["axial_stress"] = force / (lab["width0"] * t)
+        row["lateral_strain"] = (_lateral_width(sim) - lab["lateral0"]) / lab["lateral0"] \
+            if "lateral0" in lab else 0.0
+    else:
+        row["axial_strain"] = (lab["height0"] - height) / lab["height0"]
+        force = 0.5 * float(sim.walls[1].force[1] - sim.walls[0].force[1])  # pushed apart
+        if sc.test == "brazilian":
+            row["axial_stress"] = 2.0 * force / (math.pi * lab["width0"] * t)
+        else:
+            row["axial_stress"] = force / (width * t)
+        if sc.test == "biaxial":
+            lat = 0.5 * float(sim.walls[3].force[0] - sim.walls[2].force[0])
+            row["lateral_stress"] = lat / (height * t)
+            row["lateral_strain"] = (width - lab["width0"]) / lab["width0"]
+        else:
+            row["lateral_strain"] = (_lateral_width(sim) - lab["lateral0"]) / lab["lateral0"] \
+                if "lateral0" in lab else 0.0
+    sig = measure.stress(sim, area=width * height if sc.test != "brazilian"
+                         else math.pi * lab["width0"] ** 2 / 4)
+    row["sxx"], row["syy"], row["sxy"] = float(sig[0, 0]), float(sig[1, 1]), float(sig[0, 1])
+    counts = sim.bonds.counts_by_mode()
+    for mode, k in counts.items():
+        row[f"broken_{mode}"] = float(k)
+    row["broken"] = float(sum(counts.values()))
+    row["broken_fraction"] = sim.bonds.broken_fraction
+    row["coordination"] = float(measure.coordination_number(sim)["mean"])
+    if sc.test == "biaxial":
+        w = sim.walls
+        box = (float(w[2].point[0]), float(w[3].point[0]), float(w[0].point[1]),
+               float(w[1].point[1]))
+        row["porosity"] = measure.porosity(sim, box)
+    elif sc.test == "brazilian":
+        row["porosity"] = math.nan  # no rectangle to refer it to
+    else:
+        row["porosity"] = measure.porosity(sim)  # the disks' bounding box
+    e = sim.energy()
+    for key in ("kinetic", "elastic", "dissipated", "work", "balance"):
+        row[f"energy_{key}"] = e[key]
+    row["unbalanced_force_ratio"] = float(measure.unbalanced_force_ratio(sim))
+    pressure = max(abs(row["axial_stress"]), sc.loading.confining_stress
+                   if sc.test == "biaxial" else 0.0, 1.0)
+    row["inertial_number"] = float(measure.inertial_number(
+        sc.loading.strain_rate, lab["mean_diameter"], sc.sample.density, pressure))
+    return row
+
+
+def consolidated(sim: Simulation, sc: Scenario, lab: dict) -> bool:
+    """Biaxial: is the isotropic confining stress reached on the lateral walls and platen?"""
+    width, height = _dimensions(sim, lab)
+    t = sim.thickness
+    target = sc.loading.confining_stress
+    sig = [abs(float(sim.walls[w].force @ sim.walls[w].normal)) / (ln * t)
+           for w, ln in ((1, width), (2, height), (3, height))]
+    return max(abs(s / target - 1.0) for s in sig) < CONSOLIDATION_TOLERANCE
+
+
+def start_loading(sim: Simulation, sc: Scenario, lab: dict) -> None:
+    """Reference dimensions at the start of axial loading."""
+    width, height = _dimensions(sim, lab)
+    lab["phase"] = "loading"
+    lab["height0"], lab["width0"] = height, width
+    lab["t_load"] = 0.0
+    if sc.test in ("uniaxial", "tension"):
+        lab["lateral0"] = _lateral_width(sim)
