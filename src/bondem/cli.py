@@ -82,10 +82,8 @@ def main(argv: list[str] | None = None) -> int:
         if a.cmd == "envelope":
             from .scenarios.bonded_pair import cli_envelope
 
-            s = cli_envelope(out=a.out, criterion=a.criterion, fn_c=a.fn_c, ft_c=a.ft_c,
-                             m_c=a.m_c, fc_c=a.fc_c)
-            print(json.dumps(s, indent=1, default=str)[:2000])
-            print(f"results written to {a.out}/")
+            cli_envelope(out=a.out, criterion=a.criterion, fn_c=a.fn_c, ft_c=a.ft_c,
+                         m_c=a.m_c, fc_c=a.fc_c)  # prints one line per path
             return 0
         progress = not a.no_progress
         if a.cmd == "resume":
