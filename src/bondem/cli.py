@@ -58,7 +58,7 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("--fn-c", type=float, default=100.0, help="tensile strength [N]")
     e.add_argument("--ft-c", type=float, default=80.0, help="shear strength [N]")
     e.add_argument("--m-c", type=float, default=0.05, help="moment strength [N m]")
-    e.add_argument("--fc-c", type=float, default=300.0,
+    e.add_argument("--fc-c", type=float, default=None,
                    help="compressive strength [N] (thresholds, elliptic)")
     return ap
 
@@ -104,8 +104,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bondem: {e}", file=sys.stderr)
         return 128 + e.signum if e.signum else 0
     except KeyboardInterrupt:  # SIGINT outside the step loop (building the sample, loading)
-        print("bondem: interrupted before the step loop; the files written so far are "
-              "intact (`bondem resume DIR` continues from a checkpoint if there is one)",
+        print("bondem: interrupted outside the step loop; the files written so far are "
+              "intact (`bondem resume DIR` continues from the checkpoint if there is one)",
               file=sys.stderr)
         return 128 + 2
     print(_summary_line(s))

@@ -44,13 +44,13 @@ def elastic_energy(x, radius, mat, start, partner, hist, idx, law, coef, wall_p,
     for a in range(n):
         i = idx[a]
         for k in range(start[a], start[a + 1]):
-            if hist[k, H_BOND] != 0.0:
+            if hist[k, H_BOND] < 0.0:
                 continue  # a bonded pair: its energy is the bond's
             j = idx[partner[k]]
             dx = x[i, 0] - x[j, 0]
             dy = x[i, 1] - x[j, 1]
             rs = radius[i] + radius[j]
-            ov = rs - math.sqrt(dx * dx + dy * dy)
+            ov = rs - hist[k, H_BOND] - math.sqrt(dx * dx + dy * dy)  # as the engine's law
             if ov <= 0.0:
                 continue
             e1, e2, e3 = _spring_energies(law, coef[mat[i], mat[j]], ov,
@@ -85,7 +85,8 @@ def _touching(x, radius, start, partner, hist, idx, pid):
             i, j = idx[a], idx[partner[k]]
             dx = x[i, 0] - x[j, 0]
             dy = x[i, 1] - x[j, 1]
-            if math.sqrt(dx * dx + dy * dy) < radius[i] + radius[j] and hist[k, H_BOND] == 0:
+            off = hist[k, H_BOND]
+            if off >= 0.0 and math.sqrt(dx * dx + dy * dy) < radius[i] + radius[j] - off:
                 cnt += 1
     out_ij = np.empty((cnt, 2), np.int64)
     out_f = np.empty((cnt, 4))
@@ -95,8 +96,9 @@ def _touching(x, radius, start, partner, hist, idx, pid):
             i, j = idx[a], idx[partner[k]]
             dx = x[i, 0] - x[j, 0]
             dy = x[i, 1] - x[j, 1]
-            ov = radius[i] + radius[j] - math.sqrt(dx * dx + dy * dy)
-            if ov > 0.0 and hist[k, H_BOND] == 0:
+            off = hist[k, H_BOND]
+            ov = radius[i] + radius[j] - off - math.sqrt(dx * dx + dy * dy)
+            if ov > 0.0 and off >= 0.0:
                 out_ij[c, 0] = pid[i]
                 out_ij[c, 1] = pid[j]
                 out_f[c, 0] = ov

@@ -63,7 +63,7 @@ def _permute2(a, order):
 @njit(cache=True)
 def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, dof, fext,
             text, xbuild, wall_hist, skin, start, partner, hist, start2, partner2, hist2,
-            pos_of_id, hist_flip, cell_start, strips, info, bint):
+            pos_of_id, hist_flip, cell_start, strips, info, bint, bref):
     """Sort particles into cell order, rebuild the list and carry the history over.
 
     Returns False on overflow (``info[I_NEEDED]`` then says the capacity to allocate); the
@@ -89,7 +89,7 @@ def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, 
     hist[:npair] = hist2[:npair]
     for a in range(n):
         pos_of_id[pid[a]] = a
-    mark_bonds(bint, pos_of_id, start, partner, hist)
+    mark_bonds(bint, bref, radius, pos_of_id, start, partner, hist)
     xbuild[:] = x
     info[I_NPAIR] = npair
     info[I_NSTRIP] = make_strips(start[: n + 1], cell_start, nx, ny, strips)
@@ -220,15 +220,17 @@ def _kernels(LAW: int):
                     fyi = 0.0
                     ti = 0.0
                     for k in range(start[i], start[i + 1]):
-                        if hist[k, H_BOND] != 0.0:
+                        off = hist[k, H_BOND]
+                        if off < 0.0:
                             continue  # an intact bond carries the whole interaction
                         j = partner[k]
                         dx = xi - x[j, 0]
                         dy = yi - x[j, 1]
                         rj = radius[j]
                         rs = ri + rj
+                        rc = rs - off  # contact distance (a broken bond's reference)
                         d2 = dx * dx + dy * dy
-                        if d2 >= rs * rs:
+                        if d2 >= rc * rc:
                             if hist[k, H_FT] != 0.0 or hist[k, H_MR] != 0.0:
                                 hist[k, H_FT] = 0.0  # the contact opened: forget its history
                                 hist[k, H_MR] = 0.0
@@ -239,11 +241,11 @@ def _kernels(LAW: int):
                         inv_d = 1.0 / d
                         nx = dx * inv_d
                         ny = dy * inv_d
-                        ov = rs - d
-                        # lever arms to the middle of the overlap: a_i + a_j = d, so the pair
-                        # conserves angular momentum
-                        ai = ri - 0.5 * ov
-                        aj = rj - 0.5 * ov
+                        ov = rc - d
+                        # lever arms to the middle of the geometric overlap: a_i + a_j = d,
+                        # so the pair conserves angular momentum
+                        ai = ri - 0.5 * (rs - d)
+                        aj = rj - 0.5 * (rs - d)
                         dvx = vxi - v[j, 0]
                         dvy = vyi - v[j, 1]
                         wj = omega[j]
@@ -434,7 +436,7 @@ def _kernels(LAW: int):
                 if not rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid,
                                dof, fext, text, xbuild, wall_hist, skin, start, partner, hist,
                                start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips,
-                               info, bint):
+                               info, bint, bref):
                     return k, OVERFLOW
             bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, bpar, bst,
                       hist, dt, step0 + k + 1, blog, blog_info, benergy, cs)

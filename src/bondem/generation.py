@@ -49,10 +49,13 @@ def radii(n: int, distribution: str, rng: np.random.Generator, *, rmin: float | 
         if not lo <= med <= hi:
             raise BondemInputError(f"median={median!r}: must lie in [rmin, rmax]")
         out = np.empty(0)
-        while out.size < n:  # truncation by rejection keeps the shape inside the bounds
+        for _ in range(100):  # truncation by rejection keeps the shape inside the bounds
             r = med * np.exp(s * rng.standard_normal(2 * n))
             out = np.concatenate([out, r[(r >= lo) & (r <= hi)]])
-        return out[:n]
+            if out.size >= n:
+                return out[:n]
+        raise BondemInputError(f"rmin={rmin!r}, rmax={rmax!r}: keep almost none of the "
+                               f"lognormal distribution (median {median!r}, sigma {sigma!r})")
     if distribution == "list":
         v = np.asarray(values, float).ravel()
         if v.size == 0 or not np.isfinite(v).all() or (v <= 0).any():

@@ -4,15 +4,18 @@ Three symptoms, checked between compiled chunks (cheap next to the chunk itself)
 non-finite values in any state array (particles, walls, bonds); an overlap (contact,
 compressed bond, or a disk pressed into a wall) beyond a fraction of the smaller radius;
 kinetic energy growing without a source (the energy balance of ``Simulation.energy``
-drifting, since ``reference``, by more than a fraction of the energy that went into the
-system: the energy it started with plus the net work done on it, while the kinetic energy
-carries that much). Each gives a message naming the step, the particles involved and the
-likely cause. ``diagnose`` turns the engine's own blow-up (``FloatingPointError`` from
-``Simulation.run``: a displacement that is NaN or absurd) into the same kind of message.
+drifting, since ``reference``, by more than a fraction of the energy that went through the
+system while the kinetic energy carries that much; or by far more than the energy ever put
+in, while the kinetic energy alone exceeds it). Each gives a message naming the step, the
+particles involved and the likely cause. ``diagnose`` turns the engine's own blow-up
+(``FloatingPointError`` from ``Simulation.run``: a displacement that is NaN or absurd) into
+the same kind of message.
 
-The energy scale is the energy put in, not the energy dissipated: an unstable integration
-(dt above the critical step) makes energy that the dashpots then dissipate, so a scale that
-counted the dissipation would grow with the blow-up and hide it.
+Why two energy tests: an unstable integration (dt above the critical step) makes energy
+that the dashpots dissipate as fast as it is made; the energy gone through (work, elastic,
+dissipated) then grows with the blow-up itself and hides it, so the drift is also compared
+with the energy put in (the energy at the start plus the net work): x3000 at dt = 1.2 x the
+critical step, within one chunk.
 """
 
 from __future__ import annotations
@@ -20,12 +23,13 @@ from __future__ import annotations
 import numpy as np
 
 OVERLAP_LIMIT = 0.5  # overlap / smaller radius: contact laws of disks mean nothing beyond
-# balance drift and kinetic energy / energy put in. Integration error is ~1e-3 of it, but a
-# compressed bond that breaks hands its pair to the contact law with the overlap it had at
-# bonding, whose elastic energy the bookkeeping does not count yet (measured: up to 0.8 of
-# the work in the small Brazilian test); a blow-up exceeds the energy put in by orders of
-# magnitude within one chunk (x3000 at dt = 1.2 x the critical step).
-ENERGY_TOLERANCE = 1.0
+# balance drift and kinetic energy / energy gone through. Integration error is ~1e-3 of it,
+# but a bond that breaks hands its pair to the contact law with the overlap it had at bonding
+# (plus its compression), whose elastic energy the bookkeeping does not count (yet): up to
+# 0.2 of the energy gone through, 5 to 7 x the energy put in, in small uniaxial tests whose
+# bonds fail in compression (fc_c = 400 N); more when bonds are weaker in compression.
+ENERGY_TOLERANCE = 0.25
+ENERGY_INPUT_FACTOR = 10.0  # balance drift / energy put in (with kinetic > energy put in)
 
 
 class BlowUpError(FloatingPointError):
@@ -43,9 +47,13 @@ def _cause(sim) -> str:
         ratio = sim.dt / dtc
     except Exception:  # noqa: BLE001 - the diagnosis must not fail on a broken state
         return "check dt, stiffnesses and initial overlaps"
-    return (f"dt = {sim.dt:.3g} s is {ratio:.2f} x the critical step {dtc:.3g} s; likely "
-            "causes: dt too large for the stiffest contact or bond, a stiffness mismatch "
-            "between contacts and bonds, or huge initial overlaps")
+    head = f"dt = {sim.dt:.3g} s is {ratio:.2f} x the critical step {dtc:.3g} s"
+    if ratio > 1.0:
+        return head + ("; likely cause: dt too large for the stiffest contact or bond (lower "
+                       "dt or loading.safety)")
+    return head + ("; likely causes: a stiffness mismatch between contacts and bonds (an "
+                   "interaction stiffer than the critical step assumes), huge overlaps, or a "
+                   "state set between runs (velocities, positions, boundaries far too fast)")
 
 
 def _nonfinite(sim) -> tuple[list[int], str]:
@@ -88,8 +96,8 @@ def check(sim, overlap_limit: float = OVERLAP_LIMIT,
     """Raise ``BlowUpError`` if the state of ``sim`` is unphysical (see the module docstring).
 
     ``reference``: ``sim.energy()`` when the run started (its energy content and the
-    accumulators then); None for a simulation that started at rest, unstressed, with empty
-    energy accumulators."""
+    accumulators then: ``balance``, ``work``, ``kinetic``, ``elastic``, ``dissipated``);
+    None for a simulation that started at rest, unstressed, with empty accumulators."""
     ids, where = _nonfinite(sim)
     if where:
         raise BlowUpError(f"step {sim.step}: NaN or Inf in {where} {ids}; " + _cause(sim),
@@ -117,14 +125,19 @@ def check(sim, overlap_limit: float = OVERLAP_LIMIT,
         raise BlowUpError(f"step {sim.step}: particle {k} overlaps wall {w} by {worst:.2f} of "
                           f"its radius (limit {overlap_limit}); " + _cause(sim), sim.step, [k])
     e = sim.energy()
-    r = reference or {"balance": 0.0, "work": 0.0, "kinetic": 0.0, "elastic": 0.0}
-    scale = abs(e["work"] - r["work"]) + r["kinetic"] + r["elastic"]
-    drift = abs(e["balance"] - r["balance"])
-    if scale > 0 and drift > energy_tolerance * scale and e["kinetic"] > energy_tolerance * scale:
+    r = reference or {}
+    put_in = abs(e["work"] - r.get("work", 0.0)) + r.get("kinetic", 0.0) + r.get("elastic", 0.0)
+    through = put_in + e["elastic"] + e["dissipated"] - r.get("dissipated", 0.0)
+    drift = abs(e["balance"] - r.get("balance", 0.0))
+    seen = through > 0 and drift > energy_tolerance * through \
+        and e["kinetic"] > energy_tolerance * through
+    hidden = put_in > 0 and drift > ENERGY_INPUT_FACTOR * put_in and e["kinetic"] > put_in
+    if seen or hidden:
         speed = np.hypot(*p.v.T)
         ids = np.argsort(-speed)[:5].tolist()
         raise BlowUpError(f"step {sim.step}: kinetic energy {e['kinetic']:.3g} J grew without a "
-                     f"source (energy balance off by {drift:.3g} J of {scale:.3g} J); "
+                     f"source (energy balance off by {drift:.3g} J; energy put in "
+                     f"{put_in:.3g} J, gone through {through:.3g} J); "
                      f"fastest particles {ids}; " + _cause(sim), sim.step, ids)
 
 

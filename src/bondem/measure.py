@@ -66,21 +66,23 @@ def _interaction_kernel(x, v, theta, omega, radius, mass, mat, start, partner, h
     for a in range(idx.shape[0]):
         i = idx[a]
         for k in range(start[a], start[a + 1]):
-            if hist[k, H_BOND] != 0.0:
+            off = hist[k, H_BOND]
+            if off < 0.0:
                 continue  # an intact bond carries the pair: counted with the bonds
             j = idx[partner[k]]
             dx = x[i, 0] - x[j, 0]
             dy = x[i, 1] - x[j, 1]
             rs = radius[i] + radius[j]
+            rc = rs - off  # as the engine: a broken bond's contact starts where it stood
             d2 = dx * dx + dy * dy
-            if d2 >= rs * rs:
+            if d2 >= rc * rc:
                 continue
             d = math.sqrt(d2)
             nx = dx / d
             ny = dy / d
-            ov = rs - d
-            ai = radius[i] - 0.5 * ov
-            aj = radius[j] - 0.5 * ov
+            ov = rc - d
+            ai = radius[i] - 0.5 * (rs - d)
+            aj = radius[j] - 0.5 * (rs - d)
             dvx = v[i, 0] - v[j, 0]
             dvy = v[i, 1] - v[j, 1]
             vn = dvx * nx + dvy * ny

@@ -150,14 +150,14 @@ class Simulation:
                 f"thickness {self.thickness!r} m the mass ρπR²t = {float(mass[k])!r} kg or "
                 f"the inertia mR²/2 = {float(inertia[k])!r} kg m² is not a finite number > 0 "
                 "in float64 (SI units: metres, kg/m³)")
-        mat = self.add_material(material)
         zeros2 = np.zeros((n, 2))
+        v = zeros2 if v is None else finite_array("v", v, (2,), n)
+        theta = np.zeros(n) if theta is None else finite_array("theta", theta, (), n)
+        omega = np.zeros(n) if omega is None else finite_array("omega", omega, (), n)
+        mat = self.add_material(material)  # everything checked: a refused call changes nothing
         ids = np.arange(self.particles.n, self.particles.n + n)
         self.particles.append(
-            x=x, v=zeros2 if v is None else finite_array("v", v, (2,), n),
-            force=zeros2, ext_force=zeros2,
-            theta=np.zeros(n) if theta is None else finite_array("theta", theta, (), n),
-            omega=np.zeros(n) if omega is None else finite_array("omega", omega, (), n),
+            x=x, v=v, force=zeros2, ext_force=zeros2, theta=theta, omega=omega,
             torque=np.zeros(n), radius=r, mass=mass, inertia=inertia,
             ext_torque=np.zeros(n), material=np.full(n, mat), dof=np.zeros(n, np.int64),
             id=ids)
@@ -254,6 +254,9 @@ class Simulation:
             return np.zeros(0, np.int64)
         if pairs.ndim != 2 or pairs.shape[1] != 2:
             raise BondemInputError(f"pairs: expected shape (k, 2), got {pairs.shape}")
+        if has_bool(given):  # numpy turns them into 0/1
+            raise BondemInputError(f"pairs={given!r:.80}: expected integer particle ids "
+                                   "(bools are refused)")
         ids = self._ids(pairs.ravel(), "pairs").reshape(-1, 2)
         same = ids[:, 0] == ids[:, 1]
         if same.any():
@@ -596,7 +599,7 @@ class Simulation:
                 p.material, p.id, p.dof, p.ext_force, p.ext_torque, self._xbuild,
                 self._wall_hist, self.skin, self._start, self._partner, self._hist,
                 self._start2, self._partner2, self._hist2, self._pos_of_id, self._hist_flip,
-                self._cell_start, self._strips, self._info, self.bonds.int):
+                self._cell_start, self._strips, self._info, self.bonds.int, self.bonds.ref):
             self._grow(int(self._info[engine.I_NEEDED]))
         estrip, eblock, wblock = scratch
         wv = self._wall_velocities(self.time, 0.0, 1)[0]

@@ -12,7 +12,7 @@ import math
 
 from numba import njit, prange
 
-from ..contact.pair import H_BOND
+from ..contact.pair import BONDED, H_BOND
 from . import layout as L
 from .criteria import MODE_NONE, failure_mode, kappa_terms
 from .inelastic import (
@@ -56,7 +56,15 @@ def set_reference(b, i, j, x, theta, radius, bint, bref):
 
 
 @njit(cache=True)
-def mark_bonds(bint, pos_of_id, start, partner, hist):
+def broken_offset(r1, r2, d0):
+    """Reference overlap [m] of the contact that replaces a broken bond made at distance d0:
+    the contact law then measures from where the bond stood (no force jump at failure); a
+    bond made across a gap hands over to an ordinary contact (0)."""
+    return max(0.0, r1 + r2 - d0)
+
+
+@njit(cache=True)
+def mark_bonds(bint, bref, radius, pos_of_id, start, partner, hist):
     """After a list rebuild: find each bond's row in the list; flag the intact ones so the
     contact law skips them."""
     npair = start[pos_of_id.shape[0]] if pos_of_id.shape[0] > 0 else 0
@@ -72,8 +80,9 @@ def mark_bonds(bint, pos_of_id, start, partner, hist):
                 slot = k
                 break
         bint[b, L.I_SLOT] = slot
-        if slot >= 0 and bint[b, L.I_INTACT] == 1:
-            hist[slot, H_BOND] = 1.0
+        if slot >= 0:
+            hist[slot, H_BOND] = BONDED if bint[b, L.I_INTACT] == 1 else broken_offset(
+                radius[i], radius[j], bref[b, L.R_D0])
 
 
 @njit(cache=True, parallel=True)
@@ -107,7 +116,7 @@ def bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, 
                     for c in range(bst.shape[1]):
                         bst[b, c] = 0.0
                     if bint[b, L.I_SLOT] >= 0:
-                        hist[bint[b, L.I_SLOT], H_BOND] = 1.0
+                        hist[bint[b, L.I_SLOT], H_BOND] = BONDED
             continue
         # --- kinematics, eqs. 4-6: n = C2C1 / |C2C1|, t = n rotated by +90°
         dx = x[i, 0] - x[j, 0]
@@ -141,7 +150,10 @@ def bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, 
             N, T, W = kn * dn, kt * dtt, kr * th
             kap, tn, tt, tm = kappa_terms(kind, N, T, W, fn_c, fc_c, ft_c, m_c)
             broken = kap >= 0.0
-            e_release = 0.5 * (kn * dn * dn + kt * dtt * dtt + kr * th * th)
+            # released at failure; a compressive δn is taken over by the contact (see
+            # broken_offset), whose elastic energy carries it on
+            e_release = 0.5 * ((kn * dn * dn if dn > 0.0 else 0.0) + kt * dtt * dtt
+                               + kr * th * th)
         elif inel == PLASTIC:
             q = 1.0 + bpar[b, L.P_HARD] * bst[b, L.S_P]
             Ntr = kn * (dn - bst[b, L.S_DPN])
@@ -173,7 +185,8 @@ def bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, 
                 bst[b, L.S_P] += dp
                 broken = bst[b, L.S_P] >= bpar[b, L.P_PULT]
                 kap = 0.0
-            e_release = 0.5 * (N * N / kn + (T * T / kt if kt > 0.0 else 0.0)
+            e_release = 0.5 * ((N * N / kn if N > 0.0 else 0.0)
+                               + (T * T / kt if kt > 0.0 else 0.0)
                                + (W * W / kr if kr > 0.0 else 0.0))
         else:  # damage
             N0, T, W = kn * dn, kt * dtt, kr * th
@@ -195,7 +208,7 @@ def bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, 
             W *= f
             kap, tn, tt, tm = kappa_terms(kind, N0, kt * dtt, kr * th, fn_c, fc_c, ft_c, m_c)
             broken = eta >= 1.0
-            e_release = 0.5 * (kn * dn * dn if dn < 0.0 else 0.0)
+            e_release = 0.0  # damaged to nothing; compression passes to the contact
         bst[b, L.S_DN] = dn
         bst[b, L.S_DT] = dtt
         bst[b, L.S_TH] = th
@@ -210,7 +223,8 @@ def bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, 
             mode = failure_mode(N, tn, tt, tm)
             bint[b, L.I_MODE] = mode
             if bint[b, L.I_SLOT] >= 0:
-                hist[bint[b, L.I_SLOT], H_BOND] = 0.0
+                hist[bint[b, L.I_SLOT], H_BOND] = broken_offset(radius[i], radius[j],
+                                                                bref[b, L.R_D0])
             benergy[L.B_BREAK] += e_release
             bst[b, L.S_FN] = 0.0
             bst[b, L.S_FT] = 0.0

@@ -31,7 +31,12 @@ NCOEF = 10
 # history columns of a contact
 H_FT = 0  # tangential force [N]
 H_MR = 1  # rolling moment [N m]
-H_BOND = 2  # 1 while an intact bond joins the pair: the bond, not this law, acts on it
+# H_BOND: BONDED while an intact bond joins the pair (the bond, not this law, acts on it);
+# otherwise the contact's reference overlap [m]: that of the bond a broken bond was made at
+# (R1 + R2 - d0 > 0 for a bond made overlapping), so the contact after failure starts where
+# the bond stood, without a force jump (as YADE's unp); 0 for a pair never bonded
+H_BOND = 2
+BONDED = -1.0
 NHIST = 3  # the columns every law has
 HIST_FLIP = (1.0, -1.0, 1.0)  # sign change of each column under i <-> j
 H_DMAX = 3  # Luding only: largest overlap δmax reached (memory of plastic deformation) [m]

@@ -9,7 +9,11 @@ dates and host go to ``run.log``, so two runs compare bitwise. Every file is wri
 atomically. The step loop runs in compiled chunks of ``output.every`` steps; between chunks
 the boundaries are controlled, the state is checked (``bondem.health``), rows recorded, and
 SIGINT/SIGTERM honoured: a final checkpoint is written and ``resume`` finishes the run as if
-it had never stopped.
+it had never stopped. After a ``kill -9`` ``resume`` continues from the last checkpoint
+(removing the temporary file of a write the kill cut short), also when the kill came while
+the final outputs were written (the final checkpoint says so); summary.json is written
+last, so "finished" there means every output is complete. A blow-up (``health``) stops
+the run with the history and breaks up to the last good chunk, and keeps the checkpoint.
 """
 
 from __future__ import annotations
@@ -297,7 +301,7 @@ def _vtk(sim, state: _Run) -> None:
 
 def _energy_reference(sim) -> dict:
     e = sim.energy()
-    return {k: e[k] for k in ("balance", "work", "kinetic", "elastic")}
+    return {k: e[k] for k in ("balance", "work", "kinetic", "elastic", "dissipated")}
 
 
 def _blown_up(sim, state: _Run, lab: dict, err: Exception, good: int) -> None:

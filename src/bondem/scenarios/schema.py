@@ -282,9 +282,12 @@ def parse_override(item: str) -> tuple[list[str], Any]:
     if not all(path):
         raise BondemInputError(f"--set {item!r}: empty key")
     try:
-        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+        parsed = tomllib.loads(f"v = {raw.strip()}")
     except tomllib.TOMLDecodeError:
-        value = raw.strip()
+        parsed = {"v": raw.strip()}
+    if list(parsed) != ["v"]:  # a line break smuggled in more keys
+        raise BondemInputError(f"--set {item!r}: the value must be one TOML value")
+    value = parsed["v"]
     return path, value
 
 
