@@ -94,8 +94,12 @@ def _cos_sin(theta, cs):
 
 @njit(cache=True)
 def bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, bpar, bst,
-              hist, dt, step, log, info, benergy, cs):
+              hist, dt, step, log, info, benergy, cs, record):
     """Bond forces of one step (``dt`` = 0: a probe that breaks nothing and logs nothing).
+
+    ``record``: store δn, δt, θ, κ and the forces of brittle bonds in ``bst`` (the last step
+    of a chunk, a break, a probe); a brittle bond needs no state between steps, and not
+    writing 10 numbers per bond per step is a third of the pass's memory traffic.
 
     info[0] counts the rows of ``log`` in use; a full log stops logging (the caller flushes it
     after every step chunk and sizes it so that this does not happen). ``cs`` is scratch for
@@ -209,13 +213,15 @@ def bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, 
             kap, tn, tt, tm = kappa_terms(kind, N0, kt * dtt, kr * th, fn_c, fc_c, ft_c, m_c)
             broken = eta >= 1.0
             e_release = 0.0  # damaged to nothing; compression passes to the contact
-        bst[b, L.S_DN] = dn
-        bst[b, L.S_DT] = dtt
-        bst[b, L.S_TH] = th
-        bst[b, L.S_KAPPA] = kap
-        bst[b, L.S_KN] = tn
-        bst[b, L.S_KT] = tt
-        bst[b, L.S_KM] = tm
+        keep = record or broken or inel != BRITTLE
+        if keep:
+            bst[b, L.S_DN] = dn
+            bst[b, L.S_DT] = dtt
+            bst[b, L.S_TH] = th
+            bst[b, L.S_KAPPA] = kap
+            bst[b, L.S_KN] = tn
+            bst[b, L.S_KT] = tt
+            bst[b, L.S_KM] = tm
         px, py = 0.5 * (i1x + i2x), 0.5 * (i1y + i2y)
         if broken and dt > 0.0:
             # failure: the pair becomes a frictional contact without cohesion, this step
@@ -254,9 +260,10 @@ def bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, 
             benergy[L.B_DAMP] += (bpar[b, L.P_CN] * dn_dot * dn_dot
                                   + bpar[b, L.P_CT] * dt_dot * dt_dot
                                   + bpar[b, L.P_CR] * th_dot * th_dot) * dt
-        bst[b, L.S_FN] = fn
-        bst[b, L.S_FT] = ft
-        bst[b, L.S_M] = m1
+        if keep:
+            bst[b, L.S_FN] = fn
+            bst[b, L.S_FT] = ft
+            bst[b, L.S_M] = m1
         fx = fn * nx + ft * tx
         fy = fn * ny + ft * ty
         force[i, 0] += fx
