@@ -38,6 +38,20 @@ if TYPE_CHECKING:
 
 
 # ---------------------------------------------------------------------------- interactions
+@njit(cache=True, inline="always")
+def _add_pair(sig, force, i, j, dx, dy, fx, fy):
+    """Force (fx, fy) on i and its opposite on j, and their term of Σ (x_c - x_p) ⊗ f:
+    (x_c - x_i) ⊗ f + (x_c - x_j) ⊗ (-f) = (x_j - x_i) ⊗ f, with (dx, dy) = x_i - x_j."""
+    sig[0, 0] -= dx * fx
+    sig[0, 1] -= dx * fy
+    sig[1, 0] -= dy * fx
+    sig[1, 1] -= dy * fy
+    force[i, 0] += fx
+    force[i, 1] += fy
+    force[j, 0] -= fx
+    force[j, 1] -= fy
+
+
 @njit(cache=True)
 def _interaction_kernel(x, v, theta, omega, radius, mass, mat, start, partner, hist, idx, law,
                         coef, wall_p, wall_n, wall_v, wall_mat, wall_hist, bint, bref, bst):
@@ -97,15 +111,7 @@ def _interaction_kernel(x, v, theta, omega, radius, mass, mat, start, partner, h
             mr = hist[k, H_MR]
             fx = fn * nx - ft * ny  # on i; -f on j
             fy = fn * ny + ft * nx
-            # both ends: (x_c - x_i) ⊗ f + (x_c - x_j) ⊗ (-f) = (x_j - x_i) ⊗ f
-            sig[0, 0] -= dx * fx
-            sig[0, 1] -= dx * fy
-            sig[1, 0] -= dy * fx
-            sig[1, 1] -= dy * fy
-            force[i, 0] += fx
-            force[i, 1] += fy
-            force[j, 0] -= fx
-            force[j, 1] -= fy
+            _add_pair(sig, force, i, j, dx, dy, fx, fy)
             torque[i] += mr - ai * ft
             torque[j] -= mr + aj * ft
             z[i] += 1
@@ -128,14 +134,7 @@ def _interaction_kernel(x, v, theta, omega, radius, mass, mat, start, partner, h
         m1 = bst[b, BL.S_M]
         fx = fn * nx - ft * ny  # on i (body 1); -f on j
         fy = fn * ny + ft * nx
-        sig[0, 0] -= dx * fx
-        sig[0, 1] -= dx * fy
-        sig[1, 0] -= dy * fx
-        sig[1, 1] -= dy * fy
-        force[i, 0] += fx
-        force[i, 1] += fy
-        force[j, 0] -= fx
-        force[j, 1] -= fy
+        _add_pair(sig, force, i, j, dx, dy, fx, fy)
         # the torques need the bond point P, the middle of the material points I1, I2
         c1, s1 = math.cos(theta[i]), math.sin(theta[i])
         c2, s2 = math.cos(theta[j]), math.sin(theta[j])
