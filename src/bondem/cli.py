@@ -52,14 +52,9 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     e = sub.add_parser("envelope", help="bonded-pair tests along displacement paths: "
                        "failure points over the analytic criterion surface")
-    e.add_argument("--out", type=Path, default=Path("results/envelope"))
-    e.add_argument("--criterion", default="paraboloid",
-                   choices=["paraboloid", "elliptic", "thresholds", "tension"])
-    e.add_argument("--fn-c", type=float, default=100.0, help="tensile strength [N]")
-    e.add_argument("--ft-c", type=float, default=80.0, help="shear strength [N]")
-    e.add_argument("--m-c", type=float, default=0.05, help="moment strength [N m]")
-    e.add_argument("--fc-c", type=float, default=None,
-                   help="compressive strength [N] (thresholds, elliptic)")
+    from .scenarios.bonded_pair import add_arguments
+
+    add_arguments(e)
     return ap
 
 
@@ -82,8 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         if a.cmd == "envelope":
             from .scenarios.bonded_pair import cli_envelope
 
-            cli_envelope(out=a.out, criterion=a.criterion, fn_c=a.fn_c, ft_c=a.ft_c,
-                         m_c=a.m_c, fc_c=a.fc_c)  # prints one line per path
+            cli_envelope(a)  # prints one line per path
             return 0
         progress = not a.no_progress
         if a.cmd == "resume":

@@ -439,7 +439,8 @@ def _kernels(LAW: int):
                                info, bint, bref):
                     return k, OVERFLOW
             bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, bpar, bst,
-                      hist, dt, step0 + k + 1, blog, blog_info, benergy, cs, k == nsteps - 1)
+                      hist, dt, step0 + k + 1, blog, blog_info, benergy, cs, k == nsteps - 1,
+                      LAW, coef, mat)
             pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist,
                         strips, info[I_NSTRIP], coef, dt, estrip)
             second_half(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
@@ -463,7 +464,7 @@ def _kernels(LAW: int):
             force[i, 1] = 0.0
             torque[i] = 0.0
         bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, bpar, bst,
-                  hist, 0.0, 0, blog, blog_info, benergy, cs, True)
+                  hist, 0.0, 0, blog, blog_info, benergy, cs, True, LAW, coef, mat)
         pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist, strips,
                     info[I_NSTRIP], coef, 0.0, estrip)
         eblock[:, 0] = 0.0

@@ -12,7 +12,8 @@ import math
 
 from numba import njit, prange
 
-from ..contact.pair import BONDED, H_BOND
+from ..contact.normal import elastic_normal_energy
+from ..contact.pair import BONDED, C_KN, H_BOND
 from . import layout as L
 from .criteria import MODE_NONE, failure_mode, kappa_terms
 from .inelastic import (
@@ -64,6 +65,16 @@ def broken_offset(r1, r2, d0):
 
 
 @njit(cache=True)
+def handover_energy(law, c, r1, r2, d0, d):
+    """Elastic energy [J] of the contact that replaces a bond broken at centre distance d,
+    with the coefficients ``c`` of its contact law (its tangential spring starts at 0)."""
+    ov = r1 + r2 - broken_offset(r1, r2, d0) - d
+    if ov <= 0.0:
+        return 0.0
+    return elastic_normal_energy(law, c[C_KN], ov, r1 * r2 / (r1 + r2))
+
+
+@njit(cache=True)
 def mark_bonds(bint, bref, radius, pos_of_id, start, partner, hist):
     """After a list rebuild: find each bond's row in the list; flag the intact ones so the
     contact law skips them."""
@@ -94,8 +105,11 @@ def _cos_sin(theta, cs):
 
 @njit(cache=True)
 def bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, bpar, bst,
-              hist, dt, step, log, info, benergy, cs, record):
+              hist, dt, step, log, info, benergy, cs, record, law, coef, mat):
     """Bond forces of one step (``dt`` = 0: a probe that breaks nothing and logs nothing).
+
+    ``law``, ``coef``, ``mat``: the contact law that takes a broken pair over (its elastic
+    energy at the hand-over is not released: see ``handover_energy``).
 
     ``record``: store δn, δt, θ, κ and the forces of brittle bonds in ``bst`` (the last step
     of a chunk, a break, a probe); a brittle bond needs no state between steps, and not
@@ -154,10 +168,7 @@ def bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, 
             N, T, W = kn * dn, kt * dtt, kr * th
             kap, tn, tt, tm = kappa_terms(kind, N, T, W, fn_c, fc_c, ft_c, m_c)
             broken = kap >= 0.0
-            # released at failure; a compressive δn is taken over by the contact (see
-            # broken_offset), whose elastic energy carries it on
-            e_release = 0.5 * ((kn * dn * dn if dn > 0.0 else 0.0) + kt * dtt * dtt
-                               + kr * th * th)
+            e_release = 0.5 * (kn * dn * dn + kt * dtt * dtt + kr * th * th)
         elif inel == PLASTIC:
             q = 1.0 + bpar[b, L.P_HARD] * bst[b, L.S_P]
             Ntr = kn * (dn - bst[b, L.S_DPN])
@@ -189,8 +200,7 @@ def bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, 
                 bst[b, L.S_P] += dp
                 broken = bst[b, L.S_P] >= bpar[b, L.P_PULT]
                 kap = 0.0
-            e_release = 0.5 * ((N * N / kn if N > 0.0 else 0.0)
-                               + (T * T / kt if kt > 0.0 else 0.0)
+            e_release = 0.5 * (N * N / kn + (T * T / kt if kt > 0.0 else 0.0)
                                + (W * W / kr if kr > 0.0 else 0.0))
         else:  # damage
             N0, T, W = kn * dn, kt * dtt, kr * th
@@ -212,7 +222,7 @@ def bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, 
             W *= f
             kap, tn, tt, tm = kappa_terms(kind, N0, kt * dtt, kr * th, fn_c, fc_c, ft_c, m_c)
             broken = eta >= 1.0
-            e_release = 0.0  # damaged to nothing; compression passes to the contact
+            e_release = 0.5 * (kn * dn * dn if dn < 0.0 else 0.0)  # compression: not damaged
         keep = record or broken or inel != BRITTLE
         if keep:
             bst[b, L.S_DN] = dn
@@ -231,7 +241,10 @@ def bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, 
             if bint[b, L.I_SLOT] >= 0:
                 hist[bint[b, L.I_SLOT], H_BOND] = broken_offset(radius[i], radius[j],
                                                                 bref[b, L.R_D0])
-            benergy[L.B_BREAK] += e_release
+            # the bond's energy leaves the bond; what the contact stores at once stays stored
+            # (a stiffer or softer contact makes this negative or larger: the force jump)
+            benergy[L.B_BREAK] += e_release - handover_energy(
+                law, coef[mat[i], mat[j]], radius[i], radius[j], bref[b, L.R_D0], d)
             bst[b, L.S_FN] = 0.0
             bst[b, L.S_FT] = 0.0
             bst[b, L.S_M] = 0.0

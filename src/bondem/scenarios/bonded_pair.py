@@ -403,7 +403,6 @@ class EnvelopeResult:
             "max_path_rel_error": worst(p.path_predicted["rel_error"] for p in failed),
             "max_kappa_at_failure": worst(p.failure["kappa"] for p in failed),
             "max_path_deviation": worst(p.path_deviation for p in self.paths),
-            "wall_time_s": self.wall_time,
             "paths": [{"name": p.name, "failed": p.failed, "mode": p.mode,
                        "fn": p.failure["fn"], "ft": p.failure["ft"], "M": p.failure["M"],
                        "rel_error": p.predicted["rel_error"],

@@ -32,8 +32,12 @@ from ..validation import BondemInputError
 from ..walls import Line
 from .schema import Scenario
 
+DEFAULT_DAMPING_RATIO = 0.1  # contacts of a scenario that sets neither ζ nor e
 CONSOLIDATION_TOLERANCE = 0.02  # biaxial: |σ/σ3 - 1| below which loading starts
-SERVO_INTEGRAL = 0.2  # integral share per control period of the servo's correction
+# integral share of the servo's correction per control period: a steady lag is closed in
+# about 1/0.2 = 5 periods, slowly enough that the stiffness estimate (an upper bound: springs
+# in series) cannot make the loop oscillate
+SERVO_INTEGRAL = 0.2
 
 
 def contact_model(sc: Scenario):
@@ -42,7 +46,9 @@ def contact_model(sc: Scenario):
         return C.Hertz(young=c.young, poisson=c.poisson, restitution=c.restitution,
                        rolling_stiffness=c.rolling_stiffness,
                        rolling_friction=c.rolling_friction)
-    return C.Linear(kn=c.kn, kt=c.kt, damping_ratio=c.damping_ratio, restitution=c.restitution,
+    zeta = DEFAULT_DAMPING_RATIO if c.damping_ratio is None and c.restitution is None \
+        else c.damping_ratio
+    return C.Linear(kn=c.kn, kt=c.kt, damping_ratio=zeta, restitution=c.restitution,
                     rolling_stiffness=c.rolling_stiffness, rolling_friction=c.rolling_friction)
 
 
@@ -171,8 +177,10 @@ def _servo(sim, lab, w, target, period, sc) -> tuple[float, float]:
     e = sc.loading.servo_gain * (target - sigma) * length * sim.thickness / k
     integral = lab.setdefault("servo_integral", {})
     acc = integral.get(str(w), 0.0) + SERVO_INTEGRAL * e
-    integral[str(w)] = acc
-    dx = float(np.clip(e + acc, -0.01 * lab["mean_diameter"], 0.01 * lab["mean_diameter"]))
+    limit = 0.01 * lab["mean_diameter"]  # per period: the wall never jumps into the sample
+    if abs(e + acc) <= limit:
+        integral[str(w)] = acc  # anti-windup: the integral only grows while unclipped
+    dx = float(np.clip(e + integral.get(str(w), 0.0), -limit, limit))
     return (dx / period * wall.normal[0], dx / period * wall.normal[1])
 
 

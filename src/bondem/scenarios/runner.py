@@ -169,42 +169,45 @@ def run(sc: Scenario, out: str | Path, progress: bool = True, resume: bool = Fal
         _save_checkpoint(sim, state, lab)
     step0 = sim.step
     every = sc.output.every
+    period = sc.loading.control_every
     est = _estimated_steps(sim, sc, lab)
     bar = _progress(progress, est, sim.step - _loading_start(state))
     try:
         with _signals() as caught:
             while state.status != "finished":
-                L.control(sim, sc, lab, every)
                 good = sim.step
                 try:
-                    sim.run(every)
+                    for _ in range(every // period):  # boundaries controlled per period
+                        L.control(sim, sc, lab, period)
+                        sim.run(period)
                     health.check(sim, reference=state.energy0)
                 except FloatingPointError as e:
                     err = health.diagnose(sim, e)  # the engine's own: name the particles
                     _blown_up(sim, state, lab, err, good)
                     raise err from (None if err is e else e)
+                done = False
                 if lab["phase"] == "consolidation":
                     if L.consolidated(sim, sc, lab):
                         L.start_loading(sim, sc, lab)
                         state.rows.clear()
                         state.add_row(_columns_row(sim, sc, lab))
-                        continue
-                    if sim.step // every > CONSOLIDATION_CHUNKS:
+                    elif sim.step // every > CONSOLIDATION_CHUNKS:
                         raise BondemInputError(
                             "biaxial: the confining stress was not reached after "
-                            f"{CONSOLIDATION_CHUNKS} control periods; lower "
+                            f"{CONSOLIDATION_CHUNKS * every} steps; lower "
                             "loading.confining_stress or raise loading.servo_gain")
-                    continue
-                row = _columns_row(sim, sc, lab)
-                state.add_row(row)
-                done = _update_peak(state, row, sc)
-                if bar is not None:
-                    bar.update(every)
-                    bar.set_postfix(strain=f"{row['axial_strain']:.2e}",
-                                    stress=f"{row['axial_stress']:.3g}",
-                                    broken=int(row["broken"]), refresh=False)
-                if sc.output.vtk_every and sim.step % _round(sc.output.vtk_every, every) == 0:
-                    _vtk(sim, state)
+                else:
+                    row = _columns_row(sim, sc, lab)
+                    state.add_row(row)
+                    done = _update_peak(state, row, sc)
+                    if bar is not None:
+                        bar.update(every)
+                        bar.set_postfix(strain=f"{row['axial_strain']:.2e}",
+                                        stress=f"{row['axial_stress']:.3g}",
+                                        broken=int(row["broken"]), refresh=False)
+                    if sc.output.vtk_every and sim.step % _round(sc.output.vtk_every,
+                                                                 every) == 0:
+                        _vtk(sim, state)
                 stop = caught or (stop_after is not None and sim.step - step0 >= stop_after)
                 if done:
                     break

@@ -17,7 +17,6 @@ import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import numba
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from ..validation import BondemInputError
@@ -104,7 +103,8 @@ class Contact(_Section):
     young: float | None = Field(None, gt=0, description="Hertz: particle modulus E [Pa]")
     poisson: float | None = Field(None, gt=-1, lt=0.5, description="Hertz: ν [-]")
     friction: float = Field(0.5, ge=0, description="Coulomb μ [-]")
-    damping_ratio: float | None = Field(0.1, ge=0, lt=1, description="linear: ζ [-]")
+    damping_ratio: float | None = Field(None, ge=0, lt=1, description="linear: ζ [-] "
+                                        "(0.1 when neither it nor restitution is given)")
     restitution: float | None = Field(None, ge=0, le=1, description="target e [-]")
     rolling_stiffness: float = Field(0.0, ge=0, description="k_r [N m/rad]")
     rolling_friction: float = Field(0.0, ge=0, description="μ_r [-]")
@@ -114,7 +114,8 @@ class Contact(_Section):
         if self.law == "hertz" and (self.young is None or self.poisson is None):
             raise ValueError("law='hertz' needs young and poisson")
         if self.damping_ratio is not None and self.restitution is not None:
-            raise ValueError("give damping_ratio or restitution, not both")
+            raise ValueError(f"damping_ratio={self.damping_ratio} and restitution="
+                             f"{self.restitution}: give one of them, not both")
         return self
 
 
@@ -183,6 +184,8 @@ class Loading(_Section):
     local_damping: float = Field(0.1, ge=0, lt=1, description="Cundall damping α [-]")
     safety: float = Field(0.2, gt=0, le=1, description="dt / critical time step [-]")
     grip_layers: float = Field(2.0, gt=0, description="tension: grip depth in max diameters")
+    control_every: int = Field(50, ge=1, description="period of the boundary control "
+                               "(platen ramp, servo) [steps]; divides output.every")
 
 
 class Output(_Section):
@@ -208,9 +211,11 @@ class Scenario(_Section):
 
     @model_validator(mode="after")
     def _feasible(self):
-        if self.threads is not None and self.threads > numba.config.NUMBA_NUM_THREADS:
-            raise ValueError(f"threads={self.threads}: this machine has "
-                             f"{numba.config.NUMBA_NUM_THREADS} numba threads at most")
+        # threads is checked against the machine when a run starts (a resumed run on a
+        # smaller machine uses what it has: trajectories do not depend on it)
+        if self.output.every % self.loading.control_every:
+            raise ValueError(f"output.every={self.output.every} must be a multiple of "
+                             f"loading.control_every={self.loading.control_every}")
         s = self.sample
         height = s.width if self.test == "brazilian" else s.height
         sample_area = s.width * height
