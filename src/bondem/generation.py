@@ -19,7 +19,7 @@ import numba
 import numpy as np
 
 from .contact.model import ContactModel, Linear
-from .validation import BondemInputError, positive
+from .validation import BondemInputError, in_range, integer, positive
 
 PACKING_FRACTION_GUESS = 0.82  # dense 2D polydisperse packing: sets the number of disks
 INITIAL_FRACTION = 0.40  # random sequential placement succeeds well below its 0.547 limit
@@ -34,9 +34,7 @@ def radii(n: int, distribution: str, rng: np.random.Generator, *, rmin: float | 
     "uniform": R ~ U[rmin, rmax]; "lognormal": ln R ~ N(ln median, sigma²), redrawn outside
     [rmin, rmax] when given (truncated); "list": drawn with replacement from ``values``.
     """
-    n = int(n)
-    if n < 1:
-        raise BondemInputError(f"n={n}: need at least one disk")
+    n = integer("n", n, 1)
     if distribution == "uniform":
         lo, hi = positive("rmin", rmin), positive("rmax", rmax)
         if hi < lo:
@@ -57,7 +55,11 @@ def radii(n: int, distribution: str, rng: np.random.Generator, *, rmin: float | 
         raise BondemInputError(f"rmin={rmin!r}, rmax={rmax!r}: keep almost none of the "
                                f"lognormal distribution (median {median!r}, sigma {sigma!r})")
     if distribution == "list":
-        v = np.asarray(values, float).ravel()
+        try:
+            v = np.asarray(values, float).ravel()
+        except (TypeError, ValueError):
+            raise BondemInputError(f"values={values!r:.80}: expected a list of radii [m]"
+                                   ) from None
         if v.size == 0 or not np.isfinite(v).all() or (v <= 0).any():
             raise BondemInputError(f"values={values!r}: need positive finite radii")
         return rng.choice(v, n)
@@ -72,13 +74,13 @@ def mean_disk_area(distribution: str, **kw) -> float:
 
 
 @numba.njit(cache=True)
-def _place_rsa(r, box, cand):
-    """Random sequential addition: disk k takes the first of its candidate positions
-    ``cand[k]`` (uniforms in [0, 1)²) that overlaps no placed disk. Returns positions and the
-    index of the first disk that found no room (-1 if all placed). Cell list of side 2 max(R).
+def _place_rsa(r, box, rng, tries):
+    """Random sequential addition: disk k takes the first of up to ``tries`` uniform random
+    positions that overlaps no placed disk (drawn from ``rng`` as needed: memory O(n)).
+    Returns positions and the index of the first disk that found no room (-1 if all placed).
+    Cell list of side 2 max(R).
     """
     n = r.shape[0]
-    tries = cand.shape[1]
     xmin, xmax, ymin, ymax = box[0], box[1], box[2], box[3]
     h = 2.0 * r.max()
     nx = max(1, int((xmax - xmin) / h))
@@ -91,9 +93,9 @@ def _place_rsa(r, box, cand):
     for k in range(n):
         rk = r[k]
         placed = False
-        for a in range(tries):
-            px = xmin + rk + cand[k, a, 0] * (xmax - xmin - 2 * rk)
-            py = ymin + rk + cand[k, a, 1] * (ymax - ymin - 2 * rk)
+        for _ in range(tries):
+            px = xmin + rk + rng.random() * (xmax - xmin - 2 * rk)
+            py = ymin + rk + rng.random() * (ymax - ymin - 2 * rk)
             cx = min(nx - 1, int((px - xmin) / hx))
             cy = min(ny - 1, int((py - ymin) / hy))
             free = True
@@ -129,8 +131,7 @@ def place_random(r: np.ndarray, box, rng: np.random.Generator) -> np.ndarray:
     (xmin, xmax, ymin, ymax), largest first. Raises if the disks do not fit."""
     box = np.asarray(box, float)
     order = np.argsort(-r, kind="stable")
-    cand = rng.random((r.shape[0], TRIES_PER_DISK, 2))
-    x, failed = _place_rsa(r[order], box, cand)
+    x, failed = _place_rsa(r[order], box, rng, TRIES_PER_DISK)
     if failed >= 0:
         frac = float(np.sum(np.pi * r**2) / ((box[1] - box[0]) * (box[3] - box[2])))
         raise BondemInputError(f"place_random: no room for disk {failed} after "
@@ -144,7 +145,8 @@ def place_random(r: np.ndarray, box, rng: np.random.Generator) -> np.ndarray:
 @dataclass
 class Packing:
     """A compacted packing: centres x [m] (n, 2), radii [m], the box (xmin, xmax, ymin, ymax)
-    [m] it fills, and what the compaction reached: mean wall pressure [Pa], porosity [-],
+    [m] it fills, and what the compaction reached: mean wall pressure [Pa] (before the final
+    rescaling, which leaves it unchanged for a linear contact law only), porosity [-],
     coordination number [-], stages and steps it took."""
 
     x: np.ndarray
@@ -191,6 +193,12 @@ def compact(r: np.ndarray, box, contact: ContactModel, density: float, pressure:
     from .walls import Line
 
     box = tuple(float(b) for b in box)
+    if len(box) != 4 or not (box[0] < box[1] and box[2] < box[3]):
+        raise BondemInputError(f"box={box!r}: expected (xmin, xmax, ymin, ymax) with "
+                               "xmin < xmax and ymin < ymax")
+    stage_steps = integer("stage_steps", stage_steps, 1)
+    max_stages = integer("max_stages", max_stages, 1)
+    tolerance = in_range("tolerance", tolerance, 1e-6, 0.5)
     pressure = positive("pressure", pressure)
     target_phi = None if porosity is None else float(porosity)
     if target_phi is not None and not 0.0 < target_phi < 1.0 - INITIAL_FRACTION:
@@ -251,11 +259,10 @@ def compact(r: np.ndarray, box, contact: ContactModel, density: float, pressure:
                                "or check the stiffness")
     from .measure import coordination_number
 
-    k = 1.0 / scale  # rescale so the radii are the requested ones
-    c = np.array([(box[0] + box[1]) / 2, (box[2] + box[3]) / 2])
+    k = 1.0 / scale  # rescale about the lower-left corner so the radii are the requested
+    c = np.array([box[0], box[2]])
     xs = c + (p.x - c) * k
-    new_box = tuple(float(v) for v in (c[0] + (box[0] - c[0]) * k, c[0] + (box[1] - c[0]) * k,
-                                       c[1] + (box[2] - c[1]) * k, c[1] + (box[3] - c[1]) * k))
+    new_box = (box[0], box[0] + (box[1] - box[0]) * k, box[2], box[2] + (box[3] - box[2]) * k)
     coord = coordination_number(sim)["mean"]
     phi = porosity_in(sim, box)
     return Packing(x=xs, radius=r.copy(), box=new_box, pressure=pw, porosity=phi,
@@ -315,6 +322,7 @@ def carve_disk(packing: Packing, diameter: float | None = None,
     b = packing.box
     c = np.array([(b[0] + b[1]) / 2, (b[2] + b[3]) / 2])
     d = min(b[1] - b[0], b[3] - b[2]) if diameter is None else positive("diameter", diameter)
+    flat_angle = in_range("flat_angle", flat_angle, 0.0, 45.0)
     rel = packing.x - c
     keep = np.hypot(*rel.T) + packing.radius <= d / 2
     keep &= np.abs(rel[:, 1]) + packing.radius <= d / 2 * math.cos(math.radians(flat_angle))

@@ -140,10 +140,11 @@ def check(sim, overlap_limit: float = OVERLAP_LIMIT,
                      f"fastest particles {ids}; " + _cause(sim), sim.step, ids)
 
 
-def diagnose(sim, err: FloatingPointError) -> BlowUpError:
+def diagnose(sim, err: Exception) -> BlowUpError:
     """The ``BlowUpError`` for a ``FloatingPointError`` raised by ``Simulation.run`` (the
-    engine stopped on a NaN or absurd displacement): its message plus the particles involved
-    (those with a non-finite state, else the fastest) and the likely cause."""
+    engine stopped on a NaN or absurd displacement), or for the input error of a state that
+    the run itself made invalid: its message plus the particles involved (those with a
+    non-finite state, else the fastest) and the likely cause."""
     if isinstance(err, BlowUpError):
         return err
     step = int(getattr(sim, "step", -1))
@@ -156,4 +157,5 @@ def diagnose(sim, err: FloatingPointError) -> BlowUpError:
         what = f"particles involved (fastest or non-finite first): {ids}"
     except Exception:  # noqa: BLE001 - the diagnosis must not hide the blow-up itself
         ids, what = [], "particles involved: unknown"
-    return BlowUpError(f"{err}; {what}; " + _cause(sim), step, ids)
+    text = str(err) if str(err).startswith("step ") else f"step {step}: {err}"
+    return BlowUpError(f"{text}; {what}; " + _cause(sim), step, ids)

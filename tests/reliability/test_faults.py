@@ -49,6 +49,7 @@ import csv
 import itertools
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -307,6 +308,9 @@ def _nan(sim, k):
         sim.run = run_once
 
 
+_nan.at_end = True  # the torque is an output: the next period would recompute it
+
+
 def _overlap(sim, k):
     if k >= AT:
         sim.walls[1].set_velocity((0.0, -200.0))
@@ -331,7 +335,7 @@ def _kick(sim, k):
 
 FAULTS = {  # name: (fault, text in the message, particles that must be named)
     "nan": (_nan, "NaN or Inf in the state of particles", [17]),
-    "overlap": (_overlap, "overlap", []),
+    "overlap": (_overlap, "overlap|behind wall", []),  # whichever the platen makes first
     "energy": (_energy, "grew without a source", []),
     "dt_mild": (_safety(1.2), "grew without a source", []),
     "dt_huge": (_safety(5.0), "the run blew up", []),  # the engine's own message
@@ -343,10 +347,16 @@ def inject(monkeypatch, fault) -> None:
     real = lab.control
     count = [0]
 
-    def control(sim, sc, lab_state, steps):
+    at_end = getattr(fault, "at_end", False)
+
+    def control(sim, sc, lab_state, steps):  # called every loading.control_every steps
         real(sim, sc, lab_state, steps)
-        fault(sim, count[0])
-        count[0] += 1
+        # once per chunk k = step // EVERY: at its first control period, or at its last for
+        # a fault that the following periods would overwrite (an output array)
+        edge = (count[0] + steps) % EVERY == 0 if at_end else count[0] % EVERY == 0
+        if edge:
+            fault(sim, count[0] // EVERY)
+        count[0] += steps
     monkeypatch.setattr(lab, "control", control)
 
 
@@ -362,7 +372,7 @@ def test_blow_up_stops_with_a_diagnosis_and_keeps_the_last_good_state(
     msg = str(err)
     good = AT * EVERY
     assert good <= err.step <= good + EVERY  # the engine stops inside the step after
-    assert f"step {err.step}" in msg and symptom in msg
+    assert f"step {err.step}" in msg and re.search(symptom, msg)
     assert err.particles and str(err.particles) in msg
     assert set(culprits) <= set(err.particles)
     assert "x the critical step" in msg and "likely cause" in msg

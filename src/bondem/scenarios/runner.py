@@ -169,7 +169,8 @@ def run(sc: Scenario, out: str | Path, progress: bool = True, resume: bool = Fal
         _save_checkpoint(sim, state, lab)
     step0 = sim.step
     every = sc.output.every
-    period = sc.loading.control_every
+    period = sc.loading.control_every  # control periods of one output chunk
+    periods = [period] * (every // period) + ([every % period] if every % period else [])
     est = _estimated_steps(sim, sc, lab)
     bar = _progress(progress, est, sim.step - _loading_start(state))
     try:
@@ -177,12 +178,14 @@ def run(sc: Scenario, out: str | Path, progress: bool = True, resume: bool = Fal
             while state.status != "finished":
                 good = sim.step
                 try:
-                    for _ in range(every // period):  # boundaries controlled per period
-                        L.control(sim, sc, lab, period)
-                        sim.run(period)
+                    for k in periods:  # the boundaries are controlled once per period
+                        L.control(sim, sc, lab, k)
+                        sim.run(k)
                     health.check(sim, reference=state.energy0)
-                except FloatingPointError as e:
-                    err = health.diagnose(sim, e)  # the engine's own: name the particles
+                except (FloatingPointError, BondemInputError) as e:
+                    # the engine's own, or a state the run made invalid (a disk pushed
+                    # behind a wall...): a blow-up, with the particles named
+                    err = health.diagnose(sim, e)
                     _blown_up(sim, state, lab, err, good)
                     raise err from (None if err is e else e)
                 done = False

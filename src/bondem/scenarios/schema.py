@@ -185,7 +185,7 @@ class Loading(_Section):
     safety: float = Field(0.2, gt=0, le=1, description="dt / critical time step [-]")
     grip_layers: float = Field(2.0, gt=0, description="tension: grip depth in max diameters")
     control_every: int = Field(50, ge=1, description="period of the boundary control "
-                               "(platen ramp, servo) [steps]; divides output.every")
+                               "(platen ramp, servo) [steps]")
 
 
 class Output(_Section):
@@ -213,9 +213,6 @@ class Scenario(_Section):
     def _feasible(self):
         # threads is checked against the machine when a run starts (a resumed run on a
         # smaller machine uses what it has: trajectories do not depend on it)
-        if self.output.every % self.loading.control_every:
-            raise ValueError(f"output.every={self.output.every} must be a multiple of "
-                             f"loading.control_every={self.loading.control_every}")
         s = self.sample
         height = s.width if self.test == "brazilian" else s.height
         sample_area = s.width * height
