@@ -17,7 +17,11 @@ from types import SimpleNamespace
 
 import numpy as np
 from numba import njit, prange
-from numba.core.caching import FunctionCache
+
+try:  # numba's cache class (private API): without it, only the per-process cache is lost
+    from numba.core.caching import FunctionCache
+except ImportError:  # pragma: no cover - a numba that moved it
+    FunctionCache = None
 
 from .bonds.kernel import bond_pass, mark_bonds
 from .contact.normal import HERTZ, LINEAR, LUDING
@@ -482,13 +486,14 @@ def _kernels(LAW: int):
             wall_force[w, 0] = fxw
             wall_force[w, 1] = fyw
 
-    for d in (run_steps, probe_forces):
-        d._cache = _LawCache(d.py_func, LAW)
+    if FunctionCache is not None:
+        for d in (run_steps, probe_forces):
+            d._cache = _LawCache(d.py_func, LAW)
     return SimpleNamespace(pair_forces=pair_forces, second_half=second_half,
                            run_steps=run_steps, probe_forces=probe_forces)
 
 
-class _LawCache(FunctionCache):
+class _LawCache(FunctionCache or object):
     """numba keys the cache of a closure on its pickled cell contents; the cells of
     ``run_steps`` / ``probe_forces`` hold the law's dispatchers, whose pickles carry a random
     per-process uuid, so every process missed the cache and added a new entry. Their cells

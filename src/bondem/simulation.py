@@ -642,28 +642,32 @@ class Simulation:
                 f"dt={dt!r} s: the time step must be finite and > 0; the stable step "
                 f"{self.critical_dt()!r} s of these stiffnesses and masses is not (stiffness "
                 "too large or masses too small for float64: check the units)")
+        threads_before = numba.get_num_threads()
         self._set_threads()
-        done_total = 0
-        while True:
-            k_target = min(steps - done_total, every or MAX_CHUNK, MAX_CHUNK)
-            self._blown_up = False
-            try:
-                self._enter(validated=done_total == 0)  # _checked_dt validated chunk one
-                self._advance(k_target, dt)
-            finally:  # whatever failed (a wall velocity function...), arrays back to id order
-                self._to_ids()
-            done_total += k_target
-            self._check_finite()
-            if self._blown_up:
-                raise FloatingPointError(
-                    f"step {self.step}: a particle jumped more than two radii in one step: "
-                    f"the run blew up (dt {dt:.3g} s vs critical "
-                    f"{self.critical_dt():.3g} s; check stiffness and overlaps)")
-            if callback is not None and (done_total % every == 0 or done_total == steps) \
-                    and k_target > 0:
-                callback(self)
-            if done_total >= steps:
-                break
+        try:
+            done_total = 0
+            while True:
+                k_target = min(steps - done_total, every or MAX_CHUNK, MAX_CHUNK)
+                self._blown_up = False
+                try:
+                    self._enter(validated=done_total == 0)  # _checked_dt validated chunk one
+                    self._advance(k_target, dt)
+                finally:  # whatever failed (a wall velocity function...), arrays back to id order
+                    self._to_ids()
+                done_total += k_target
+                self._check_finite()
+                if self._blown_up:
+                    raise FloatingPointError(
+                        f"step {self.step}: a particle jumped more than two radii in one step: "
+                        f"the run blew up (dt {dt:.3g} s vs critical "
+                        f"{self.critical_dt():.3g} s; check stiffness and overlaps)")
+                if callback is not None and (done_total % every == 0 or done_total == steps) \
+                        and k_target > 0:
+                    callback(self)
+                if done_total >= steps:
+                    break
+        finally:  # numba's thread count is process-wide: leave it as it was
+            numba.set_num_threads(threads_before)
 
     def _checked_dt(self) -> float:
         self._resize_particle_side()
