@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import importlib
 
-from .atomic import atomic_file, atomic_path, atomic_write
+from .atomic import atomic_file, atomic_path, atomic_write, json_safe, write_json, write_png
 
 _LAZY = ("checkpoint", "vtk")
 
@@ -24,4 +24,5 @@ def __getattr__(name: str):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-__all__ = ["atomic_file", "atomic_path", "atomic_write", "checkpoint", "vtk"]
+__all__ = ["atomic_file", "atomic_path", "atomic_write", "checkpoint", "json_safe", "vtk",
+           "write_json", "write_png"]

@@ -4,6 +4,9 @@ never leaves a corrupt or half-written file: the target is the old file or the n
 
 from __future__ import annotations
 
+import io
+import json
+import math
 import os
 import re
 import tempfile
@@ -11,6 +14,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import BinaryIO
+
+import numpy as np
 
 
 def _umask() -> int:
@@ -109,3 +114,34 @@ def remove_stale_temporaries(folder: str | os.PathLike) -> list[Path]:
 
 __all__ = ["atomic_file", "atomic_path", "atomic_write", "remove_stale_temporaries",
            "stale_temporaries"]
+
+
+def json_safe(x):
+    """``x`` with NaN and ±inf as None and NumPy scalars as Python ones: strict JSON, readable
+    by any parser."""
+    if isinstance(x, dict):
+        return {k: json_safe(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [json_safe(v) for v in x]
+    if isinstance(x, np.integer | np.bool_):
+        return x.item()
+    if isinstance(x, float | np.floating):
+        return float(x) if math.isfinite(x) else None
+    return x
+
+
+def write_json(path: str | os.PathLike, obj, indent: int = 1) -> dict:
+    """Write ``json_safe(obj)`` atomically as strict JSON; returns what was written."""
+    safe = json_safe(obj)
+    atomic_write(path, json.dumps(safe, indent=indent, allow_nan=False).encode())
+    return safe
+
+
+def write_png(path: str | os.PathLike, fig, **savefig) -> None:
+    """Save a matplotlib figure atomically as PNG and close it."""
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", **savefig)
+    plt.close(fig)
+    atomic_write(path, buf.getvalue())

@@ -79,7 +79,7 @@ import numpy as np
 from .. import contact as _contact
 from ..bonds import BondModel, Elliptic, LinearElastic, Paraboloid, TensionOnly, Thresholds
 from ..bonds.criteria import ELLIPTIC, PARABOLOID, TENSION, THRESHOLDS, Criterion
-from ..io import atomic_write
+from ..io import atomic_write, json_safe, write_png
 from ..simulation import Simulation
 from ..validation import BondemInputError, positive
 
@@ -409,7 +409,7 @@ class EnvelopeResult:
                        "path_rel_error": p.path_predicted["rel_error"],
                        "reached_load": p.reached, "status": p.status} for p in self.paths],
         }
-        return _json_safe(s)
+        return json_safe(s)
 
 
 def _criterion_name(c: Criterion) -> str:
@@ -418,17 +418,6 @@ def _criterion_name(c: Criterion) -> str:
             return name
     return type(c).__name__
 
-
-def _json_safe(x):
-    if isinstance(x, dict):
-        return {k: _json_safe(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_json_safe(v) for v in x]
-    if isinstance(x, np.integer | bool | np.bool_):
-        return x.item() if isinstance(x, np.generic) else x
-    if isinstance(x, float | np.floating):
-        return float(x) if math.isfinite(x) else None
-    return x
 
 
 class _StopPathError(Exception):
@@ -619,10 +608,7 @@ def _plt():
 
 
 def _save(fig, path_png) -> None:
-    buf = io.BytesIO()
-    fig.savefig(buf, dpi=110, bbox_inches="tight")
-    _plt().close(fig)
-    atomic_write(path_png, buf.getvalue())
+    write_png(path_png, fig, dpi=110, bbox_inches="tight")
 
 
 def _surface_points(criterion, scales, e0, e1, e2):
@@ -792,7 +778,7 @@ def write_envelope(out_dir, model: BondModel, *, meta: dict | None = None, **kwa
     summary["files"] = ["envelope.csv", "curves.csv", "envelope.png", "curves.png",
                         "envelope.json"]
     summary["out_dir"] = str(out)
-    summary.update(_json_safe(meta or {}))
+    summary.update(json_safe(meta or {}))
     atomic_write(out / "envelope.json", json.dumps(summary, indent=2, allow_nan=False).encode())
     return summary
 

@@ -16,7 +16,7 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection, PatchCollection  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
-from ..io import atomic_write  # noqa: E402
+from ..io import atomic_write, write_png  # noqa: E402
 
 MODE_COLOURS = {"tension": "tab:red", "compression": "k", "shear": "tab:blue",
                 "moment": "tab:green", "mixed": "tab:purple"}
@@ -27,10 +27,7 @@ STRESS_LABEL = {"uniaxial": "axial stress σ1 [Pa] (compression +)",
 
 
 def _save(fig, path: Path, **kw) -> None:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", **kw)
-    plt.close(fig)
-    atomic_write(path, buf.getvalue())
+    write_png(path, fig, **kw)
 
 
 def write_csv(path: Path, columns: list[str], rows) -> None:

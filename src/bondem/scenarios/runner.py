@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__, health, measure
-from ..io import atomic_write, checkpoint
+from ..io import atomic_write, checkpoint, write_json
 from ..io.atomic import remove_stale_temporaries
 from ..validation import BondemInputError
 from . import lab as L
@@ -362,20 +362,8 @@ def _summary(sim, state: _Run, lab: dict, message: str | None = None) -> dict:
                    "compaction_steps": lab["compaction_steps"]},
         "settings": sc.model_dump(),
     }
-    summary = _json_safe(summary)
-    atomic_write(state.out / "summary.json", json.dumps(summary, indent=1).encode())
-    return summary
+    return write_json(state.out / "summary.json", summary)
 
-
-def _json_safe(v):
-    """NaN and ±inf become null: summary.json is strict JSON, readable by any parser."""
-    if isinstance(v, dict):
-        return {k: _json_safe(x) for k, x in v.items()}
-    if isinstance(v, list | tuple):
-        return [_json_safe(x) for x in v]
-    if isinstance(v, float | np.floating):
-        return float(v) if math.isfinite(v) else None
-    return v
 
 
 def _figures(sim, state: _Run, lab: dict) -> None:
