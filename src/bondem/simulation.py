@@ -678,7 +678,7 @@ class Simulation:
                 f"dt={self._dt_user:.6g} s: above the stable time step {dtc:.6g} s of this "
                 f"contact model and these particles; use dt <= {dtc:.6g} s (default: "
                 f"{self.safety} x that)")
-        return self.dt
+        return self._dt_user if self._dt_user is not None else self.safety * dtc
 
     def _enter(self, validated: bool = False) -> None:
         self._wall_p, self._wall_n, self._wall_mat = self._wall_arrays()

@@ -184,7 +184,7 @@ class Loading(_Section):
     local_damping: float = Field(0.1, ge=0, lt=1, description="Cundall damping α [-]")
     safety: float = Field(0.2, gt=0, le=1, description="dt / critical time step [-]")
     grip_layers: float = Field(2.0, gt=0, description="tension: grip depth in max diameters")
-    control_every: int = Field(50, ge=1, description="period of the boundary control "
+    control_every: int = Field(125, ge=1, description="period of the boundary control "
                                "(platen ramp, servo) [steps]")
 
 
