@@ -21,8 +21,9 @@ def critical_time_step(model, coef: np.ndarray, radius: np.ndarray, mass: np.nda
     if radius.size == 0:
         return np.inf
     coef_max = coef.max(axis=1)[material]  # stiffest partner material of each particle
-    w2, zeta = model.omega2_and_zeta(coef_max, radius, mass, inertia)
-    dt = 2.0 * (np.sqrt(1.0 + zeta**2) - zeta) / np.sqrt(w2)
+    with np.errstate(over="ignore"):  # absurd inputs overflow to dt = 0, refused by run()
+        w2, zeta = model.omega2_and_zeta(coef_max, radius, mass, inertia)
+        dt = 2.0 * (np.sqrt(1.0 + zeta**2) - zeta) / np.sqrt(w2)
     return float(dt.min())
 
 
