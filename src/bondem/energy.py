@@ -12,7 +12,19 @@ from numba import njit
 from . import engine
 from .bonds import layout as BL
 from .contact.normal import HERTZ, LUDING, elastic_normal_energy, luding_k2, luding_potential
-from .contact.pair import C_K2, C_KC, C_KN, C_KR, C_KT, C_PHIF, H_BOND, H_DMAX, H_FT, H_MR
+from .contact.pair import (
+    C_K2,
+    C_KC,
+    C_KN,
+    C_KR,
+    C_KT,
+    C_PHIF,
+    H_BOND,
+    H_DMAX,
+    H_FT,
+    H_MR,
+    contact_reach,
+)
 
 if TYPE_CHECKING:
     from .simulation import Simulation
@@ -50,7 +62,7 @@ def elastic_energy(x, radius, mat, start, partner, hist, idx, law, coef, wall_p,
             dx = x[i, 0] - x[j, 0]
             dy = x[i, 1] - x[j, 1]
             rs = radius[i] + radius[j]
-            ov = rs - hist[k, H_BOND] - math.sqrt(dx * dx + dy * dy)  # as the engine's law
+            ov = contact_reach(radius[i], radius[j], hist[k, H_BOND]) - math.sqrt(dx * dx + dy * dy)
             if ov <= 0.0:
                 continue
             e1, e2, e3 = _spring_energies(law, coef[mat[i], mat[j]], ov,
@@ -86,7 +98,8 @@ def _touching(x, radius, start, partner, hist, idx, pid):
             dx = x[i, 0] - x[j, 0]
             dy = x[i, 1] - x[j, 1]
             off = hist[k, H_BOND]
-            if off >= 0.0 and math.sqrt(dx * dx + dy * dy) < radius[i] + radius[j] - off:
+            if off >= 0.0 and math.sqrt(dx * dx + dy * dy) < contact_reach(radius[i], radius[j],
+                                                                            off):
                 cnt += 1
     out_ij = np.empty((cnt, 2), np.int64)
     out_f = np.empty((cnt, 4))
@@ -97,7 +110,7 @@ def _touching(x, radius, start, partner, hist, idx, pid):
             dx = x[i, 0] - x[j, 0]
             dy = x[i, 1] - x[j, 1]
             off = hist[k, H_BOND]
-            ov = radius[i] + radius[j] - off - math.sqrt(dx * dx + dy * dy)
+            ov = contact_reach(radius[i], radius[j], off) - math.sqrt(dx * dx + dy * dy)
             if ov > 0.0 and off >= 0.0:
                 out_ij[c, 0] = pid[i]
                 out_ij[c, 1] = pid[j]

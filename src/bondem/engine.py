@@ -25,7 +25,7 @@ except ImportError:  # pragma: no cover - a numba that moved it
 
 from .bonds.kernel import bond_pass, mark_bonds
 from .contact.normal import HERTZ, LINEAR, LUDING
-from .contact.pair import H_BOND, H_DMAX, H_FT, H_MR, contact_force
+from .contact.pair import H_BOND, H_DMAX, H_FT, H_MR, contact_force, contact_reach
 from .neighbors import build_pairs, make_strips, remap_history, spatial_order
 
 FIX_X = 1  # velocity component x held at its prescribed value
@@ -232,7 +232,7 @@ def _kernels(LAW: int):
                         dy = yi - x[j, 1]
                         rj = radius[j]
                         rs = ri + rj
-                        rc = rs - off  # contact distance (a broken bond's reference)
+                        rc = contact_reach(ri, rj, off)
                         d2 = dx * dx + dy * dy
                         if d2 >= rc * rc:
                             if hist[k, H_FT] != 0.0 or hist[k, H_MR] != 0.0:

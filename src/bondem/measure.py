@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike
 
 from .bonds import layout as BL
 from .contact.normal import LUDING
-from .contact.pair import H_BOND, H_DMAX, H_FT, H_MR, contact_force
+from .contact.pair import H_BOND, H_DMAX, H_FT, H_MR, contact_force, contact_reach
 from .state import FIX_X, FIX_Y
 from .validation import BondemInputError, positive
 
@@ -87,7 +87,7 @@ def _interaction_kernel(x, v, theta, omega, radius, mass, mat, start, partner, h
             dx = x[i, 0] - x[j, 0]
             dy = x[i, 1] - x[j, 1]
             rs = radius[i] + radius[j]
-            rc = rs - off  # as the engine: a broken bond's contact starts where it stood
+            rc = contact_reach(radius[i], radius[j], off)
             d2 = dx * dx + dy * dy
             if d2 >= rc * rc:
                 continue

@@ -13,7 +13,7 @@ import math
 from numba import njit, prange
 
 from ..contact.normal import elastic_normal_energy
-from ..contact.pair import BONDED, C_KN, H_BOND
+from ..contact.pair import BONDED, C_KN, H_BOND, contact_reach
 from . import layout as L
 from .criteria import MODE_NONE, failure_mode, kappa_terms
 from .inelastic import (
@@ -68,7 +68,7 @@ def broken_offset(r1, r2, d0):
 def handover_energy(law, c, r1, r2, d0, d):
     """Elastic energy [J] of the contact that replaces a bond broken at centre distance d,
     with the coefficients ``c`` of its contact law (its tangential spring starts at 0)."""
-    ov = r1 + r2 - broken_offset(r1, r2, d0) - d
+    ov = contact_reach(r1, r2, broken_offset(r1, r2, d0)) - d
     if ov <= 0.0:
         return 0.0
     return elastic_normal_energy(law, c[C_KN], ov, r1 * r2 / (r1 + r2))

@@ -37,6 +37,14 @@ H_MR = 1  # rolling moment [N m]
 # the bond stood, without a force jump (as YADE's unp); 0 for a pair never bonded
 H_BOND = 2
 BONDED = -1.0
+
+
+@njit(cache=True, inline="always")
+def contact_reach(ri, rj, off):
+    """Centre distance [m] below which a non-bonded pair touches: R_i + R_j less ``off``,
+    the reference overlap of a broken bond (column H_BOND). The one place of that rule for
+    the engine, the energy bookkeeping and the measurements."""
+    return (ri + rj) - off
 NHIST = 3  # the columns every law has
 HIST_FLIP = (1.0, -1.0, 1.0)  # sign change of each column under i <-> j
 H_DMAX = 3  # Luding only: largest overlap δmax reached (memory of plastic deformation) [m]
