@@ -15,7 +15,6 @@ import hashlib
 import math
 from types import SimpleNamespace
 
-import numpy as np
 from numba import njit, prange
 
 try:  # numba's cache class (private API): without it, only the per-process cache is lost
@@ -115,54 +114,80 @@ def _local_damping(f, vel, alpha, dt):
     return f + fd, -fd * vel * dt
 
 
+# columns of the per-block partials ``eblock`` beyond the seven energy terms of a step: what
+# the first half of the next step has already accumulated, and its largest squared
+# displacement since the last rebuild
+EB_NEXT_LOCAL = 7
+EB_NEXT_EXT = 8
+EB_DMAX = 9
+NEBLOCK = 10
+
+
+@njit(cache=True, inline="always")
+def _kick_drift(i, x, v, theta, omega, force, torque, dof, fext, text, xbuild, fx, fy, tq,
+                h_m, h_i, alpha, h, dt):
+    """First half of a step for particle i: v += dt/2 F/m, x += dt v, forces zeroed.
+
+    ``h_m`` = (dt/2)/m, ``h_i`` = (dt/2)/I. Returns (local damping dissipation, external
+    work of the prescribed DOFs, squared displacement since the last rebuild). A prescribed
+    DOF: the driver's work uses the trapezoid of the old and new reaction (this half, then
+    the other half in the second half of the step)."""
+    fl = dof[i]
+    eloc = 0.0
+    wext = 0.0
+    if not fl & FIX_X:
+        f2, e = _local_damping(fx, v[i, 0], alpha, h)
+        eloc += e
+        v[i, 0] += h_m * f2
+    else:
+        wext -= (fx - fext[i, 0]) * v[i, 0] * h
+    if not fl & FIX_Y:
+        f2, e = _local_damping(fy, v[i, 1], alpha, h)
+        eloc += e
+        v[i, 1] += h_m * f2
+    else:
+        wext -= (fy - fext[i, 1]) * v[i, 1] * h
+    if not fl & FIX_ROT:
+        t2, e = _local_damping(tq, omega[i], alpha, h)
+        eloc += e
+        omega[i] += h_i * t2
+    else:
+        wext -= (tq - text[i]) * omega[i] * h
+    x[i, 0] += dt * v[i, 0]
+    x[i, 1] += dt * v[i, 1]
+    theta[i] += dt * omega[i]
+    force[i, 0] = 0.0
+    force[i, 1] = 0.0
+    torque[i] = 0.0
+    ddx = x[i, 0] - xbuild[i, 0]
+    ddy = x[i, 1] - xbuild[i, 1]
+    return eloc, wext, ddx * ddx + ddy * ddy
+
+
 @njit(cache=True, parallel=True)
 def first_half(x, v, theta, omega, force, torque, mass, inertia, dof, fext, text, xbuild,
                alpha, dt, eblock):
-    """v += dt/2 F/m, x += dt v; zero forces; returns the largest squared displacement since
-    the last rebuild."""
+    """The first half of a step on its own (the first step of a call; later steps have it
+    fused into the previous ``second_half``). Returns the largest squared displacement
+    since the last rebuild."""
     n = x.shape[0]
     nb = (n + BLOCK - 1) // BLOCK
-    dmax = np.zeros(nb)
     h = 0.5 * dt
     for b in prange(nb):
         dm = 0.0
         eloc = 0.0
         wext = 0.0
         for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
-            fl = dof[i]
-            # a prescribed DOF: the driver's work uses the trapezoid of the old and new
-            # reaction (this half, then the other half in second_half)
-            if not fl & FIX_X:
-                fx, e = _local_damping(force[i, 0], v[i, 0], alpha, h)
-                eloc += e
-                v[i, 0] += h * fx / mass[i]
-            else:
-                wext -= (force[i, 0] - fext[i, 0]) * v[i, 0] * h
-            if not fl & FIX_Y:
-                fy, e = _local_damping(force[i, 1], v[i, 1], alpha, h)
-                eloc += e
-                v[i, 1] += h * fy / mass[i]
-            else:
-                wext -= (force[i, 1] - fext[i, 1]) * v[i, 1] * h
-            if not fl & FIX_ROT:
-                tq, e = _local_damping(torque[i], omega[i], alpha, h)
-                eloc += e
-                omega[i] += h * tq / inertia[i]
-            else:
-                wext -= (torque[i] - text[i]) * omega[i] * h
-            x[i, 0] += dt * v[i, 0]
-            x[i, 1] += dt * v[i, 1]
-            theta[i] += dt * omega[i]
-            force[i, 0] = 0.0
-            force[i, 1] = 0.0
-            torque[i] = 0.0
-            ddx = x[i, 0] - xbuild[i, 0]
-            ddy = x[i, 1] - xbuild[i, 1]
-            dm = max(dm, ddx * ddx + ddy * ddy)
-        dmax[b] = dm
-        eblock[b, 0] = eloc
-        eblock[b, 2] = wext
-    return dmax.max()
+            el, we, d2 = _kick_drift(i, x, v, theta, omega, force, torque, dof, fext, text,
+                                     xbuild, force[i, 0], force[i, 1], torque[i],
+                                     h / mass[i], h / inertia[i], alpha, h, dt)
+            eloc += el
+            wext += we
+            dm = max(dm, d2)
+        eblock[b, EB_DMAX] = dm
+        eblock[b, EB_NEXT_LOCAL] = eloc
+        eblock[b, EB_NEXT_EXT] = wext
+    return eblock[:nb, EB_DMAX].max()
 
 
 @njit(cache=True)
@@ -286,14 +311,16 @@ def _kernels(LAW: int):
 
 
     @njit(cache=True, parallel=True)
-    def second_half(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
-                    wall_p, wall_n, wall_v, wall_mat, wall_hist, coef, gravity, alpha, dt,
-                    kick, eblock, wblock):
-        """Wall contacts, gravity, external forces, then v += dt/2 F/m (if ``kick``).
+    def second_half(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext,
+                    text, xbuild, wall_p, wall_n, wall_v, wall_mat, wall_hist, coef, gravity,
+                    alpha, dt, kick, drift, eblock, wblock):
+        """Wall contacts, gravity, external forces, then v += dt/2 F/m (if ``kick``), then
+        (if ``drift``) the first half of the next step, fused in the same pass over the
+        particles: the same operations per particle as ``first_half``, one memory pass less.
 
         ``dt`` = 0 is a probe: forces are evaluated, springs and energies are not advanced.
-        eblock[b] = (local damping, gravity work, external work, dashpot, slip, rolling,
-        hysteresis).
+        eblock[b, :7] = (local damping, gravity work, external work, dashpot, slip, rolling,
+        hysteresis) of this step; columns EB_* carry the next step's first half.
         """
         n = x.shape[0]
         nw = wall_p.shape[0]
@@ -301,9 +328,12 @@ def _kernels(LAW: int):
         h = 0.5 * dt
         luding = LAW == LUDING
         for b in prange(nb):
-            eloc = eblock[b, 0]
+            eloc = eblock[b, EB_NEXT_LOCAL]
             wg = 0.0
-            wext = eblock[b, 2]
+            wext = eblock[b, EB_NEXT_EXT]
+            eloc_next = 0.0
+            wext_next = 0.0
+            disp2 = 0.0  # largest squared displacement since the last rebuild
             e_damp = 0.0
             e_slip = 0.0
             e_roll = 0.0
@@ -381,18 +411,30 @@ def _kernels(LAW: int):
                 force[i, 1] = fy
                 torque[i] = tq
                 if kick:
+                    h_m = h / mi
+                    h_i = h / inertia[i]
                     if not fl & FIX_X:
                         f2, e = _local_damping(fx, v[i, 0], alpha, h)
                         eloc += e
-                        v[i, 0] += h * f2 / mi
+                        v[i, 0] += h_m * f2
                     if not fl & FIX_Y:
                         f2, e = _local_damping(fy, v[i, 1], alpha, h)
                         eloc += e
-                        v[i, 1] += h * f2 / mi
+                        v[i, 1] += h_m * f2
                     if not fl & FIX_ROT:
                         t2, e = _local_damping(tq, omega[i], alpha, h)
                         eloc += e
-                        omega[i] += h * t2 / inertia[i]
+                        omega[i] += h_i * t2
+                    if drift:
+                        el, we, d2 = _kick_drift(i, x, v, theta, omega, force, torque, dof,
+                                                 fext, text, xbuild, fx, fy, tq, h_m, h_i,
+                                                 alpha, h, dt)
+                        eloc_next += el
+                        wext_next += we
+                        disp2 = max(disp2, d2)
+            eblock[b, EB_NEXT_LOCAL] = eloc_next
+            eblock[b, EB_NEXT_EXT] = wext_next
+            eblock[b, EB_DMAX] = disp2
             eblock[b, 0] = eloc
             eblock[b, 1] = wg
             eblock[b, 2] = wext
@@ -424,10 +466,14 @@ def _kernels(LAW: int):
         blowup2 = (0.5 * skin + 2.0 * rmax) ** 2
         nw = wall_p.shape[0]
         nb = eblock.shape[0]
+        fused = False  # the previous step's second half already did this step's first half
         for k in range(nsteps):
             if not (mid_step and k == 0):
-                dmax2 = first_half(x, v, theta, omega, force, torque, mass, inertia, dof, fext,
-                                   text, xbuild, alpha, dt, eblock)
+                if fused:
+                    dmax2 = eblock[:nb, EB_DMAX].max()
+                else:
+                    dmax2 = first_half(x, v, theta, omega, force, torque, mass, inertia, dof,
+                                       fext, text, xbuild, alpha, dt, eblock)
                 for w in range(nw):
                     wall_p[w, 0] += dt * wall_vt[k, w, 0]
                     wall_p[w, 1] += dt * wall_vt[k, w, 1]
@@ -447,11 +493,13 @@ def _kernels(LAW: int):
                       LAW, coef, mat)
             pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist,
                         strips, info[I_NSTRIP], coef, dt, estrip)
-            second_half(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
-                        wall_p, wall_n, wall_vt[k], wall_mat, wall_hist, coef, gravity,
-                        alpha, dt, True, eblock, wblock)
+            log_full = blog_info[0] > blog.shape[0] - bint.shape[0]
+            fused = k < nsteps - 1 and not log_full
+            second_half(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext,
+                        text, xbuild, wall_p, wall_n, wall_vt[k], wall_mat, wall_hist, coef,
+                        gravity, alpha, dt, True, fused, eblock, wblock)
             _reduce(energy, estrip, info[I_NSTRIP], eblock, nb, wblock, wall_force, nw)
-            if blog_info[0] > blog.shape[0] - bint.shape[0]:
+            if log_full:
                 return k + 1, LOG_FULL
         return nsteps, DONE
 
@@ -471,11 +519,11 @@ def _kernels(LAW: int):
                   hist, 0.0, 0, blog, blog_info, benergy, cs, True, LAW, coef, mat)
         pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist, strips,
                     info[I_NSTRIP], coef, 0.0, estrip)
-        eblock[:, 0] = 0.0
-        eblock[:, 2] = 0.0
-        second_half(x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
-                    wall_p, wall_n, wall_v, wall_mat, wall_hist, coef, gravity, 0.0, 0.0,
-                    False, eblock, wblock)
+        eblock[:, EB_NEXT_LOCAL] = 0.0
+        eblock[:, EB_NEXT_EXT] = 0.0
+        second_half(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext,
+                    text, x, wall_p, wall_n, wall_v, wall_mat, wall_hist, coef, gravity,
+                    0.0, 0.0, False, False, eblock, wblock)
         nw = wall_p.shape[0]
         for w in range(nw):
             fxw = 0.0

@@ -589,7 +589,8 @@ class Simulation:
         self._cos_sin = np.zeros((n if len(self.bonds) else 0, 2))
         nb = (n + engine.BLOCK - 1) // engine.BLOCK
         nw = len(self.walls)
-        return (np.zeros((64, 4)), np.zeros((max(nb, 1), 7)), np.zeros((max(nb, 1), nw, 3)))
+        return (np.zeros((64, 4)), np.zeros((max(nb, 1), engine.NEBLOCK)),
+                np.zeros((max(nb, 1), nw, 3)))
 
     def _rebuild_and_probe(self, scratch) -> None:
         """Fresh list (canonical order, history kept by id) and forces without advancing."""
