@@ -7,7 +7,13 @@ polydisperse, nearly touching disks in a walled box with small random velocities
 granular gas: ~Z 4 neighbours, collisions everywhere, the same rebuild rate at every size),
 linear spring-dashpot + Coulomb friction, 1 thread. Cost is relative to the first size.
 
+This machine's speed drifts by tens of percent over minutes (shared virtual cores), so one
+timing per size measures the neighbours as much as the code: each process times ``--chunks``
+runs of ``--steps`` and keeps its fastest, and the sizes are run ``--rounds`` times in turn
+(small to large, then again), keeping each size's fastest round.
+
 Usage: python benchmarks/scaling.py [--sizes 10000 100000 1000000] [--steps 300]
+       [--chunks 3] [--rounds 2]
 """
 
 from __future__ import annotations
@@ -43,15 +49,17 @@ def build(n: int, seed: int = 0):
     return sim
 
 
-def child(n: int, steps: int) -> None:
+def child(n: int, steps: int, chunks: int) -> None:
     small = build(100)
     small.run(10)  # compile (or load the cache) before the baseline
     base_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     sim = build(n)
     sim.run(20)
-    t0 = time.perf_counter()
-    sim.run(steps)
-    wall = time.perf_counter() - t0
+    wall = float("inf")
+    for _ in range(chunks):
+        t0 = time.perf_counter()
+        sim.run(steps)
+        wall = min(wall, time.perf_counter() - t0)
     peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     print(json.dumps(dict(n=n, steps=steps, ns_per_particle_step=wall / (n * steps) * 1e9,
                           bytes_per_particle=(peak_kb - base_kb) * 1024 / n,
@@ -62,18 +70,25 @@ def child(n: int, steps: int) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[10_000, 100_000, 1_000_000])
-    ap.add_argument("--steps", type=int, default=600)
+    ap.add_argument("--steps", type=int, default=300, help="steps per timed chunk")
+    ap.add_argument("--chunks", type=int, default=3, help="timed chunks per process")
+    ap.add_argument("--rounds", type=int, default=2, help="passes over the sizes")
     ap.add_argument("--child", type=int, default=None, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.child:
-        child(a.child, a.steps)
+        child(a.child, a.steps, a.chunks)
         return 0
-    rows = []
-    for n in a.sizes:
-        out = subprocess.run([sys.executable, __file__, "--child", str(n), "--steps",
-                              str(a.steps)], capture_output=True, text=True, check=True)
-        rows.append(json.loads(out.stdout.strip().splitlines()[-1]))
-        print(json.dumps(rows[-1]), flush=True)
+    best: dict[int, dict] = {}
+    for _ in range(a.rounds):
+        for n in a.sizes:
+            out = subprocess.run([sys.executable, __file__, "--child", str(n), "--steps",
+                                  str(a.steps), "--chunks", str(a.chunks)],
+                                 capture_output=True, text=True, check=True)
+            row = json.loads(out.stdout.strip().splitlines()[-1])
+            print(json.dumps(row), flush=True)
+            if n not in best or row["ns_per_particle_step"] < best[n]["ns_per_particle_step"]:
+                best[n] = row
+    rows = [best[n] for n in a.sizes]
     ref = rows[0]["ns_per_particle_step"]
     print("\n| n | ns per particle-step | relative to first | bytes per particle | "
           "listed pairs per particle |")
@@ -82,6 +97,8 @@ def main(argv=None) -> int:
         print(f"| {r['n']} | {r['ns_per_particle_step']:.1f} | "
               f"{r['ns_per_particle_step'] / ref:.2f} | {r['bytes_per_particle']:.0f} | "
               f"{r['pairs_per_particle']:.2f} |")
+    costs = [r["ns_per_particle_step"] for r in rows]
+    print(f"\nspread of the cost (slowest / fastest - 1): {max(costs) / min(costs) - 1:.0%}")
     return 0
 
 

@@ -161,3 +161,18 @@ def test_materials_are_mixed_per_pair():
     assert coef[0, 1, 0] == pytest.approx(4.0 / 3.0 * e_star, rel=1e-14)
     assert coef[0, 1, 2] == 0.2  # friction = min of the two
     np.testing.assert_array_equal(coef[0, 1], coef[1, 0])
+
+
+def test_state_digest_notices_any_change():
+    # the digest decides whether a run may reuse its neighbour list: one ulp in one entry,
+    # a dtype or a shape change must all change it (FNV steps are bijections: never missed)
+    from bondem.state import digest
+
+    a = np.random.default_rng(3).random((500, 2))
+    b = a.copy()
+    b[250, 1] = np.nextafter(b[250, 1], 2.0)
+    assert digest([a]) == digest([a.copy()])
+    assert digest([b]) != digest([a])
+    assert digest([a.reshape(1000)]) != digest([a])
+    assert digest([a.view(np.int64)]) != digest([a])
+    assert digest([np.zeros(3, bool)]) != digest([np.zeros(3, np.int8)])

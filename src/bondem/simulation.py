@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import math
 from collections.abc import Callable
 
@@ -18,7 +17,7 @@ from .contact.model import ContactModel
 from .integrator import DEFAULT_SAFETY, bond_critical_time_step, critical_time_step
 from .materials import Material
 from .neighbors import cell_capacity, pairs_within, suggested_capacity
-from .state import FIX_ROT, FIX_X, FIX_Y, Particles
+from .state import FIX_ROT, FIX_X, FIX_Y, Particles, digest
 from .validation import (
     COINCIDENT_TOLERANCE,
     MAX_COORDINATE_RADII,
@@ -440,15 +439,9 @@ class Simulation:
         p = self.particles
         return p.arrays() | {"xbuild": self._xbuild, "wall_hist": self._wall_hist}
 
-    def _fingerprint_now(self):
-        h = hashlib.blake2b(digest_size=16)
-        for a in self._particle_arrays().values():
-            h.update(np.ascontiguousarray(a).data)
-        for w in self.walls:
-            h.update(w.point.data)
-            h.update(w.normal.data)
-        h.update(self.gravity.data)
-        return h.digest()
+    def _fingerprint_now(self) -> int:
+        walls = [a for w in self.walls for a in (w.point, w.normal)]
+        return digest([*self._particle_arrays().values(), *walls, self.gravity])
 
     def _permute_all(self, order: np.ndarray) -> None:
         p = self.particles

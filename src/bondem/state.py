@@ -7,6 +7,7 @@ back into id order before any callback sees them and when the run returns.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 # per-particle DOF control bits (see Simulation.prescribe)
 FIX_X = 1
@@ -51,3 +52,35 @@ class Particles:
     def append(self, **cols: np.ndarray) -> None:
         for f, a in self.arrays().items():
             setattr(self, f, np.ascontiguousarray(np.concatenate([a, cols[f]])))
+
+
+_FNV_PRIME = np.uint64(0x100000001B3)
+_FNV_OFFSET = np.uint64(0xCBF29CE484222325)
+
+
+@njit(cache=True)
+def _fold_words(words, h):
+    # FNV-1a over 64-bit words: each step is a bijection of the running value, so a change of
+    # any one word always changes the digest
+    for k in range(words.shape[0]):
+        h = (h ^ words[k]) * _FNV_PRIME
+    return h
+
+
+def digest(arrays) -> int:
+    """A 64-bit digest of the contents, dtypes and shapes of ``arrays``, to notice that a
+    user changed the state between two runs. Not cryptographic: hashlib's blake2b took
+    ~0.4 µs per particle at each run call (~10 % of a 300-step run of 10 000 disks); this
+    pass over the words takes a tenth of that."""
+    h = _FNV_OFFSET
+    for a in arrays:
+        a = np.ascontiguousarray(a)
+        head = np.array([a.dtype.num, a.ndim, *a.shape], np.int64).view(np.uint64)
+        h = np.uint64(_fold_words(head, h))  # numba hands uint64 back as a Python int
+        if a.dtype.itemsize == 8:
+            words = a.reshape(-1).view(np.uint64)
+        else:  # rare (arrays not yet validated to float64 / int64): pad the bytes
+            raw = a.tobytes()
+            words = np.frombuffer(raw + bytes(-len(raw) % 8), np.uint64)
+        h = np.uint64(_fold_words(words, h))
+    return int(h)
