@@ -66,7 +66,7 @@ def _permute2(a, order):
 @njit(cache=True)
 def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, dof, fext,
             text, xbuild, wall_hist, skin, start, partner, hist, start2, partner2, hist2,
-            pos_of_id, hist_flip, cell_start, strips, info, bint, bref):
+            pos_of_id, hist_flip, cell_start, strips, info, bint, bref, bij):
     """Sort particles into cell order, rebuild the list and carry the history over.
 
     Returns False on overflow (``info[I_NEEDED]`` then says the capacity to allocate); the
@@ -92,7 +92,7 @@ def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, 
     hist[:npair] = hist2[:npair]
     for a in range(n):
         pos_of_id[pid[a]] = a
-    mark_bonds(bint, bref, radius, pos_of_id, start, partner, hist)
+    mark_bonds(bint, bref, radius, pos_of_id, start, partner, hist, bij)
     xbuild[:] = x
     info[I_NPAIR] = npair
     info[I_NSTRIP] = make_strips(start[: n + 1], cell_start, nx, ny, strips)
@@ -450,7 +450,7 @@ def _kernels(LAW: int):
                   start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips, info,
                   coef, wall_p, wall_n, wall_vt, wall_mat, wall_force, gravity, alpha,
                   energy, estrip, eblock, wblock, bint, bref, bpar, bst, blog, blog_info,
-                  benergy, step0, cs):
+                  benergy, bhot, bij, step0, cs):
         """Advance ``nsteps`` velocity-Verlet steps; ``wall_vt[k]``: wall velocities of step k.
 
         Returns (steps completed, status). On OVERFLOW the current step has drifted but has no
@@ -486,9 +486,9 @@ def _kernels(LAW: int):
                 if not rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid,
                                dof, fext, text, xbuild, wall_hist, skin, start, partner, hist,
                                start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips,
-                               info, bint, bref):
+                               info, bint, bref, bij):
                     return k, OVERFLOW
-            bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, bpar, bst,
+            bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar, bst,
                       hist, dt, step0 + k + 1, blog, blog_info, benergy, cs, k == nsteps - 1,
                       LAW, coef, mat)
             pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist,
@@ -508,14 +508,14 @@ def _kernels(LAW: int):
     def probe_forces(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
                      wall_hist, start, partner, hist, strips, info, coef, wall_p, wall_n,
                      wall_v, wall_mat, wall_force, gravity, estrip, eblock, wblock, pos_of_id,
-                     bint, bref, bpar, bst, blog, blog_info, benergy, cs):
+                     bint, bref, bpar, bst, blog, blog_info, benergy, bhot, bij, cs):
         """Forces of the current configuration without advancing time or springs."""
         n = x.shape[0]
         for i in range(n):
             force[i, 0] = 0.0
             force[i, 1] = 0.0
             torque[i] = 0.0
-        bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, bpar, bst,
+        bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar, bst,
                   hist, 0.0, 0, blog, blog_info, benergy, cs, True, LAW, coef, mat)
         pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist, strips,
                     info[I_NSTRIP], coef, 0.0, estrip)

@@ -9,6 +9,7 @@ import numba
 import numpy as np
 
 from . import engine
+from .bonds import kernel as bond_kernel
 from .bonds import layout as BL
 from .bonds.kernel import set_reference
 from .bonds.model import BondModel
@@ -593,7 +594,8 @@ class Simulation:
                 p.material, p.id, p.dof, p.ext_force, p.ext_torque, self._xbuild,
                 self._wall_hist, self.skin, self._start, self._partner, self._hist,
                 self._start2, self._partner2, self._hist2, self._pos_of_id, self._hist_flip,
-                self._cell_start, self._strips, self._info, self.bonds.int, self.bonds.ref):
+                self._cell_start, self._strips, self._info, self.bonds.int, self.bonds.ref,
+                self._bij):
             self._grow(int(self._info[engine.I_NEEDED]))
         estrip, eblock, wblock = scratch
         wv = self._wall_velocities(self.time, 0.0, 1)[0]
@@ -611,7 +613,8 @@ class Simulation:
         if self._blog.shape[0] < need:
             self._flush_breaks()
             self._blog = np.zeros((2 * need, BL.NLOG))
-        return b.int, b.ref, b.par, b.state, self._blog, self._blog_info, self._benergy
+        return (b.int, b.ref, b.par, b.state, self._blog, self._blog_info, self._benergy,
+                self._bhot, self._bij)
 
     def run(self, steps: int, callback: Callable[[Simulation], object] | None = None,
             every: int | None = None) -> None:
@@ -680,6 +683,10 @@ class Simulation:
         for w, wall in enumerate(self.walls):
             self._wall_force[w] = wall.force
         clean = self._to_internal(validated)
+        b = self.bonds
+        self._bhot = np.empty((len(b), bond_kernel.NHOT))
+        self._bij = np.empty((len(b), bond_kernel.NBIJ), np.int64)
+        bond_kernel.hot_table(b.int, b.ref, b.par, self._pos_of_id, self._bhot, self._bij)
         self._scratch_arrays = self._scratch()
         if not clean:
             self._rebuild_and_probe(self._scratch_arrays)
@@ -769,7 +776,8 @@ class Simulation:
     def __getstate__(self):
         """The state saved by checkpoints (and pickle, copy): everything but scratch."""
         state = self.__dict__.copy()
-        state.pop("_scratch_arrays", None)  # rebuilt at the next run
+        for name in ("_scratch_arrays", "_bhot", "_bij"):  # rebuilt at the next run
+            state.pop(name, None)
         return state
 
     # ------------------------------------------------------------------ outputs

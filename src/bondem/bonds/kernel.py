@@ -24,6 +24,42 @@ from .inelastic import (
     plastic_return,
 )
 
+# The bond pass reads, per bond and per step, a hot copy of what it needs: ``bhot`` (float64,
+# NHOT columns: the reference state, then the law's and criterion's parameters) and ``bij``
+# (int64: the internal positions of both particles and the law code). Read from ``bint``,
+# ``bref``, ``bpar`` and ``pos_of_id`` it was 224 B in three tables plus two lookups per bond;
+# the copy is 160 B in two. ``bint`` / ``bref`` / ``bpar`` stay the record (checkpoints, the
+# user's arrays): the copy is rebuilt at each run entry (``hot_table``), its positions at
+# each list rebuild (``mark_bonds``), and the kernel updates both at a break or a re-bond.
+HOT_REF = 0  # columns HOT_REF + R_*: bref[:, :NREF]
+HOT_PAR = L.NREF  # columns HOT_PAR + P_*: bpar[:, :P_MC + 1]
+NHOT = L.NREF + L.P_MC + 1
+J_P1 = 0  # internal position of body 1
+J_P2 = 1
+J_LAW = 2  # -1: broken; else inelastic kind * 16 + criterion kind
+NBIJ = 3
+
+
+@njit(cache=True)
+def _hot_row(b, bint, bref, bpar, bhot, bij):
+    for c in range(L.NREF):
+        bhot[b, HOT_REF + c] = bref[b, c]
+    for c in range(L.P_MC + 1):
+        bhot[b, HOT_PAR + c] = bpar[b, c]
+    if bint[b, L.I_INTACT] == 1:
+        bij[b, J_LAW] = bint[b, L.I_INELASTIC] * 16 + bint[b, L.I_CRIT]
+    else:
+        bij[b, J_LAW] = -1
+
+
+@njit(cache=True)
+def hot_table(bint, bref, bpar, pos_of_id, bhot, bij):
+    """Fill the hot copy of every bond (see NHOT) from the record and ``pos_of_id``."""
+    for b in range(bint.shape[0]):
+        _hot_row(b, bint, bref, bpar, bhot, bij)
+        bij[b, J_P1] = pos_of_id[bint[b, L.I_ID1]]
+        bij[b, J_P2] = pos_of_id[bint[b, L.I_ID2]]
+
 
 @njit(cache=True, inline="always")
 def _rot(c, s, bx, by):
@@ -75,15 +111,17 @@ def handover_energy(law, c, r1, r2, d0, d):
 
 
 @njit(cache=True)
-def mark_bonds(bint, bref, radius, pos_of_id, start, partner, hist):
+def mark_bonds(bint, bref, radius, pos_of_id, start, partner, hist, bij):
     """After a list rebuild: find each bond's row in the list; flag the intact ones so the
-    contact law skips them."""
+    contact law skips them; refresh the internal positions of the hot copy."""
     npair = start[pos_of_id.shape[0]] if pos_of_id.shape[0] > 0 else 0
     for k in range(npair):
         hist[k, H_BOND] = 0.0
     for b in range(bint.shape[0]):
         i = pos_of_id[bint[b, L.I_ID1]]
         j = pos_of_id[bint[b, L.I_ID2]]
+        bij[b, J_P1] = i
+        bij[b, J_P2] = j
         lo, hi = (i, j) if i < j else (j, i)
         slot = -1
         for k in range(start[lo], start[lo + 1]):
@@ -104,7 +142,7 @@ def _cos_sin(theta, cs):
 
 
 @njit(cache=True)
-def bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, bpar, bst,
+def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar, bst,
               hist, dt, step, log, info, benergy, cs, record, law, coef, mat):
     """Bond forces of one step (``dt`` = 0: a probe that breaks nothing and logs nothing).
 
@@ -122,15 +160,20 @@ def bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, 
     if bint.shape[0] == 0:
         return
     _cos_sin(theta, cs)
+    # the dashpots' dissipation summed in a register, not in ``benergy`` at every bond (a
+    # load-add-store chain through memory)
+    e_dashpot = 0.0
     for b in range(bint.shape[0]):
-        i = pos_of_id[bint[b, L.I_ID1]]
-        j = pos_of_id[bint[b, L.I_ID2]]
-        if bint[b, L.I_INTACT] == 0:
+        i = bij[b, J_P1]
+        j = bij[b, J_P2]
+        code = bij[b, J_LAW]
+        if code < 0:  # broken
             if bint[b, L.I_REBOND] == 1 and dt > 0.0:
                 dx = x[i, 0] - x[j, 0]
                 dy = x[i, 1] - x[j, 1]
                 if dx * dx + dy * dy < (radius[i] + radius[j]) ** 2:
                     set_reference(b, i, j, x, theta, radius, bint, bref)
+                    _hot_row(b, bint, bref, bpar, bhot, bij)
                     for c in range(bst.shape[1]):
                         bst[b, c] = 0.0
                     if bint[b, L.I_SLOT] >= 0:
@@ -140,35 +183,32 @@ def bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, 
         dx = x[i, 0] - x[j, 0]
         dy = x[i, 1] - x[j, 1]
         d = math.sqrt(dx * dx + dy * dy)
-        nx, ny = dx / d, dy / d
+        inv_d = 1.0 / d
+        nx, ny = dx * inv_d, dy * inv_d
         tx, ty = -ny, nx
         c1, s1 = cs[i, 0], cs[i, 1]
         c2, s2 = cs[j, 0], cs[j, 1]
-        r1x, r1y = _rot(c1, s1, bref[b, L.R_B1X], bref[b, L.R_B1Y])  # C1 -> I1
-        r2x, r2y = _rot(c2, s2, bref[b, L.R_B2X], bref[b, L.R_B2Y])  # C2 -> I2
+        r1x, r1y = _rot(c1, s1, bhot[b, HOT_REF + L.R_B1X], bhot[b, HOT_REF + L.R_B1Y])  # C1->I1
+        r2x, r2y = _rot(c2, s2, bhot[b, HOT_REF + L.R_B2X], bhot[b, HOT_REF + L.R_B2Y])  # C2->I2
         i1x, i1y = x[i, 0] + r1x, x[i, 1] + r1y
         i2x, i2y = x[j, 0] + r2x, x[j, 1] + r2y
-        dn = d - bref[b, L.R_D0]
+        dn = d - bhot[b, HOT_REF + L.R_D0]
         dtt = (i2x - i1x) * tx + (i2y - i1y) * ty
-        th = (theta[i] - bref[b, L.R_TH1]) - (theta[j] - bref[b, L.R_TH2])
-        # rates for the dashpots
-        dn_dot = (v[i, 0] - v[j, 0]) * nx + (v[i, 1] - v[j, 1]) * ny
-        vi1x, vi1y = v[i, 0] - omega[i] * r1y, v[i, 1] + omega[i] * r1x
-        vi2x, vi2y = v[j, 0] - omega[j] * r2y, v[j, 1] + omega[j] * r2x
-        dt_dot = (vi2x - vi1x) * tx + (vi2y - vi1y) * ty
-        th_dot = omega[i] - omega[j]
+        th = (theta[i] - bhot[b, HOT_REF + L.R_TH1]) - (theta[j] - bhot[b, HOT_REF + L.R_TH2])
         # --- cohesion law ψ (eq. 7), "positive" convention N, T, W (see inelastic.py)
-        kn, kt, kr = bpar[b, L.P_KN], bpar[b, L.P_KT], bpar[b, L.P_KR]
-        fn_c, fc_c = bpar[b, L.P_FN], bpar[b, L.P_FC]
-        ft_c, m_c = bpar[b, L.P_FT], bpar[b, L.P_MC]
-        kind = bint[b, L.I_CRIT]
-        inel = bint[b, L.I_INELASTIC]
+        kn, kt, kr = bhot[b, HOT_PAR + L.P_KN], bhot[b, HOT_PAR + L.P_KT], bhot[b, HOT_PAR + L.P_KR]
+        fn_c, fc_c = bhot[b, HOT_PAR + L.P_FN], bhot[b, HOT_PAR + L.P_FC]
+        ft_c, m_c = bhot[b, HOT_PAR + L.P_FT], bhot[b, HOT_PAR + L.P_MC]
+        kind = code & 15
+        inel = code >> 4
         broken = False
         if inel == BRITTLE:
             N, T, W = kn * dn, kt * dtt, kr * th
             kap, tn, tt, tm = kappa_terms(kind, N, T, W, fn_c, fc_c, ft_c, m_c)
             broken = kap >= 0.0
-            e_release = 0.5 * (kn * dn * dn + kt * dtt * dtt + kr * th * th)
+            e_release = 0.0
+            if broken:
+                e_release = 0.5 * (kn * dn * dn + kt * dtt * dtt + kr * th * th)
         elif inel == PLASTIC:
             q = 1.0 + bpar[b, L.P_HARD] * bst[b, L.S_P]
             Ntr = kn * (dn - bst[b, L.S_DPN])
@@ -236,6 +276,7 @@ def bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, 
         if broken and dt > 0.0:
             # failure: the pair becomes a frictional contact without cohesion, this step
             bint[b, L.I_INTACT] = 0
+            bij[b, J_LAW] = -1
             mode = failure_mode(N, tn, tt, tm)
             bint[b, L.I_MODE] = mode
             if bint[b, L.I_SLOT] >= 0:
@@ -266,13 +307,24 @@ def bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, 
                 info[0] = row + 1
             continue
         # --- dashpots, then forces on the particles (repulsive-positive f_n)
-        fn = -N - bpar[b, L.P_CN] * dn_dot
-        ft = T + bpar[b, L.P_CT] * dt_dot
-        m1 = -W - bpar[b, L.P_CR] * th_dot
-        if dt > 0.0:
-            benergy[L.B_DAMP] += (bpar[b, L.P_CN] * dn_dot * dn_dot
-                                  + bpar[b, L.P_CT] * dt_dot * dt_dot
-                                  + bpar[b, L.P_CR] * th_dot * th_dot) * dt
+        cn = bhot[b, HOT_PAR + L.P_CN]
+        ct = bhot[b, HOT_PAR + L.P_CT]
+        cr = bhot[b, HOT_PAR + L.P_CR]
+        fn = -N
+        ft = T
+        m1 = -W
+        if cn != 0.0 or ct != 0.0 or cr != 0.0:  # (bonds without dashpots skip the rates)
+            dn_dot = (v[i, 0] - v[j, 0]) * nx + (v[i, 1] - v[j, 1]) * ny
+            vi1x, vi1y = v[i, 0] - omega[i] * r1y, v[i, 1] + omega[i] * r1x
+            vi2x, vi2y = v[j, 0] - omega[j] * r2y, v[j, 1] + omega[j] * r2x
+            dt_dot = (vi2x - vi1x) * tx + (vi2y - vi1y) * ty
+            th_dot = omega[i] - omega[j]
+            fn -= cn * dn_dot
+            ft += ct * dt_dot
+            m1 -= cr * th_dot
+            if dt > 0.0:
+                e_dashpot += (cn * dn_dot * dn_dot + ct * dt_dot * dt_dot
+                              + cr * th_dot * th_dot) * dt
         if keep:
             bst[b, L.S_FN] = fn
             bst[b, L.S_FT] = ft
@@ -286,3 +338,4 @@ def bond_pass(x, v, theta, omega, force, torque, radius, pos_of_id, bint, bref, 
         # both forces act at the bond point P: angular momentum is conserved exactly
         torque[i] += (px - x[i, 0]) * fy - (py - x[i, 1]) * fx + m1
         torque[j] += -((px - x[j, 0]) * fy - (py - x[j, 1]) * fx) - m1
+    benergy[L.B_DAMP] += e_dashpot
