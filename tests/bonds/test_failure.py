@@ -157,3 +157,18 @@ def test_breaks_are_logged_with_time_and_counts():
     assert log["time"][0] == pytest.approx(log["step"][0] * sim.dt, rel=1e-12)
     assert sim.bonds.broken_fraction == 1.0
     assert math.isfinite(log["kappa_n"][0])
+
+
+def test_strength_lowered_between_runs_takes_effect_at_once():
+    # the bond pass reads a copy of the parameters made at each run entry: a strength set
+    # between two runs must act on the very next step (here: the bond carries 0.5 fn_c, the
+    # new threshold is a quarter of that, so it breaks on the first step)
+    sim = bonded_pair(Thresholds(FN, FC, FT, MC))
+    steps = int(0.5 * FN / KN / V / sim.dt)
+    rec = drive(sim, velocity=(V, 0.0), steps=steps)
+    carried = KN * V * sim.dt * steps  # the opening imposed so far (quasi-static, see above)
+    assert rec[-1, 8] == 1.0 and rec[-1, 4] == pytest.approx(carried, rel=2e-2)
+    sim.bonds.strength[0, 0] = 0.125 * FN
+    sim.run(1)
+    assert not sim.bonds.intact[0]
+    assert sim.breaks["fn"][0] == pytest.approx(carried, rel=2e-2)
