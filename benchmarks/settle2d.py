@@ -13,7 +13,13 @@ bondem uses the damping ratio ζ of the peers' mean pair for every pair (c = 2ζ
 with the normal force clipped at zero. Contact counts are printed to show both codes do the
 same work.
 
+This machine's speed drifts by tens of percent over minutes (shared virtual cores), so the
+codes are run in turn ``--repeats`` times (LAMMPS, then bondem's rows, then again) and each
+row keeps its fastest run: a ratio then compares both codes at their best, not one code in a
+quiet minute with the other in a busy one.
+
 Usage: python benchmarks/settle2d.py [--n 10000 40000] [--threads 1 2] [--no-lammps]
+       [--repeats 2]
 """
 
 from __future__ import annotations
@@ -124,6 +130,7 @@ def main(argv=None) -> int:
                     help="bondem Verlet skins [m]; 0 = bondem's default (a quarter of the "
                          "smallest radius); LAMMPS always uses the peers' 0.4 mm")
     ap.add_argument("--json", type=Path, default=None, help="also write the rows as JSON")
+    ap.add_argument("--repeats", type=int, default=2, help="runs of each row, in turn")
     a = ap.parse_args(argv)
     import numba
 
@@ -132,17 +139,26 @@ def main(argv=None) -> int:
     rows = []
     for n in a.n:
         steps = a.steps or CASES[n]["steps"]
-        lam = None if a.no_lammps else run_lammps(n, P, steps)
-        if lam:
-            rows.append(lam)
-            print(json.dumps(lam), flush=True)
-        for skin in a.skins:
-            for t in threads:
-                row = run_bondem(n, t, P, steps, skin or None)
+        best: dict[tuple, dict] = {}
+
+        def keep(key, row, best=best):
+            print(json.dumps(row), flush=True)
+            if row and (key not in best or row["ps_per_s"] > best[key]["ps_per_s"]):
+                best[key] = row
+
+        for _ in range(a.repeats):
+            if not a.no_lammps:
+                lam = run_lammps(n, P, steps)
                 if lam:
-                    row["ratio_vs_lammps"] = row["ps_per_s"] / lam["ps_per_s"]
-                rows.append(row)
-                print(json.dumps(row), flush=True)
+                    keep(("lammps",), lam)
+            for skin in a.skins:
+                for t in threads:
+                    keep(("bondem", skin, t), run_bondem(n, t, P, steps, skin or None))
+        lam = best.get(("lammps",))
+        for key, row in best.items():
+            if lam and key[0] == "bondem":
+                row["ratio_vs_lammps"] = row["ps_per_s"] / lam["ps_per_s"]
+            rows.append(row)
     print("\n| n | code | threads | skin [mm] | p-s/s | ratio vs LAMMPS | contacts |")
     print("|---|---|---|---|---|---|---|")
     for r in rows:
