@@ -166,9 +166,12 @@ def test_strength_lowered_between_runs_takes_effect_at_once():
     sim = bonded_pair(Thresholds(FN, FC, FT, MC))
     steps = int(0.5 * FN / KN / V / sim.dt)
     rec = drive(sim, velocity=(V, 0.0), steps=steps)
-    carried = KN * V * sim.dt * steps  # the opening imposed so far (quasi-static, see above)
-    assert rec[-1, 8] == 1.0 and rec[-1, 4] == pytest.approx(carried, rel=2e-2)
+    # both particles are prescribed: the bond force is k_n × the imposed opening, exactly
+    # up to round-off (1e-9 leaves room for the ~1e-11 of the accumulated positions)
+    carried = KN * V * sim.dt * steps
+    assert rec[-1, 8] == 1.0 and rec[-1, 4] == pytest.approx(carried, rel=1e-9)
     sim.bonds.strength[0, 0] = 0.125 * FN
     sim.run(1)
     assert not sim.bonds.intact[0]
-    assert sim.breaks["fn"][0] == pytest.approx(carried, rel=2e-2)
+    # it breaks on that step, carrying the opening of one step more
+    assert sim.breaks["fn"][0] == pytest.approx(KN * V * sim.dt * (steps + 1), rel=1e-9)
