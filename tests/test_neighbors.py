@@ -109,3 +109,41 @@ def test_tangential_history_survives_rebuilds():
     assert abs(slide) < 2 * m * 9.81 * np.sin(a) / 5e5
     # slip dissipation below what sliding 0.1 µm would cost (the settling transient only)
     assert sim.energy()["dissipated_friction"] < m * 9.81 * np.sin(a) * 1e-7
+
+
+@pytest.mark.parametrize("mover", ["wall", "disks"])
+@pytest.mark.parametrize("skin", [None, 3e-3])
+def test_wall_meets_every_far_disk_at_its_exact_step(skin, mover):
+    # Walls skip the chunks of particles that cannot reach them before the next rebuild
+    # (engine.chunk_bounds). A wall moving up towards resting disks, or disks flying down
+    # onto a wall, must still touch each disk at the first step where its overlap
+    # r - (y - y_wall) becomes positive, whatever its distance at the last rebuild (with a
+    # 3 mm skin the list is not rebuilt before the first disks land). The disks are
+    # staggered in height, 0.5 mm apart sideways and the wall is frictionless, so nothing
+    # but the wall ever touches a disk.
+    n, r, dt, u = 300, 1e-3, 1e-5, 1.0
+    x = np.column_stack([np.arange(n) * 2.5e-3, 1.5e-3 + 0.8e-5 * ((np.arange(n) * 37) % n)])
+    sim = bondem.Simulation(contact=bondem.contact.Linear(kn=1e5, damping_ratio=0.1), dt=dt,
+                            skin=skin)
+    v0 = np.zeros((n, 2))
+    if mover == "disks":
+        v0[:, 1] = -u
+    sim.add_particles(x=x, radius=np.full(n, r), density=2500.0, v=v0)
+    wall_u = u if mover == "wall" else 0.0
+    sim.add_wall(bondem.walls.Line(point=(0.0, 0.0), normal=(0.0, 1.0), velocity=(0.0, wall_u)))
+    first = np.full(n, -1)
+
+    def seen(s):
+        hit = (s.particles.v[:, 1] != v0[:, 1]) & (first < 0)
+        first[hit] = s.step
+
+    steps = 320
+    sim.run(steps, callback=seen, every=1)
+    # positions at step k as the engine accumulates them (k additions of dt times velocity)
+    wall_y = np.cumsum(np.full(steps, dt * wall_u))
+    expected = []
+    for yk in x[:, 1]:
+        y = np.cumsum(np.concatenate([[yk], np.full(steps, dt * v0[0, 1])]))[1:]
+        expected.append(1 + np.flatnonzero(r - (y - wall_y) > 0.0)[0])
+    assert (first > 0).all()
+    assert np.array_equal(first, expected)

@@ -110,3 +110,35 @@ def test_callbacks_do_not_perturb_the_run():
     b.run(2000, callback=lambda s: seen.append(s.step), every=300)
     assert seen == [300, 600, 900, 1200, 1500, 1800, 2000]
     assert np.array_equal(a.particles.x, b.particles.x)
+
+
+@pytest.mark.parametrize("local_damping", [0.0, 0.05])
+def test_update_without_prescribed_dofs_equals_the_general_one(local_damping):
+    # Without prescribed DOFs and external loads the step takes a shorter path
+    # (engine.is_plain). Frictionless disks without rolling resistance receive no torque, so
+    # holding one particle's rotation at its value (ω = 0) changes no physics but sends every
+    # particle through the general path: the trajectories must agree bitwise.
+    rng = np.random.default_rng(11)
+    x, r = random_packing(rng, n=200, box=0.04)
+
+    def make(hold):
+        sim = bondem.Simulation(contact=bondem.contact.Linear(kn=1e5, damping_ratio=0.1),
+                                gravity=(0.0, -9.81), local_damping=local_damping)
+        sim.add_particles(x=x, radius=r, density=2500.0)
+        for point, normal in (((0, 0), (0, 1)), ((0, 0), (1, 0)), ((0.04, 0), (-1, 0))):
+            sim.add_wall(bondem.walls.Line(point=point, normal=normal))
+        if hold:
+            sim.prescribe([0], omega=0.0)
+        sim.run(3000)
+        return sim
+
+    a, b = make(False), make(True)
+    pa, pb = a.particles, b.particles
+    assert np.abs(pa.v).max() > 0.01  # the disks fell and collided
+    assert np.array_equal(pa.x, pb.x) and np.array_equal(pa.v, pb.v)
+    assert np.array_equal(pa.omega, pb.omega) and not pa.omega.any()
+    assert np.array_equal(a.walls[0].force, b.walls[0].force)
+    # the energy sums are added in another order on each path: round-off of the terms
+    ea, eb = a.energy(), b.energy()
+    for key in ("work_gravity", "dissipated_local_damping", "dissipated_damping"):
+        assert ea[key] == pytest.approx(eb[key], rel=1e-12, abs=1e-18), key

@@ -190,6 +190,65 @@ def first_half(x, v, theta, omega, force, torque, mass, inertia, dof, fext, text
     return eblock[:nb, EB_DMAX].max()
 
 
+# wall culling: particles go through the walls in chunks of WCHUNK (a few cells of one column,
+# in cell order); per chunk ``wchunk`` holds the box of the positions at the last rebuild, the
+# reach (largest radius + half the skin: no particle is further than half the skin from its
+# position at the rebuild when forces are evaluated) and, per wall, the contacts it had at the
+# last evaluation (a chunk without contacts holds no wall history)
+WCHUNK = 64
+WC_XMIN = 0
+WC_XMAX = 1
+WC_YMIN = 2
+WC_YMAX = 3
+WC_REACH = 4
+WC_NCONTACT = 5  # + wall index
+
+
+def chunk_shape(n: int, nwall: int) -> tuple[int, int]:
+    """Shape of the ``wchunk`` array for n particles and nwall walls."""
+    return max((n + WCHUNK - 1) // WCHUNK, 1), WC_NCONTACT + nwall
+
+
+@njit(cache=True)
+def chunk_bounds(xbuild, radius, wall_hist, skin, wchunk):
+    """Fill ``wchunk`` (see WC_*) after a rebuild, from the rebuild positions and history."""
+    n = xbuild.shape[0]
+    nw = wall_hist.shape[1]
+    for c in range((n + WCHUNK - 1) // WCHUNK):
+        xmin = ymin = math.inf
+        xmax = ymax = -math.inf
+        rmax = 0.0
+        for w in range(nw):
+            wchunk[c, WC_NCONTACT + w] = 0.0
+        for i in range(c * WCHUNK, min(n, (c + 1) * WCHUNK)):
+            xmin = min(xmin, xbuild[i, 0])
+            xmax = max(xmax, xbuild[i, 0])
+            ymin = min(ymin, xbuild[i, 1])
+            ymax = max(ymax, xbuild[i, 1])
+            rmax = max(rmax, radius[i])
+            for w in range(nw):
+                for col in range(wall_hist.shape[2]):
+                    if wall_hist[i, w, col] != 0.0:
+                        wchunk[c, WC_NCONTACT + w] += 1.0
+                        break
+        wchunk[c, WC_XMIN] = xmin
+        wchunk[c, WC_XMAX] = xmax
+        wchunk[c, WC_YMIN] = ymin
+        wchunk[c, WC_YMAX] = ymax
+        # rounding slack: the corner test and a particle's distance round differently
+        slack = 1e-12 * (abs(xmin) + abs(xmax) + abs(ymin) + abs(ymax) + rmax + skin)
+        wchunk[c, WC_REACH] = rmax + 0.5 * skin + slack
+
+
+@njit(cache=True)
+def is_plain(dof, fext, text):
+    """True when no DOF is prescribed and no external load is set."""
+    for i in range(dof.shape[0]):
+        if dof[i] != 0 or fext[i, 0] != 0.0 or fext[i, 1] != 0.0 or text[i] != 0.0:
+            return False
+    return True
+
+
 @njit(cache=True)
 def _reduce(energy, estrip, nstrip, eblock, nb, wblock, wall_force, nw):
     """Fixed-order sums of the per-strip and per-block partials."""
@@ -313,7 +372,7 @@ def _kernels(LAW: int):
     @njit(cache=True, parallel=True)
     def second_half(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext,
                     text, xbuild, wall_p, wall_n, wall_v, wall_mat, wall_hist, coef, gravity,
-                    alpha, dt, kick, drift, eblock, wblock):
+                    alpha, dt, kick, drift, plain, cull, eblock, wblock, wchunk):
         """Wall contacts, gravity, external forces, then v += dt/2 F/m (if ``kick``), then
         (if ``drift``) the first half of the next step, fused in the same pass over the
         particles: the same operations per particle as ``first_half``, one memory pass less.
@@ -321,12 +380,22 @@ def _kernels(LAW: int):
         ``dt`` = 0 is a probe: forces are evaluated, springs and energies are not advanced.
         eblock[b, :7] = (local damping, gravity work, external work, dashpot, slip, rolling,
         hysteresis) of this step; columns EB_* carry the next step's first half.
+
+        Walls are evaluated per chunk of WCHUNK particles; with ``cull``, a wall is skipped
+        for a chunk that cannot touch it and holds no history with it (``chunk_bounds``).
+
+        ``plain``: no DOF is prescribed and no external load is set (the common case, see
+        ``is_plain``). The particle's update then skips those terms and their energy sums,
+        and sums a particle's local damping terms before adding them to the block's: the
+        same trajectory, with shorter dependent chains of additions.
         """
         n = x.shape[0]
         nw = wall_p.shape[0]
         nb = (n + BLOCK - 1) // BLOCK
         h = 0.5 * dt
         luding = LAW == LUDING
+        cpb = BLOCK // WCHUNK
+        nchunk = (n + WCHUNK - 1) // WCHUNK
         for b in prange(nb):
             eloc = eblock[b, EB_NEXT_LOCAL]
             wg = 0.0
@@ -342,96 +411,165 @@ def _kernels(LAW: int):
                 wblock[b, w, 0] = 0.0
                 wblock[b, w, 1] = 0.0
                 wblock[b, w, 2] = 0.0
-            for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
-                fx = force[i, 0]
-                fy = force[i, 1]
-                tq = torque[i]
-                ri = radius[i]
-                mi = mass[i]
+            for c in range(b * cpb, min(nchunk, (b + 1) * cpb)):
+                i0 = c * WCHUNK
+                i1 = min(n, i0 + WCHUNK)
                 for w in range(nw):
                     nx = wall_n[w, 0]
                     ny = wall_n[w, 1]
-                    dist = (x[i, 0] - wall_p[w, 0]) * nx + (x[i, 1] - wall_p[w, 1]) * ny
-                    ov = ri - dist
-                    if ov <= 0.0:
-                        if wall_hist[i, w, H_FT] != 0.0 or wall_hist[i, w, H_MR] != 0.0:
-                            wall_hist[i, w, H_FT] = 0.0
-                            wall_hist[i, w, H_MR] = 0.0
+                    if cull and wchunk[c, WC_NCONTACT + w] == 0.0:
+                        # the chunk's nearest corner to the wall, against its reach
+                        near = ((wchunk[c, WC_XMIN] if nx > 0.0 else wchunk[c, WC_XMAX])
+                                - wall_p[w, 0]) * nx \
+                            + ((wchunk[c, WC_YMIN] if ny > 0.0 else wchunk[c, WC_YMAX])
+                               - wall_p[w, 1]) * ny
+                        if near > wchunk[c, WC_REACH]:
+                            continue
+                    ncontact = 0
+                    for i in range(i0, i1):
+                        dist = (x[i, 0] - wall_p[w, 0]) * nx + (x[i, 1] - wall_p[w, 1]) * ny
+                        ov = radius[i] - dist
+                        if ov <= 0.0:
+                            if wall_hist[i, w, H_FT] != 0.0 or wall_hist[i, w, H_MR] != 0.0:
+                                wall_hist[i, w, H_FT] = 0.0
+                                wall_hist[i, w, H_MR] = 0.0
+                            if luding:
+                                wall_hist[i, w, H_DMAX] = 0.0
+                            continue
+                        ncontact += 1
+                        dvx = v[i, 0] - wall_v[w, 0]
+                        dvy = v[i, 1] - wall_v[w, 1]
+                        vn = dvx * nx + dvy * ny
+                        vt = -dvx * ny + dvy * nx - dist * omega[i]
+                        wm = wall_mat[w] if wall_mat[w] >= 0 else mat[i]
+                        fn, ft, mr, dm, ed, es, er, eh = contact_force(
+                            LAW, coef[mat[i], wm], ov, vn, vt, omega[i], mass[i], radius[i],
+                            wall_hist[i, w, H_FT], wall_hist[i, w, H_MR],
+                            wall_hist[i, w, H_DMAX] if luding else 0.0, dt)
+                        wall_hist[i, w, H_FT] = ft
+                        wall_hist[i, w, H_MR] = mr
                         if luding:
-                            wall_hist[i, w, H_DMAX] = 0.0
+                            wall_hist[i, w, H_DMAX] = dm
+                        e_damp += ed
+                        e_slip += es
+                        e_roll += er
+                        e_hyst += eh
+                        wfx = fn * nx - ft * ny
+                        wfy = fn * ny + ft * nx
+                        force[i, 0] += wfx
+                        force[i, 1] += wfy
+                        torque[i] += mr - dist * ft
+                        wblock[b, w, 0] -= wfx
+                        wblock[b, w, 1] -= wfy
+                        # power of the wall on the particle: its force times the wall's velocity
+                        wblock[b, w, 2] += (wfx * wall_v[w, 0] + wfy * wall_v[w, 1]) * dt
+                    wchunk[c, WC_NCONTACT + w] = ncontact
+                for i in range(i0, i1):
+                    fx = force[i, 0]
+                    fy = force[i, 1]
+                    tq = torque[i]
+                    mi = mass[i]
+                    if plain:
+                        gx = mi * gravity[0]
+                        gy = mi * gravity[1]
+                        fx += gx
+                        fy += gy
+                        vx = v[i, 0]
+                        vy = v[i, 1]
+                        wi = omega[i]
+                        wg += (gx * vx + gy * vy) * dt
+                        if kick:
+                            h_m = h / mi
+                            h_i = h / inertia[i]
+                            if alpha == 0.0:
+                                vx += h_m * fx
+                                vy += h_m * fy
+                                wi += h_i * tq
+                            else:
+                                fx2, ex = _local_damping(fx, vx, alpha, h)
+                                fy2, ey = _local_damping(fy, vy, alpha, h)
+                                tq2, ew = _local_damping(tq, wi, alpha, h)
+                                eloc += ex + ey + ew
+                                vx += h_m * fx2
+                                vy += h_m * fy2
+                                wi += h_i * tq2
+                            if drift:  # _kick_drift without prescribed DOFs
+                                if alpha == 0.0:
+                                    vx += h_m * fx
+                                    vy += h_m * fy
+                                    wi += h_i * tq
+                                else:
+                                    fx2, ex = _local_damping(fx, vx, alpha, h)
+                                    fy2, ey = _local_damping(fy, vy, alpha, h)
+                                    tq2, ew = _local_damping(tq, wi, alpha, h)
+                                    eloc_next += ex + ey + ew
+                                    vx += h_m * fx2
+                                    vy += h_m * fy2
+                                    wi += h_i * tq2
+                                xi = x[i, 0] + dt * vx
+                                yi = x[i, 1] + dt * vy
+                                x[i, 0] = xi
+                                x[i, 1] = yi
+                                theta[i] += dt * wi
+                                fx = 0.0
+                                fy = 0.0
+                                tq = 0.0
+                                ddx = xi - xbuild[i, 0]
+                                ddy = yi - xbuild[i, 1]
+                                disp2 = max(disp2, ddx * ddx + ddy * ddy)
+                            v[i, 0] = vx
+                            v[i, 1] = vy
+                            omega[i] = wi
+                        force[i, 0] = fx
+                        force[i, 1] = fy
+                        torque[i] = tq
                         continue
-                    dvx = v[i, 0] - wall_v[w, 0]
-                    dvy = v[i, 1] - wall_v[w, 1]
-                    vn = dvx * nx + dvy * ny
-                    vt = -dvx * ny + dvy * nx - dist * omega[i]
-                    wm = wall_mat[w] if wall_mat[w] >= 0 else mat[i]
-                    fn, ft, mr, dm, ed, es, er, eh = contact_force(
-                        LAW, coef[mat[i], wm], ov, vn, vt, omega[i], mi, ri,
-                        wall_hist[i, w, H_FT], wall_hist[i, w, H_MR],
-                        wall_hist[i, w, H_DMAX] if luding else 0.0, dt)
-                    wall_hist[i, w, H_FT] = ft
-                    wall_hist[i, w, H_MR] = mr
-                    if luding:
-                        wall_hist[i, w, H_DMAX] = dm
-                    e_damp += ed
-                    e_slip += es
-                    e_roll += er
-                    e_hyst += eh
-                    wfx = fn * nx - ft * ny
-                    wfy = fn * ny + ft * nx
-                    fx += wfx
-                    fy += wfy
-                    tq += mr - dist * ft
-                    wblock[b, w, 0] -= wfx
-                    wblock[b, w, 1] -= wfy
-                    # power of the wall on the particle: its force times the wall's velocity
-                    wblock[b, w, 2] += (wfx * wall_v[w, 0] + wfy * wall_v[w, 1]) * dt
-                fl = dof[i]
-                if fl & FIX_X:
-                    wext -= fx * v[i, 0] * h  # the driver supplies the reaction
-                    fx += fext[i, 0]
-                else:
-                    fx += mi * gravity[0] + fext[i, 0]
-                    wg += mi * gravity[0] * v[i, 0] * dt
-                    wext += fext[i, 0] * v[i, 0] * dt
-                if fl & FIX_Y:
-                    wext -= fy * v[i, 1] * h
-                    fy += fext[i, 1]
-                else:
-                    fy += mi * gravity[1] + fext[i, 1]
-                    wg += mi * gravity[1] * v[i, 1] * dt
-                    wext += fext[i, 1] * v[i, 1] * dt
-                if fl & FIX_ROT:
-                    wext -= tq * omega[i] * h
-                    tq += text[i]
-                else:
-                    tq += text[i]
-                    wext += text[i] * omega[i] * dt
-                force[i, 0] = fx
-                force[i, 1] = fy
-                torque[i] = tq
-                if kick:
-                    h_m = h / mi
-                    h_i = h / inertia[i]
-                    if not fl & FIX_X:
-                        f2, e = _local_damping(fx, v[i, 0], alpha, h)
-                        eloc += e
-                        v[i, 0] += h_m * f2
-                    if not fl & FIX_Y:
-                        f2, e = _local_damping(fy, v[i, 1], alpha, h)
-                        eloc += e
-                        v[i, 1] += h_m * f2
-                    if not fl & FIX_ROT:
-                        t2, e = _local_damping(tq, omega[i], alpha, h)
-                        eloc += e
-                        omega[i] += h_i * t2
-                    if drift:
-                        el, we, d2 = _kick_drift(i, x, v, theta, omega, force, torque, dof,
-                                                 fext, text, xbuild, fx, fy, tq, h_m, h_i,
-                                                 alpha, h, dt)
-                        eloc_next += el
-                        wext_next += we
-                        disp2 = max(disp2, d2)
+                    fl = dof[i]
+                    if fl & FIX_X:
+                        wext -= fx * v[i, 0] * h  # the driver supplies the reaction
+                        fx += fext[i, 0]
+                    else:
+                        fx += mi * gravity[0] + fext[i, 0]
+                        wg += mi * gravity[0] * v[i, 0] * dt
+                        wext += fext[i, 0] * v[i, 0] * dt
+                    if fl & FIX_Y:
+                        wext -= fy * v[i, 1] * h
+                        fy += fext[i, 1]
+                    else:
+                        fy += mi * gravity[1] + fext[i, 1]
+                        wg += mi * gravity[1] * v[i, 1] * dt
+                        wext += fext[i, 1] * v[i, 1] * dt
+                    if fl & FIX_ROT:
+                        wext -= tq * omega[i] * h
+                        tq += text[i]
+                    else:
+                        tq += text[i]
+                        wext += text[i] * omega[i] * dt
+                    force[i, 0] = fx
+                    force[i, 1] = fy
+                    torque[i] = tq
+                    if kick:
+                        h_m = h / mi
+                        h_i = h / inertia[i]
+                        if not fl & FIX_X:
+                            f2, e = _local_damping(fx, v[i, 0], alpha, h)
+                            eloc += e
+                            v[i, 0] += h_m * f2
+                        if not fl & FIX_Y:
+                            f2, e = _local_damping(fy, v[i, 1], alpha, h)
+                            eloc += e
+                            v[i, 1] += h_m * f2
+                        if not fl & FIX_ROT:
+                            t2, e = _local_damping(tq, omega[i], alpha, h)
+                            eloc += e
+                            omega[i] += h_i * t2
+                        if drift:
+                            el, we, d2 = _kick_drift(i, x, v, theta, omega, force, torque, dof,
+                                                     fext, text, xbuild, fx, fy, tq, h_m, h_i,
+                                                     alpha, h, dt)
+                            eloc_next += el
+                            wext_next += we
+                            disp2 = max(disp2, d2)
             eblock[b, EB_NEXT_LOCAL] = eloc_next
             eblock[b, EB_NEXT_EXT] = wext_next
             eblock[b, EB_DMAX] = disp2
@@ -450,7 +588,7 @@ def _kernels(LAW: int):
                   start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips, info,
                   coef, wall_p, wall_n, wall_vt, wall_mat, wall_force, gravity, alpha,
                   energy, estrip, eblock, wblock, bint, bref, bpar, bst, blog, blog_info,
-                  benergy, bhot, bij, step0, cs):
+                  benergy, bhot, bij, step0, cs, wchunk):
         """Advance ``nsteps`` velocity-Verlet steps; ``wall_vt[k]``: wall velocities of step k.
 
         Returns (steps completed, status). On OVERFLOW the current step has drifted but has no
@@ -467,6 +605,8 @@ def _kernels(LAW: int):
         nw = wall_p.shape[0]
         nb = eblock.shape[0]
         fused = False  # the previous step's second half already did this step's first half
+        plain = is_plain(dof, fext, text)
+        chunk_bounds(xbuild, radius, wall_hist, skin, wchunk)
         for k in range(nsteps):
             if not (mid_step and k == 0):
                 if fused:
@@ -488,6 +628,7 @@ def _kernels(LAW: int):
                                start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips,
                                info, bint, bref, bij):
                     return k, OVERFLOW
+                chunk_bounds(xbuild, radius, wall_hist, skin, wchunk)
             bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar, bst,
                       hist, dt, step0 + k + 1, blog, blog_info, benergy, cs, k == nsteps - 1,
                       LAW, coef, mat)
@@ -497,7 +638,7 @@ def _kernels(LAW: int):
             fused = k < nsteps - 1 and not log_full
             second_half(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext,
                         text, xbuild, wall_p, wall_n, wall_vt[k], wall_mat, wall_hist, coef,
-                        gravity, alpha, dt, True, fused, eblock, wblock)
+                        gravity, alpha, dt, True, fused, plain, True, eblock, wblock, wchunk)
             _reduce(energy, estrip, info[I_NSTRIP], eblock, nb, wblock, wall_force, nw)
             if log_full:
                 return k + 1, LOG_FULL
@@ -508,7 +649,7 @@ def _kernels(LAW: int):
     def probe_forces(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
                      wall_hist, start, partner, hist, strips, info, coef, wall_p, wall_n,
                      wall_v, wall_mat, wall_force, gravity, estrip, eblock, wblock, pos_of_id,
-                     bint, bref, bpar, bst, blog, blog_info, benergy, bhot, bij, cs):
+                     bint, bref, bpar, bst, blog, blog_info, benergy, bhot, bij, cs, wchunk):
         """Forces of the current configuration without advancing time or springs."""
         n = x.shape[0]
         for i in range(n):
@@ -523,7 +664,7 @@ def _kernels(LAW: int):
         eblock[:, EB_NEXT_EXT] = 0.0
         second_half(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext,
                     text, x, wall_p, wall_n, wall_v, wall_mat, wall_hist, coef, gravity,
-                    0.0, 0.0, False, False, eblock, wblock)
+                    0.0, 0.0, False, False, False, False, eblock, wblock, wchunk)
         nw = wall_p.shape[0]
         for w in range(nw):
             fxw = 0.0

@@ -584,7 +584,7 @@ class Simulation:
         nb = (n + engine.BLOCK - 1) // engine.BLOCK
         nw = len(self.walls)
         return (np.zeros((64, 4)), np.zeros((max(nb, 1), engine.NEBLOCK)),
-                np.zeros((max(nb, 1), nw, 3)))
+                np.zeros((max(nb, 1), nw, 3)), np.zeros(engine.chunk_shape(n, nw)))
 
     def _rebuild_and_probe(self, scratch) -> None:
         """Fresh list (canonical order, history kept by id) and forces without advancing."""
@@ -597,14 +597,14 @@ class Simulation:
                 self._cell_start, self._strips, self._info, self.bonds.int, self.bonds.ref,
                 self._bij):
             self._grow(int(self._info[engine.I_NEEDED]))
-        estrip, eblock, wblock = scratch
+        estrip, eblock, wblock, wchunk = scratch
         wv = self._wall_velocities(self.time, 0.0, 1)[0]
         engine.KERNELS[self.contact.law].probe_forces(
             p.x, p.v, p.theta, p.omega, p.force, p.torque, p.radius, p.mass, p.inertia, p.material,
             p.dof, p.ext_force, p.ext_torque, self._wall_hist, self._start, self._partner,
             self._hist, self._strips, self._info, self._coefficients(),
             self._wall_p, self._wall_n, wv, self._wall_mat, self._wall_force, self.gravity,
-            estrip, eblock, wblock, self._pos_of_id, *self._bond_args(), self._cos_sin)
+            estrip, eblock, wblock, self._pos_of_id, *self._bond_args(), self._cos_sin, wchunk)
         self._list_valid = True
 
     def _bond_args(self):
@@ -694,7 +694,7 @@ class Simulation:
     def _advance(self, k: int, dt: float) -> None:
         p = self.particles
         wall_vt = self._wall_velocities(self.time, dt, k)
-        estrip, eblock, wblock = self._scratch_arrays
+        estrip, eblock, wblock, wchunk = self._scratch_arrays
         # time from a fixed origin, not accumulated per call: split runs stay bitwise equal
         if dt != self._dt_last:
             self._t_base, self._s_base, self._dt_last = self.time, self.step, dt
@@ -709,7 +709,7 @@ class Simulation:
                 self._coefficients(), self._wall_p, self._wall_n,
                 wall_vt[done:], self._wall_mat, self._wall_force, self.gravity,
                 self.local_damping, self._energy, estrip, eblock, wblock, *self._bond_args(),
-                self.step + done, self._cos_sin)
+                self.step + done, self._cos_sin, wchunk)
             done += n_done
             if status == engine.BLOWUP:
                 k = done

@@ -737,7 +737,9 @@ def test_bond_pairs(first, second, model):
         if not isinstance(model, bonds.BondModel):
             bad.append("model")
         shaped = isinstance(pairs, list) and all(isinstance(p, list) for p in pairs)
-        empty = isinstance(pairs, list) and (pairs == [] or pairs == [[]])
+        # (not ``pairs == [[]]``: with a NumPy integer inside, that compares it with a list)
+        empty = isinstance(pairs, list) and (
+            len(pairs) == 0 or (len(pairs) == 1 and isinstance(pairs[0], list) and not pairs[0]))
         if not empty:
             if not (shaped and all(len(p) == 2 for p in pairs)
                     or (isinstance(pairs, list) and len(pairs) == 2
