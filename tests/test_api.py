@@ -176,3 +176,10 @@ def test_state_digest_notices_any_change():
     assert digest([a.reshape(1000)]) != digest([a])
     assert digest([a.view(np.int64)]) != digest([a])
     assert digest([np.zeros(3, bool)]) != digest([np.zeros(3, np.int8)])
+    # two sign flips (a velocity reversed, a -0.0 become 0.0): changes in the top bits only
+    v = np.array([[-0.0, 0.0], [0.02, 0.0]])
+    w = np.array([[0.0, 0.0], [-0.02, 0.0]])
+    assert digest([v]) != digest([w])
+    c = a.copy()
+    c[[3, 400], 0] *= -1.0
+    assert digest([c]) != digest([a])

@@ -15,6 +15,7 @@ import hashlib
 import math
 from types import SimpleNamespace
 
+import numpy as np
 from numba import njit, prange
 
 try:  # numba's cache class (private API): without it, only the per-process cache is lost
@@ -64,29 +65,82 @@ def _permute2(a, order):
 
 
 @njit(cache=True)
+def _permute_with(a, order, tmp):
+    """a[:] = a[order] for a 1-D ``a`` through the scratch ``tmp`` (one buffer for all the
+    arrays of a rebuild, not a fresh temporary each, whose pages the system must map and
+    zero every time)."""
+    for k in range(order.shape[0]):
+        tmp[k] = a[order[k]]
+    a[:] = tmp
+
+
+@njit(cache=True)
+def _permute_pairs_with(a, order, tmp):
+    """``_permute_with`` for an (n, 2) array."""
+    for k in range(order.shape[0]):
+        o = order[k]
+        tmp[k, 0] = a[o, 0]
+        tmp[k, 1] = a[o, 1]
+    a[:] = tmp
+
+
+@njit(cache=True)
+def _permute_touched(wall_hist, wtouch, order):
+    """wall_hist[:] = wall_hist[order] where every row that is not zero has its ``wtouch``
+    flag (already in the new order): the flagged rows move, the others stay zero."""
+    n = wtouch.shape[0]
+    m = 0
+    for a in range(n):
+        if wtouch[a] != 0:
+            m += 1
+    rows = np.empty((m, wall_hist.shape[1], wall_hist.shape[2]))
+    target = np.empty(m, np.int64)
+    k = 0
+    for a in range(n):
+        if wtouch[a] != 0:
+            rows[k] = wall_hist[order[a]]
+            target[k] = a
+            k += 1
+    for k in range(m):
+        wall_hist[order[target[k]]] = 0.0
+    for k in range(m):
+        wall_hist[target[k]] = rows[k]
+
+
+@njit(cache=True)
 def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, dof, fext,
-            text, xbuild, wall_hist, skin, start, partner, hist, start2, partner2, hist2,
-            pos_of_id, hist_flip, cell_start, strips, info, bint, bref, bij):
+            text, xbuild, wall_hist, wtouch, sparse, skin, start, partner, hist, start2,
+            partner2, hist2, pos_of_id, hist_flip, cell_start, strips, info, bint, bref, bij):
     """Sort particles into cell order, rebuild the list and carry the history over.
+
+    ``sparse``: ``wtouch`` flags every particle whose wall history is not zero (see
+    ``wall_touch``); only those rows of ``wall_hist`` are moved, instead of the whole array.
 
     Returns False on overflow (``info[I_NEEDED]`` then says the capacity to allocate); the
     current list and ``pos_of_id`` are left untouched so the history is not lost.
     """
     order, nx, ny = spatial_order(x, radius, pid, skin, cell_start)
-    for a in (x, v, force, fext, xbuild):
-        _permute2(a, order)
-    for b in (theta, omega, torque, radius, mass, inertia, text):
-        _permute2(b, order)
-    _permute2(mat, order)
-    _permute2(dof, order)
-    _permute2(pid, order)
-    _permute2(wall_hist, order)
+    # forces and torques are zero here (a step's first half cleared them; a probe clears them
+    # after), and ``xbuild`` is set below: none of them is moved
+    n = x.shape[0]
+    tmp2 = np.empty((n, 2))
+    for a in (x, v, fext):
+        _permute_pairs_with(a, order, tmp2)
+    tmp1 = tmp2[:, 0].copy()
+    for b in (theta, omega, radius, mass, inertia, text):
+        _permute_with(b, order, tmp1)
+    tmpi = order.copy()
+    for c in (mat, dof, pid, wtouch):
+        _permute_with(c, order, tmpi)
+    if sparse:
+        _permute_touched(wall_hist, wtouch, order)
+    else:
+        _permute2(wall_hist, order)
     npair = build_pairs(x, radius, skin, cell_start, nx, ny, start2, partner2)
     if npair < 0:
         info[I_NEEDED] = -npair
         return False
     remap_history(pid, pos_of_id, start, partner, hist, hist_flip, start2, partner2, hist2)
-    n = x.shape[0]
     start[: n + 1] = start2[: n + 1]
     partner[:npair] = partner2[:npair]
     hist[:npair] = hist2[:npair]
@@ -202,6 +256,7 @@ WC_YMIN = 2
 WC_YMAX = 3
 WC_REACH = 4
 WC_NCONTACT = 5  # + wall index
+MAX_CULL_WALLS = 63  # walls are culled (and their history moved sparsely) up to this many
 
 
 def chunk_shape(n: int, nwall: int) -> tuple[int, int]:
@@ -209,12 +264,26 @@ def chunk_shape(n: int, nwall: int) -> tuple[int, int]:
     return max((n + WCHUNK - 1) // WCHUNK, 1), WC_NCONTACT + nwall
 
 
-@njit(cache=True)
-def chunk_bounds(xbuild, radius, wall_hist, skin, wchunk):
-    """Fill ``wchunk`` (see WC_*) after a rebuild, from the rebuild positions and history."""
+@njit(cache=True, parallel=True)
+def wall_touch(wall_hist, wtouch):
+    """wtouch[i]: bit w set where particle i's history with wall w is not zero (walls
+    0..MAX_CULL_WALLS-1). The step then keeps the bits: set at a contact, cleared (with the
+    history) when the contact opens."""
+    for i in prange(wall_hist.shape[0]):
+        bits = 0
+        for w in range(wall_hist.shape[1]):
+            for col in range(wall_hist.shape[2]):
+                if wall_hist[i, w, col] != 0.0:
+                    bits |= 1 << w
+        wtouch[i] = bits
+
+
+@njit(cache=True, parallel=True)
+def chunk_bounds(xbuild, radius, wtouch, nw, skin, wchunk):
+    """Fill ``wchunk`` (see WC_*) after a rebuild, from the rebuild positions and the wall
+    contact flags ``wtouch`` (see ``wall_touch``)."""
     n = xbuild.shape[0]
-    nw = wall_hist.shape[1]
-    for c in range((n + WCHUNK - 1) // WCHUNK):
+    for c in prange((n + WCHUNK - 1) // WCHUNK):
         xmin = ymin = math.inf
         xmax = ymax = -math.inf
         rmax = 0.0
@@ -226,11 +295,11 @@ def chunk_bounds(xbuild, radius, wall_hist, skin, wchunk):
             ymin = min(ymin, xbuild[i, 1])
             ymax = max(ymax, xbuild[i, 1])
             rmax = max(rmax, radius[i])
-            for w in range(nw):
-                for col in range(wall_hist.shape[2]):
-                    if wall_hist[i, w, col] != 0.0:
+            bits = wtouch[i]
+            if bits != 0:
+                for w in range(nw):
+                    if bits & (1 << w):
                         wchunk[c, WC_NCONTACT + w] += 1.0
-                        break
         wchunk[c, WC_XMIN] = xmin
         wchunk[c, WC_XMAX] = xmax
         wchunk[c, WC_YMIN] = ymin
@@ -372,7 +441,7 @@ def _kernels(LAW: int):
     @njit(cache=True, parallel=True)
     def second_half(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext,
                     text, xbuild, wall_p, wall_n, wall_v, wall_mat, wall_hist, coef, gravity,
-                    alpha, dt, kick, drift, plain, cull, eblock, wblock, wchunk):
+                    alpha, dt, kick, drift, plain, cull, eblock, wblock, wchunk, wtouch):
         """Wall contacts, gravity, external forces, then v += dt/2 F/m (if ``kick``), then
         (if ``drift``) the first half of the next step, fused in the same pass over the
         particles: the same operations per particle as ``first_half``, one memory pass less.
@@ -382,7 +451,8 @@ def _kernels(LAW: int):
         hysteresis) of this step; columns EB_* carry the next step's first half.
 
         Walls are evaluated per chunk of WCHUNK particles; with ``cull``, a wall is skipped
-        for a chunk that cannot touch it and holds no history with it (``chunk_bounds``).
+        for a chunk that cannot touch it and holds no history with it (``chunk_bounds``),
+        and the wall contact flags ``wtouch`` are kept up to date.
 
         ``plain``: no DOF is prescribed and no external load is set (the common case, see
         ``is_plain``). The particle's update then skips those terms and their energy sums,
@@ -426,6 +496,7 @@ def _kernels(LAW: int):
                         if near > wchunk[c, WC_REACH]:
                             continue
                     ncontact = 0
+                    bit = 1 << w
                     for i in range(i0, i1):
                         dist = (x[i, 0] - wall_p[w, 0]) * nx + (x[i, 1] - wall_p[w, 1]) * ny
                         ov = radius[i] - dist
@@ -435,8 +506,12 @@ def _kernels(LAW: int):
                                 wall_hist[i, w, H_MR] = 0.0
                             if luding:
                                 wall_hist[i, w, H_DMAX] = 0.0
+                            if cull and wtouch[i] & bit:
+                                wtouch[i] ^= bit
                             continue
                         ncontact += 1
+                        if cull:
+                            wtouch[i] |= bit
                         dvx = v[i, 0] - wall_v[w, 0]
                         dvy = v[i, 1] - wall_v[w, 1]
                         vn = dvx * nx + dvy * ny
@@ -588,7 +663,7 @@ def _kernels(LAW: int):
                   start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips, info,
                   coef, wall_p, wall_n, wall_vt, wall_mat, wall_force, gravity, alpha,
                   energy, estrip, eblock, wblock, bint, bref, bpar, bst, blog, blog_info,
-                  benergy, bhot, bij, step0, cs, wchunk):
+                  benergy, bhot, bij, step0, cs, wchunk, wtouch):
         """Advance ``nsteps`` velocity-Verlet steps; ``wall_vt[k]``: wall velocities of step k.
 
         Returns (steps completed, status). On OVERFLOW the current step has drifted but has no
@@ -606,7 +681,10 @@ def _kernels(LAW: int):
         nb = eblock.shape[0]
         fused = False  # the previous step's second half already did this step's first half
         plain = is_plain(dof, fext, text)
-        chunk_bounds(xbuild, radius, wall_hist, skin, wchunk)
+        cull = nw <= MAX_CULL_WALLS
+        if cull:
+            wall_touch(wall_hist, wtouch)
+            chunk_bounds(xbuild, radius, wtouch, nw, skin, wchunk)
         for k in range(nsteps):
             if not (mid_step and k == 0):
                 if fused:
@@ -624,11 +702,12 @@ def _kernels(LAW: int):
                 need = True
             if need:
                 if not rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid,
-                               dof, fext, text, xbuild, wall_hist, skin, start, partner, hist,
-                               start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips,
-                               info, bint, bref, bij):
+                               dof, fext, text, xbuild, wall_hist, wtouch, cull, skin, start,
+                               partner, hist, start2, partner2, hist2, pos_of_id, hist_flip,
+                               cell_start, strips, info, bint, bref, bij):
                     return k, OVERFLOW
-                chunk_bounds(xbuild, radius, wall_hist, skin, wchunk)
+                if cull:
+                    chunk_bounds(xbuild, radius, wtouch, nw, skin, wchunk)
             bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar, bst,
                       hist, dt, step0 + k + 1, blog, blog_info, benergy, cs, k == nsteps - 1,
                       LAW, coef, mat)
@@ -638,7 +717,8 @@ def _kernels(LAW: int):
             fused = k < nsteps - 1 and not log_full
             second_half(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext,
                         text, xbuild, wall_p, wall_n, wall_vt[k], wall_mat, wall_hist, coef,
-                        gravity, alpha, dt, True, fused, plain, True, eblock, wblock, wchunk)
+                        gravity, alpha, dt, True, fused, plain, cull, eblock, wblock, wchunk,
+                        wtouch)
             _reduce(energy, estrip, info[I_NSTRIP], eblock, nb, wblock, wall_force, nw)
             if log_full:
                 return k + 1, LOG_FULL
@@ -649,7 +729,8 @@ def _kernels(LAW: int):
     def probe_forces(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
                      wall_hist, start, partner, hist, strips, info, coef, wall_p, wall_n,
                      wall_v, wall_mat, wall_force, gravity, estrip, eblock, wblock, pos_of_id,
-                     bint, bref, bpar, bst, blog, blog_info, benergy, bhot, bij, cs, wchunk):
+                     bint, bref, bpar, bst, blog, blog_info, benergy, bhot, bij, cs, wchunk,
+                     wtouch):
         """Forces of the current configuration without advancing time or springs."""
         n = x.shape[0]
         for i in range(n):
@@ -664,7 +745,7 @@ def _kernels(LAW: int):
         eblock[:, EB_NEXT_EXT] = 0.0
         second_half(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext,
                     text, x, wall_p, wall_n, wall_v, wall_mat, wall_hist, coef, gravity,
-                    0.0, 0.0, False, False, False, False, eblock, wblock, wchunk)
+                    0.0, 0.0, False, False, False, False, eblock, wblock, wchunk, wtouch)
         nw = wall_p.shape[0]
         for w in range(nw):
             fxw = 0.0

@@ -447,7 +447,7 @@ class Simulation:
     def _permute_all(self, order: np.ndarray) -> None:
         p = self.particles
         for name, a in self._particle_arrays().items():
-            b = np.ascontiguousarray(a[order])
+            b = np.take(a, order, axis=0)  # (fancy indexing is several times slower in 2-D)
             if name == "xbuild":
                 self._xbuild = b
             elif name == "wall_hist":
@@ -580,31 +580,34 @@ class Simulation:
 
     def _scratch(self):
         n = self.particles.n
-        self._cos_sin = np.zeros((n if len(self.bonds) else 0, 2))
+        self._cos_sin = np.zeros((2, n if len(self.bonds) else 0))
         nb = (n + engine.BLOCK - 1) // engine.BLOCK
         nw = len(self.walls)
         return (np.zeros((64, 4)), np.zeros((max(nb, 1), engine.NEBLOCK)),
-                np.zeros((max(nb, 1), nw, 3)), np.zeros(engine.chunk_shape(n, nw)))
+                np.zeros((max(nb, 1), nw, 3)), np.zeros(engine.chunk_shape(n, nw)),
+                np.zeros(n, np.int64))
 
     def _rebuild_and_probe(self, scratch) -> None:
         """Fresh list (canonical order, history kept by id) and forces without advancing."""
         p = self.particles
+        estrip, eblock, wblock, wchunk, wtouch = scratch
         while not engine.rebuild(
                 p.x, p.v, p.theta, p.omega, p.force, p.torque, p.radius, p.mass, p.inertia,
                 p.material, p.id, p.dof, p.ext_force, p.ext_torque, self._xbuild,
-                self._wall_hist, self.skin, self._start, self._partner, self._hist,
+                self._wall_hist, wtouch, False, self.skin, self._start, self._partner,
+                self._hist,
                 self._start2, self._partner2, self._hist2, self._pos_of_id, self._hist_flip,
                 self._cell_start, self._strips, self._info, self.bonds.int, self.bonds.ref,
                 self._bij):
             self._grow(int(self._info[engine.I_NEEDED]))
-        estrip, eblock, wblock, wchunk = scratch
         wv = self._wall_velocities(self.time, 0.0, 1)[0]
         engine.KERNELS[self.contact.law].probe_forces(
             p.x, p.v, p.theta, p.omega, p.force, p.torque, p.radius, p.mass, p.inertia, p.material,
             p.dof, p.ext_force, p.ext_torque, self._wall_hist, self._start, self._partner,
             self._hist, self._strips, self._info, self._coefficients(),
             self._wall_p, self._wall_n, wv, self._wall_mat, self._wall_force, self.gravity,
-            estrip, eblock, wblock, self._pos_of_id, *self._bond_args(), self._cos_sin, wchunk)
+            estrip, eblock, wblock, self._pos_of_id, *self._bond_args(), self._cos_sin, wchunk,
+            wtouch)
         self._list_valid = True
 
     def _bond_args(self):
@@ -694,7 +697,7 @@ class Simulation:
     def _advance(self, k: int, dt: float) -> None:
         p = self.particles
         wall_vt = self._wall_velocities(self.time, dt, k)
-        estrip, eblock, wblock, wchunk = self._scratch_arrays
+        estrip, eblock, wblock, wchunk, wtouch = self._scratch_arrays
         # time from a fixed origin, not accumulated per call: split runs stay bitwise equal
         if dt != self._dt_last:
             self._t_base, self._s_base, self._dt_last = self.time, self.step, dt
@@ -709,7 +712,7 @@ class Simulation:
                 self._coefficients(), self._wall_p, self._wall_n,
                 wall_vt[done:], self._wall_mat, self._wall_force, self.gravity,
                 self.local_damping, self._energy, estrip, eblock, wblock, *self._bond_args(),
-                self.step + done, self._cos_sin, wchunk)
+                self.step + done, self._cos_sin, wchunk, wtouch)
             done += n_done
             if status == engine.BLOWUP:
                 k = done

@@ -56,15 +56,37 @@ class Particles:
 
 _FNV_PRIME = np.uint64(0x100000001B3)
 _FNV_OFFSET = np.uint64(0xCBF29CE484222325)
+_SHIFT = np.uint64(29)
+
+
+@njit(cache=True, inline="always")
+def _step(h, w):
+    # FNV-1a, then an xor-shift that carries the high bits down: without it a change
+    # confined to the top bit (a sign flip: a velocity reversed) stays in the top bit, and
+    # two sign flips cancel. Both parts are bijections of h.
+    h = (h ^ w) * _FNV_PRIME
+    return h ^ (h >> _SHIFT)
 
 
 @njit(cache=True)
 def _fold_words(words, h):
-    # FNV-1a over 64-bit words: each step is a bijection of the running value, so a change of
-    # any one word always changes the digest
-    for k in range(words.shape[0]):
-        h = (h ^ words[k]) * _FNV_PRIME
-    return h
+    # four interleaved lanes (four independent multiply chains instead of one), folded into
+    # one at the end. Each step is a bijection of its lane's running value and the fold is a
+    # bijection of each lane, so a change of any one word always changes the digest.
+    n = words.shape[0]
+    h0 = h
+    h1 = h ^ np.uint64(1)
+    h2 = h ^ np.uint64(2)
+    h3 = h ^ np.uint64(3)
+    m = n - n % 4
+    for k in range(0, m, 4):
+        h0 = _step(h0, words[k])
+        h1 = _step(h1, words[k + 1])
+        h2 = _step(h2, words[k + 2])
+        h3 = _step(h3, words[k + 3])
+    for k in range(m, n):
+        h0 = _step(h0, words[k])
+    return _step(_step(_step(h0, h1), h2), h3)
 
 
 def digest(arrays) -> int:

@@ -10,10 +10,11 @@ from __future__ import annotations
 
 import math
 
-from numba import njit, prange
+from numba import njit
 
 from ..contact.normal import elastic_normal_energy
 from ..contact.pair import BONDED, C_KN, H_BOND, contact_reach
+from ..trig import cos_sin_all
 from . import layout as L
 from .criteria import MODE_NONE, failure_mode, kappa_terms
 from .inelastic import (
@@ -134,13 +135,6 @@ def mark_bonds(bint, bref, radius, pos_of_id, start, partner, hist, bij):
                 radius[i], radius[j], bref[b, L.R_D0])
 
 
-@njit(cache=True, parallel=True)
-def _cos_sin(theta, cs):
-    for i in prange(theta.shape[0]):
-        cs[i, 0] = math.cos(theta[i])
-        cs[i, 1] = math.sin(theta[i])
-
-
 @njit(cache=True)
 def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar, bst,
               hist, dt, step, log, info, benergy, cs, record, law, coef, mat):
@@ -154,12 +148,12 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
     writing 10 numbers per bond per step is a third of the pass's memory traffic.
 
     info[0] counts the rows of ``log`` in use; a full log stops logging (the caller flushes it
-    after every step chunk and sizes it so that this does not happen). ``cs`` is scratch for
-    the particles' (cos θ, sin θ), computed once per step rather than twice per bond.
+    after every step chunk and sizes it so that this does not happen). ``cs`` (2, n) is scratch
+    for the particles' cos θ and sin θ, computed once per step rather than twice per bond.
     """
     if bint.shape[0] == 0:
         return
-    _cos_sin(theta, cs)
+    cos_sin_all(theta, cs)
     # the dashpots' dissipation summed in a register, not in ``benergy`` at every bond (a
     # load-add-store chain through memory)
     e_dashpot = 0.0
@@ -186,8 +180,8 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
         inv_d = 1.0 / d
         nx, ny = dx * inv_d, dy * inv_d
         tx, ty = -ny, nx
-        c1, s1 = cs[i, 0], cs[i, 1]
-        c2, s2 = cs[j, 0], cs[j, 1]
+        c1, s1 = cs[0, i], cs[1, i]
+        c2, s2 = cs[0, j], cs[1, j]
         r1x, r1y = _rot(c1, s1, bhot[b, HOT_REF + L.R_B1X], bhot[b, HOT_REF + L.R_B1Y])  # C1->I1
         r2x, r2y = _rot(c2, s2, bhot[b, HOT_REF + L.R_B2X], bhot[b, HOT_REF + L.R_B2Y])  # C2->I2
         i1x, i1y = x[i, 0] + r1x, x[i, 1] + r1y
