@@ -159,13 +159,15 @@ def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, 
 
 @njit(cache=True, inline="always")
 def _local_damping(f, vel, alpha, dt):
-    """Cundall's non-viscous local damping f - α|f| sign(v); returns (f', dissipated)."""
-    if alpha == 0.0 or vel == 0.0:
+    """Cundall's non-viscous local damping f - α|f| sign(v); returns (f', dissipated).
+
+    Branch-free in the sign of v (selects, not jumps): velocity signs are random, and a
+    mispredicted branch per DOF and half-step cost more than the rest of the update."""
+    if alpha == 0.0:
         return f, 0.0
     fd = alpha * abs(f)
-    if vel > 0.0:
-        return f - fd, fd * vel * dt
-    return f + fd, -fd * vel * dt
+    sgn = np.float64(vel > 0.0) - np.float64(vel < 0.0)
+    return f - fd * sgn, fd * abs(vel) * dt
 
 
 # columns of the per-block partials ``eblock`` beyond the seven energy terms of a step: what
@@ -354,8 +356,10 @@ def _kernels(LAW: int):
                     nstrip, coef, dt, estrip):
         """Add the pair contact forces into ``force``/``torque`` (strip scheme, see module doc).
 
-        Only a law with a memory of the overlap (Luding) has the history column H_DMAX."""
+        Only a law with a memory of the overlap (Luding) has the history column H_DMAX, and
+        only a model with rolling resistance (or Luding's) the column H_MR."""
         luding = LAW == LUDING
+        rolling = hist.shape[1] > H_MR
         for phase in range(2):
             nh = (nstrip - phase + 1) // 2
             for hs in prange(nh):
@@ -388,8 +392,9 @@ def _kernels(LAW: int):
                         rc = contact_reach(ri, rj, off)
                         d2 = dx * dx + dy * dy
                         if d2 >= rc * rc:
-                            if hist[k, H_FT] != 0.0 or hist[k, H_MR] != 0.0:
+                            if hist[k, H_FT] != 0.0:
                                 hist[k, H_FT] = 0.0  # the contact opened: forget its history
+                            if rolling and hist[k, H_MR] != 0.0:
                                 hist[k, H_MR] = 0.0
                             if luding:
                                 hist[k, H_DMAX] = 0.0
@@ -411,10 +416,11 @@ def _kernels(LAW: int):
                         mj = mass[j]
                         fn, ft, mr, dm, ed, es, er, eh = contact_force(
                             LAW, coef[mati, mat[j]], ov, vn, vt, wi - wj, mi * mj / (mi + mj),
-                            ri * rj / rs, hist[k, H_FT], hist[k, H_MR],
+                            ri * rj / rs, hist[k, H_FT], hist[k, H_MR] if rolling else 0.0,
                             hist[k, H_DMAX] if luding else 0.0, dt)
                         hist[k, H_FT] = ft
-                        hist[k, H_MR] = mr
+                        if rolling:
+                            hist[k, H_MR] = mr
                         if luding:
                             hist[k, H_DMAX] = dm
                         e_damp += ed
@@ -464,6 +470,7 @@ def _kernels(LAW: int):
         nb = (n + BLOCK - 1) // BLOCK
         h = 0.5 * dt
         luding = LAW == LUDING
+        rolling = wall_hist.shape[2] > H_MR
         cpb = BLOCK // WCHUNK
         nchunk = (n + WCHUNK - 1) // WCHUNK
         for b in prange(nb):
@@ -501,8 +508,9 @@ def _kernels(LAW: int):
                         dist = (x[i, 0] - wall_p[w, 0]) * nx + (x[i, 1] - wall_p[w, 1]) * ny
                         ov = radius[i] - dist
                         if ov <= 0.0:
-                            if wall_hist[i, w, H_FT] != 0.0 or wall_hist[i, w, H_MR] != 0.0:
+                            if wall_hist[i, w, H_FT] != 0.0:
                                 wall_hist[i, w, H_FT] = 0.0
+                            if rolling and wall_hist[i, w, H_MR] != 0.0:
                                 wall_hist[i, w, H_MR] = 0.0
                             if luding:
                                 wall_hist[i, w, H_DMAX] = 0.0
@@ -519,10 +527,11 @@ def _kernels(LAW: int):
                         wm = wall_mat[w] if wall_mat[w] >= 0 else mat[i]
                         fn, ft, mr, dm, ed, es, er, eh = contact_force(
                             LAW, coef[mat[i], wm], ov, vn, vt, omega[i], mass[i], radius[i],
-                            wall_hist[i, w, H_FT], wall_hist[i, w, H_MR],
+                            wall_hist[i, w, H_FT], wall_hist[i, w, H_MR] if rolling else 0.0,
                             wall_hist[i, w, H_DMAX] if luding else 0.0, dt)
                         wall_hist[i, w, H_FT] = ft
-                        wall_hist[i, w, H_MR] = mr
+                        if rolling:
+                            wall_hist[i, w, H_MR] = mr
                         if luding:
                             wall_hist[i, w, H_DMAX] = dm
                         e_damp += ed

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit, prange
+from numba import njit
 
 P1 = 1.5707963267341256  # π/2 = P1 + P2 + P3 (P1, P2: 33 significant bits)
 P2 = 6.077100506303966e-11
@@ -61,18 +61,22 @@ def _all_fast(theta) -> bool:
     return ok
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
+def _fill(theta, cos_out, sin_out):
+    for i in range(theta.shape[0]):
+        c, s = cos_sin(theta[i])
+        cos_out[i] = c
+        sin_out[i] = s
+
+
+@njit(cache=True)
 def cos_sin_all(theta, cs):
-    """cs[0, i] = cos θ_i, cs[1, i] = sin θ_i (rows contiguous, so the loop vectorises)."""
-    n = theta.shape[0]
+    """cs[0, i] = cos θ_i, cs[1, i] = sin θ_i (rows contiguous, so the loop vectorises;
+    serial: numba's parallel loop was not vectorised and took longer on 2 threads than
+    this on one)."""
     if _all_fast(theta):
-        nb = (n + 1023) // 1024
-        for b in prange(nb):
-            for i in range(b * 1024, min(n, (b + 1) * 1024)):
-                c, s = cos_sin(theta[i])
-                cs[0, i] = c
-                cs[1, i] = s
+        _fill(theta, cs[0], cs[1])
     else:
-        for i in prange(n):
+        for i in range(theta.shape[0]):
             cs[0, i] = math.cos(theta[i])
             cs[1, i] = math.sin(theta[i])

@@ -5,7 +5,7 @@ Each criterion returns κ and its three terms (normal, shear, moment), whose dom
 names the failure mode, and a *load factor* s: the factor by which the forces must be divided
 to lie on the surface (s = 1 on it, s < 1 inside), which drives damage.
 
-Adding a criterion: one code below, one branch in ``kappa_terms`` and ``load_factor``, one
+Adding a criterion: one code below, one branch in ``kappa_terms_inv`` and ``load_factor``, one
 host class; the bond kernel and its tests use it unchanged.
 """
 
@@ -33,31 +33,40 @@ MIXED_SHARE = 0.6  # the dominant term must carry this share of κ's positive te
 
 
 @njit(cache=True, inline="always")
-def _ratio(x, c):
-    return x / c if c < math.inf else 0.0
+def inverse_strength(c):
+    """1 / c [1/N or 1/(N m)]; 0 for an infinite strength (never reached)."""
+    return 1.0 / c if c < math.inf else 0.0
+
+
+@njit(cache=True, inline="always")
+def kappa_terms_inv(kind, N, ft, m, ifn, ifc, ift, imc):
+    """``kappa_terms`` from the inverse strengths (``inverse_strength``): multiplications
+    instead of three divisions per bond and step, for the bond pass's hot copy."""
+    if kind == TENSION:
+        tn = N * ifn
+        return tn - 1.0, tn, 0.0, 0.0
+    if kind == THRESHOLDS:
+        tn = N * ifn if N >= 0.0 else -N * ifc
+        tt = abs(ft) * ift
+        tm = abs(m) * imc
+        return max(tn, tt, tm) - 1.0, tn, tt, tm
+    if kind == ELLIPTIC:
+        tn = N * ifn if N >= 0.0 else N * ifc
+        tt = ft * ift
+        tm = m * imc
+        return tn * tn + tt * tt + tm * tm - 1.0, tn * tn, tt * tt, tm * tm
+    # PARABOLOID
+    tn = N * ifn
+    tt = ft * ift
+    tm = m * imc
+    return tn + tt * tt + tm * tm - 1.0, tn, tt * tt, tm * tm
 
 
 @njit(cache=True)
 def kappa_terms(kind, N, ft, m, fn_c, fc_c, ft_c, m_c):
     """(κ, normal term, shear term, moment term) for tension-positive N [N]."""
-    if kind == TENSION:
-        tn = _ratio(N, fn_c)
-        return tn - 1.0, tn, 0.0, 0.0
-    if kind == THRESHOLDS:
-        tn = _ratio(N, fn_c) if N >= 0.0 else _ratio(-N, fc_c)
-        tt = _ratio(abs(ft), ft_c)
-        tm = _ratio(abs(m), m_c)
-        return max(tn, tt, tm) - 1.0, tn, tt, tm
-    if kind == ELLIPTIC:
-        tn = _ratio(N, fn_c) if N >= 0.0 else _ratio(N, fc_c)
-        tt = _ratio(ft, ft_c)
-        tm = _ratio(m, m_c)
-        return tn * tn + tt * tt + tm * tm - 1.0, tn * tn, tt * tt, tm * tm
-    # PARABOLOID
-    tn = _ratio(N, fn_c)
-    tt = _ratio(ft, ft_c)
-    tm = _ratio(m, m_c)
-    return tn + tt * tt + tm * tm - 1.0, tn, tt * tt, tm * tm
+    return kappa_terms_inv(kind, N, ft, m, inverse_strength(fn_c), inverse_strength(fc_c),
+                           inverse_strength(ft_c), inverse_strength(m_c))
 
 
 @njit(cache=True)

@@ -16,7 +16,7 @@ from ..contact.normal import elastic_normal_energy
 from ..contact.pair import BONDED, C_KN, H_BOND, contact_reach
 from ..trig import cos_sin_all
 from . import layout as L
-from .criteria import MODE_NONE, failure_mode, kappa_terms
+from .criteria import MODE_NONE, failure_mode, inverse_strength, kappa_terms, kappa_terms_inv
 from .inelastic import (
     BRITTLE,
     PLASTIC,
@@ -33,7 +33,9 @@ from .inelastic import (
 # user's arrays): the copy is rebuilt at each run entry (``hot_table``), its positions at
 # each list rebuild (``mark_bonds``), and the kernel updates both at a break or a re-bond.
 HOT_REF = 0  # columns HOT_REF + R_*: bref[:, :NREF]
-HOT_PAR = L.NREF  # columns HOT_PAR + P_*: bpar[:, :P_MC + 1]
+HOT_PAR = L.NREF  # columns HOT_PAR + P_*: bpar[:, :P_MC + 1], the strengths P_FN..P_MC
+# as their inverses (``inverse_strength``: the brittle criterion multiplies, see
+# ``kappa_terms_inv``); damage and plasticity read the strengths from ``bpar``
 NHOT = L.NREF + L.P_MC + 1
 J_P1 = 0  # internal position of body 1
 J_P2 = 1
@@ -45,8 +47,10 @@ NBIJ = 3
 def _hot_row(b, bint, bref, bpar, bhot, bij):
     for c in range(L.NREF):
         bhot[b, HOT_REF + c] = bref[b, c]
-    for c in range(L.P_MC + 1):
+    for c in range(L.P_FN):
         bhot[b, HOT_PAR + c] = bpar[b, c]
+    for c in range(L.P_FN, L.P_MC + 1):
+        bhot[b, HOT_PAR + c] = inverse_strength(bpar[b, c])
     if bint[b, L.I_INTACT] == 1:
         bij[b, J_LAW] = bint[b, L.I_INELASTIC] * 16 + bint[b, L.I_CRIT]
     else:
@@ -191,72 +195,75 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
         th = (theta[i] - bhot[b, HOT_REF + L.R_TH1]) - (theta[j] - bhot[b, HOT_REF + L.R_TH2])
         # --- cohesion law ψ (eq. 7), "positive" convention N, T, W (see inelastic.py)
         kn, kt, kr = bhot[b, HOT_PAR + L.P_KN], bhot[b, HOT_PAR + L.P_KT], bhot[b, HOT_PAR + L.P_KR]
-        fn_c, fc_c = bhot[b, HOT_PAR + L.P_FN], bhot[b, HOT_PAR + L.P_FC]
-        ft_c, m_c = bhot[b, HOT_PAR + L.P_FT], bhot[b, HOT_PAR + L.P_MC]
         kind = code & 15
         inel = code >> 4
         broken = False
         if inel == BRITTLE:
             N, T, W = kn * dn, kt * dtt, kr * th
-            kap, tn, tt, tm = kappa_terms(kind, N, T, W, fn_c, fc_c, ft_c, m_c)
+            kap, tn, tt, tm = kappa_terms_inv(
+                kind, N, T, W, bhot[b, HOT_PAR + L.P_FN], bhot[b, HOT_PAR + L.P_FC],
+                bhot[b, HOT_PAR + L.P_FT], bhot[b, HOT_PAR + L.P_MC])
             broken = kap >= 0.0
             e_release = 0.0
             if broken:
                 e_release = 0.5 * (kn * dn * dn + kt * dtt * dtt + kr * th * th)
-        elif inel == PLASTIC:
-            q = 1.0 + bpar[b, L.P_HARD] * bst[b, L.S_P]
-            Ntr = kn * (dn - bst[b, L.S_DPN])
-            Ttr = kt * (dtt - bst[b, L.S_DPT])
-            Wtr = kr * (th - bst[b, L.S_DPR])
-            kap, tn, tt, tm = kappa_terms(kind, Ntr, Ttr, Wtr, q * fn_c, q * fc_c, q * ft_c,
-                                          q * m_c)
-            N, T, W = Ntr, Ttr, Wtr
-            if kap > 0.0:
-                N, T, W = plastic_return(kind, Ntr, Ttr, Wtr, kn, kt, kr, q * fn_c,
-                                         q * fc_c, q * ft_c, q * m_c)
-            if kap > 0.0 and dt > 0.0:
-                dpn = (Ntr - N) / kn
-                dpt = (Ttr - T) / kt if kt > 0.0 else 0.0
-                dpr = (Wtr - W) / kr if kr > 0.0 else 0.0
-                bst[b, L.S_DPN] += dpn
-                bst[b, L.S_DPT] += dpt
-                bst[b, L.S_DPR] += dpr
-                benergy[L.B_PLASTIC] += N * dpn + T * dpt + W * dpr
-                dp = 0.0
-                if fn_c < math.inf and N >= 0.0:
-                    dp += abs(dpn) * kn / fn_c
-                if fc_c < math.inf and N < 0.0:
-                    dp += abs(dpn) * kn / fc_c
-                if ft_c < math.inf:
-                    dp += abs(dpt) * kt / ft_c
-                if m_c < math.inf:
-                    dp += abs(dpr) * kr / m_c
-                bst[b, L.S_P] += dp
-                broken = bst[b, L.S_P] >= bpar[b, L.P_PULT]
-                kap = 0.0
-            e_release = 0.5 * (N * N / kn + (T * T / kt if kt > 0.0 else 0.0)
-                               + (W * W / kr if kr > 0.0 else 0.0))
-        else:  # damage
-            N0, T, W = kn * dn, kt * dtt, kr * th
-            s = damage_load_factor(kind, N0, T, W, fn_c, fc_c, ft_c, m_c)
-            if dt > 0.0 and s > bst[b, L.S_SMAX]:
-                bst[b, L.S_SMAX] = s
-            eta = damage_from_memory(inel, bst[b, L.S_SMAX], bpar[b, L.P_SOFT])
-            e0 = 0.5 * ((kn * dn * dn if dn > 0.0 else 0.0) + kt * dtt * dtt + kr * th * th)
-            if dt > 0.0 and eta > bst[b, L.S_ETA]:
-                # dissipation E0 dη, E0 at mid-step (trapezoid with the last step's state)
-                dn0, dt0, th0 = bst[b, L.S_DN], bst[b, L.S_DT], bst[b, L.S_TH]
-                e_prev = 0.5 * ((kn * dn0 * dn0 if dn0 > 0.0 else 0.0) + kt * dt0 * dt0
-                                + kr * th0 * th0)
-                benergy[L.B_DAMAGE] += 0.5 * (e0 + e_prev) * (eta - bst[b, L.S_ETA])
-            bst[b, L.S_ETA] = eta
-            f = 1.0 - eta
-            N = N0 * f if N0 > 0.0 else N0
-            T *= f
-            W *= f
-            kap, tn, tt, tm = kappa_terms(kind, N0, kt * dtt, kr * th, fn_c, fc_c, ft_c, m_c)
-            broken = eta >= 1.0
-            e_release = 0.5 * (kn * dn * dn if dn < 0.0 else 0.0)  # compression: not damaged
+        else:
+            fn_c, fc_c = bpar[b, L.P_FN], bpar[b, L.P_FC]
+            ft_c, m_c = bpar[b, L.P_FT], bpar[b, L.P_MC]
+            if inel == PLASTIC:
+                q = 1.0 + bpar[b, L.P_HARD] * bst[b, L.S_P]
+                Ntr = kn * (dn - bst[b, L.S_DPN])
+                Ttr = kt * (dtt - bst[b, L.S_DPT])
+                Wtr = kr * (th - bst[b, L.S_DPR])
+                kap, tn, tt, tm = kappa_terms(kind, Ntr, Ttr, Wtr, q * fn_c, q * fc_c, q * ft_c,
+                                              q * m_c)
+                N, T, W = Ntr, Ttr, Wtr
+                if kap > 0.0:
+                    N, T, W = plastic_return(kind, Ntr, Ttr, Wtr, kn, kt, kr, q * fn_c,
+                                             q * fc_c, q * ft_c, q * m_c)
+                if kap > 0.0 and dt > 0.0:
+                    dpn = (Ntr - N) / kn
+                    dpt = (Ttr - T) / kt if kt > 0.0 else 0.0
+                    dpr = (Wtr - W) / kr if kr > 0.0 else 0.0
+                    bst[b, L.S_DPN] += dpn
+                    bst[b, L.S_DPT] += dpt
+                    bst[b, L.S_DPR] += dpr
+                    benergy[L.B_PLASTIC] += N * dpn + T * dpt + W * dpr
+                    dp = 0.0
+                    if fn_c < math.inf and N >= 0.0:
+                        dp += abs(dpn) * kn / fn_c
+                    if fc_c < math.inf and N < 0.0:
+                        dp += abs(dpn) * kn / fc_c
+                    if ft_c < math.inf:
+                        dp += abs(dpt) * kt / ft_c
+                    if m_c < math.inf:
+                        dp += abs(dpr) * kr / m_c
+                    bst[b, L.S_P] += dp
+                    broken = bst[b, L.S_P] >= bpar[b, L.P_PULT]
+                    kap = 0.0
+                e_release = 0.5 * (N * N / kn + (T * T / kt if kt > 0.0 else 0.0)
+                                   + (W * W / kr if kr > 0.0 else 0.0))
+            else:  # damage
+                N0, T, W = kn * dn, kt * dtt, kr * th
+                s = damage_load_factor(kind, N0, T, W, fn_c, fc_c, ft_c, m_c)
+                if dt > 0.0 and s > bst[b, L.S_SMAX]:
+                    bst[b, L.S_SMAX] = s
+                eta = damage_from_memory(inel, bst[b, L.S_SMAX], bpar[b, L.P_SOFT])
+                e0 = 0.5 * ((kn * dn * dn if dn > 0.0 else 0.0) + kt * dtt * dtt + kr * th * th)
+                if dt > 0.0 and eta > bst[b, L.S_ETA]:
+                    # dissipation E0 dη, E0 at mid-step (trapezoid with the last step's state)
+                    dn0, dt0, th0 = bst[b, L.S_DN], bst[b, L.S_DT], bst[b, L.S_TH]
+                    e_prev = 0.5 * ((kn * dn0 * dn0 if dn0 > 0.0 else 0.0) + kt * dt0 * dt0
+                                    + kr * th0 * th0)
+                    benergy[L.B_DAMAGE] += 0.5 * (e0 + e_prev) * (eta - bst[b, L.S_ETA])
+                bst[b, L.S_ETA] = eta
+                f = 1.0 - eta
+                N = N0 * f if N0 > 0.0 else N0
+                T *= f
+                W *= f
+                kap, tn, tt, tm = kappa_terms(kind, N0, kt * dtt, kr * th, fn_c, fc_c, ft_c, m_c)
+                broken = eta >= 1.0
+                e_release = 0.5 * (kn * dn * dn if dn < 0.0 else 0.0)  # compression: not damaged
         keep = record or broken or inel != BRITTLE
         if keep:
             bst[b, L.S_DN] = dn
