@@ -240,7 +240,8 @@ def test_file_reads_with_plain_numpy(tmp_path, rng):
         assert all(i.compress_type == zipfile.ZIP_STORED for i in z.infolist())
     with np.load(tmp_path / "ck.npz") as z:  # allow_pickle=False: no pickled entry
         manifest = json.loads(z["manifest"].tobytes())
-        assert manifest["format"] == "bondem-checkpoint" and manifest["version"] == 1
+        assert manifest["format"] == "bondem-checkpoint"
+        assert manifest["version"] == checkpoint.VERSION
         assert manifest["bondem"] == bondem.__version__
         state = manifest["simulation"]["state"]
         assert manifest["simulation"]["class"] == "Simulation"
@@ -309,12 +310,38 @@ def test_corrupt_or_truncated_file_gives_a_clear_error(saved, tmp_path):
         checkpoint.load(tmp_path / "lost.npz")
 
 
+def test_version_1_checkpoint_is_read_with_its_history_columns_moved(tmp_path, rng):
+    # version 1 kept the contact history as (f_t, rolling moment, bond flag, δmax); the same
+    # state written that way must load into the same simulation and continue bitwise
+    sim = luding_box(rng)
+    sim.run(1500)  # contacts with friction and rolling history
+    saved = checkpoint.save(tmp_path / "ck.npz", sim)
+    with np.load(saved) as z:
+        arrays = {k: z[k] for k in z.files}
+    for k in ("sim/_hist_flip", "sim/_hist", "sim/_hist2", "sim/_wall_hist"):
+        arrays[k] = np.ascontiguousarray(arrays[k][..., [0, 2, 1, 3]])
+    doc = json.loads(arrays["manifest"].tobytes())
+    doc["version"] = 1
+    arrays["manifest"] = np.frombuffer(json.dumps(doc).encode(), np.uint8)
+    old = tmp_path / "v1.npz"
+    with open(old, "wb") as f:
+        np.savez(f, **arrays)
+    a, b = checkpoint.load(saved)[0], checkpoint.load(old)[0]
+    assert all(np.abs(a._hist[:, c]).max() > 0 for c in (0, 2, 3))
+    for name in ("_hist", "_hist2", "_wall_hist", "_hist_flip"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    a.run(30)
+    b.run(30)
+    assert np.array_equal(a.particles.x, b.particles.x)
+
+
 def test_wrong_format_or_version_gives_a_clear_error(saved, tmp_path):
     def version(v):
         return lambda d: d.update(version=v)
 
-    newer = rewrite(saved, tmp_path / "v2.npz", version(2))
-    with pytest.raises(BondemInputError, match="format version 2 .*reads version 1.*upgrade"):
+    newer = rewrite(saved, tmp_path / "v3.npz", version(3))
+    with pytest.raises(BondemInputError,
+                       match=r"format version 3 .*reads versions \(1, 2\).*upgrade"):
         checkpoint.load(newer)
     for bad in (0, "1", None, 1.0):
         with pytest.raises(BondemInputError, match="format version .* not supported"):

@@ -67,7 +67,7 @@ def elastic_energy(x, radius, mat, start, partner, hist, idx, law, coef, wall_p,
                 continue
             e1, e2, e3 = _spring_energies(law, coef[mat[i], mat[j]], ov,
                                           radius[i] * radius[j] / rs, hist[k, H_FT],
-                                          hist[k, H_MR],
+                                          hist[k, H_MR] if hist.shape[1] > H_MR else 0.0,
                                           hist[k, H_DMAX] if law == LUDING else 0.0)
             en += e1
             et += e2
@@ -80,7 +80,9 @@ def elastic_energy(x, radius, mat, start, partner, hist, idx, law, coef, wall_p,
                 continue
             wm = wall_mat[w] if wall_mat[w] >= 0 else mat[i]
             e1, e2, e3 = _spring_energies(law, coef[mat[i], wm], ov, radius[i],
-                                          wall_hist[i, w, H_FT], wall_hist[i, w, H_MR],
+                                          wall_hist[i, w, H_FT],
+                                          wall_hist[i, w, H_MR]
+                                          if wall_hist.shape[2] > H_MR else 0.0,
                                           wall_hist[i, w, H_DMAX] if law == LUDING else 0.0)
             en += e1
             et += e2
@@ -116,7 +118,7 @@ def _touching(x, radius, start, partner, hist, idx, pid):
                 out_ij[c, 1] = pid[j]
                 out_f[c, 0] = ov
                 out_f[c, 1] = hist[k, H_FT]
-                out_f[c, 2] = hist[k, H_MR]
+                out_f[c, 2] = hist[k, H_MR] if hist.shape[1] > H_MR else 0.0
                 out_f[c, 3] = hist[k, H_DMAX] if hist.shape[1] > H_DMAX else 0.0
                 c += 1
     return out_ij, out_f

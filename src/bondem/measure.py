@@ -103,12 +103,11 @@ def _interaction_kernel(x, v, theta, omega, radius, mass, mat, start, partner, h
             vt = -dvx * ny + dvy * nx - ai * omega[i] - aj * omega[j]
             mi = mass[i]
             mj = mass[j]
+            mr = hist[k, H_MR] if hist.shape[1] > H_MR else 0.0
             fn = contact_force(law, coef[mat[i], mat[j]], ov, vn, vt, omega[i] - omega[j],
                                mi * mj / (mi + mj), radius[i] * radius[j] / rs,
-                               hist[k, H_FT], hist[k, H_MR],
-                               hist[k, H_DMAX] if luding else 0.0, 0.0)[0]
+                               hist[k, H_FT], mr, hist[k, H_DMAX] if luding else 0.0, 0.0)[0]
             ft = hist[k, H_FT]
-            mr = hist[k, H_MR]
             fx = fn * nx - ft * ny  # on i; -f on j
             fy = fn * ny + ft * nx
             _add_pair(sig, force, i, j, dx, dy, fx, fy)
@@ -162,8 +161,9 @@ def _interaction_kernel(x, v, theta, omega, radius, mass, mat, start, partner, h
             vn = dvx * nx + dvy * ny
             vt = -dvx * ny + dvy * nx - dist * omega[i]
             wm = wall_mat[w] if wall_mat[w] >= 0 else mat[i]
+            mr = wall_hist[i, w, H_MR] if wall_hist.shape[2] > H_MR else 0.0
             fn = contact_force(law, coef[mat[i], wm], ov, vn, vt, omega[i], mass[i], radius[i],
-                               wall_hist[i, w, H_FT], wall_hist[i, w, H_MR],
+                               wall_hist[i, w, H_FT], mr,
                                wall_hist[i, w, H_DMAX] if luding else 0.0, 0.0)[0]
             ft = wall_hist[i, w, H_FT]
             fx = fn * nx - ft * ny
@@ -176,7 +176,7 @@ def _interaction_kernel(x, v, theta, omega, radius, mass, mat, start, partner, h
             sig[1, 1] += ry * fy
             force[i, 0] += fx
             force[i, 1] += fy
-            torque[i] += wall_hist[i, w, H_MR] - dist * ft
+            torque[i] += mr - dist * ft
             counts[2] += 1
             fmag += math.sqrt(fx * fx + fy * fy)
     return sig, force, torque, z, counts, fmag

@@ -411,8 +411,23 @@ class Simulation:
             a[: old.shape[0]] = old
             setattr(self, name, a)
 
+    def _match_history_columns(self) -> None:
+        """A contact model needing more history columns (rolling resistance, Luding's δmax)
+        than the list has was set: add them, zero (no moment, no plastic memory yet)."""
+        need = self.contact.nhist
+        if self._nhist >= need:
+            return
+        for name in ("_hist", "_hist2", "_wall_hist"):
+            a = getattr(self, name)
+            b = np.zeros((*a.shape[:-1], need))
+            b[..., : a.shape[-1]] = a
+            setattr(self, name, b)
+        self._nhist = need
+        self._hist_flip = np.array(self.contact.hist_flip)
+
     def _resize_particle_side(self) -> None:
         """Particles or walls were added: extend the per-particle neighbour arrays."""
+        self._match_history_columns()
         n, nw = self.particles.n, len(self.walls)
         if self._pos_of_id.shape[0] != n or self._wall_hist.shape[1] != nw:
             n_old = self._pos_of_id.shape[0]

@@ -82,8 +82,15 @@ class ContactModel:
     """Base class of the non-cohesive contact models (shared by particle pairs and walls)."""
 
     law: int = normal.LINEAR
-    nhist: int = NHIST
-    hist_flip: tuple[float, ...] = HIST_FLIP
+
+    @property
+    def nhist(self) -> int:
+        """History columns per contact: H_FT, H_BOND, and H_MR with rolling resistance."""
+        return NHIST + 1 if self.rolling_stiffness > 0.0 else NHIST
+
+    @property
+    def hist_flip(self) -> tuple[float, ...]:
+        return HIST_FLIP[: self.nhist]
 
     def __init__(self, friction, rolling_stiffness, rolling_friction):
         self.friction = None if friction is None else positive("friction", friction, True)
@@ -248,8 +255,8 @@ class Luding(ContactModel):
     """
 
     law = normal.LUDING
-    nhist = NHIST + 1  # + δmax
-    hist_flip = (*HIST_FLIP, 1.0)
+    nhist = NHIST + 2  # + rolling moment (possibly unused), δmax
+    hist_flip = HIST_FLIP
 
     def __init__(self, k1: float, k2: float, kc: float = 0.0, phi_f: float | None = None,
                  kt: float | None = None, friction: float | None = None,

@@ -30,12 +30,11 @@ NCOEF = 10
 
 # history columns of a contact
 H_FT = 0  # tangential force [N]
-H_MR = 1  # rolling moment [N m]
 # H_BOND: BONDED while an intact bond joins the pair (the bond, not this law, acts on it);
 # otherwise the contact's reference overlap [m]: that of the bond a broken bond was made at
 # (R1 + R2 - d0 > 0 for a bond made overlapping), so the contact after failure starts where
 # the bond stood, without a force jump (as YADE's unp); 0 for a pair never bonded
-H_BOND = 2
+H_BOND = 1
 BONDED = -1.0
 
 
@@ -45,9 +44,12 @@ def contact_reach(ri, rj, off):
     the reference overlap of a broken bond (column H_BOND). The one place of that rule for
     the engine, the energy bookkeeping and the measurements."""
     return (ri + rj) - off
-NHIST = 3  # the columns every law has
-HIST_FLIP = (1.0, -1.0, 1.0)  # sign change of each column under i <-> j
+NHIST = 2  # the columns every law has
+# H_MR only with rolling resistance (and in Luding's layout): a contact list without it is a
+# third lighter, and the pair loop is bound by memory traffic on large systems
+H_MR = 2  # rolling moment [N m]
 H_DMAX = 3  # Luding only: largest overlap δmax reached (memory of plastic deformation) [m]
+HIST_FLIP = (1.0, 1.0, -1.0, 1.0)  # sign change of each column under i <-> j
 
 
 @njit(cache=True, inline="always")

@@ -5,7 +5,7 @@
 simulation and gets back bitwise: NumPy arrays, numbers, strings, None, lists, tuples and
 (nested) dicts.
 
-File format (format name ``bondem-checkpoint``, version 1)
+File format (format name ``bondem-checkpoint``, version 2; version 1 is read too)
 -----------------------------------------------------------
 An uncompressed NumPy ``.npz`` archive (a zip of ``.npy`` files), written exactly at the path
 given (no suffix is added; ``.npz`` is the convention). Its entries are
@@ -15,7 +15,7 @@ given (no suffix is added; ``.npz`` is the convention). Its entries are
   ``sim/walls/3/point`` or ``extra/<key>``; dtype, shape and bytes are the
   simulation's own (``np.save``), so floats are exact.
 
-The manifest is ``{"format": "bondem-checkpoint", "version": 1, "bondem": "<version>",
+The manifest is ``{"format": "bondem-checkpoint", "version": 2, "bondem": "<version>",
 "numpy": "<version>", "simulation": <value>, "extra": <value>}`` where a value is encoded as
 
 * JSON ``null``, ``true``/``false``, an integer, a string, or a finite float (written with
@@ -96,7 +96,11 @@ from ..walls import Line
 from .atomic import atomic_file
 
 FORMAT = "bondem-checkpoint"
-VERSION = 1
+# 2: contact history columns (tangential force, bond flag / reference overlap, rolling moment,
+# Luding's δmax), the rolling moment only with rolling resistance; 1 had (tangential force,
+# rolling moment, bond flag, δmax), read by moving its columns
+VERSION = 2
+READABLE = (1, 2)
 MANIFEST = "manifest"
 
 _CLASSES: dict[str, type] = {}
@@ -498,15 +502,25 @@ def _check_header(path: Path, doc) -> None:
         raise BondemInputError(f"{path}: not a bondem checkpoint (format {got!r}, expected "
                                f"{FORMAT!r})")
     version = doc.get("version")
-    if type(version) is not int or version != VERSION:
+    if type(version) is not int or version not in READABLE:
         newer = type(version) is int and version > VERSION
         raise BondemInputError(
             f"{path}: checkpoint format version {version!r} "
             f"(written by bondem {doc.get('bondem')!r}) is not supported: this bondem reads "
-            f"version {VERSION}" + ("; upgrade bondem to read it" if newer else ""))
+            f"versions {READABLE}" + ("; upgrade bondem to read it" if newer else ""))
     for k in ("simulation", "extra"):
         if k not in doc:
             raise BondemInputError(f"{path}: invalid bondem checkpoint: no {k!r} entry")
+
+
+def _history_columns_from_version_1(sim: Simulation) -> None:
+    """Version 1 kept (tangential force, rolling moment, bond flag[, δmax]) per contact;
+    version 2 keeps (tangential force, bond flag, rolling moment[, δmax])."""
+    for name in ("_hist", "_hist2", "_wall_hist", "_hist_flip"):
+        a = getattr(sim, name, None)
+        if isinstance(a, np.ndarray) and a.shape[-1] >= 3:
+            cols = [0, 2, 1, *range(3, a.shape[-1])]
+            setattr(sim, name, np.ascontiguousarray(a[..., cols]))
 
 
 def _finish(path: Path, sim: Simulation, doc: dict) -> None:
@@ -518,6 +532,8 @@ def _finish(path: Path, sim: Simulation, doc: dict) -> None:
     from .. import __version__
 
     _sim_from_file(sim)
+    if doc.get("version") == 1:
+        _history_columns_from_version_1(sim)
     fresh = Simulation(contact=sim.contact).__getstate__()
     missing = sorted(set(fresh) - set(sim.__dict__))
     if missing:
