@@ -170,6 +170,18 @@ def _local_damping(f, vel, alpha, dt):
     return f - fd * sgn, fd * abs(vel) * dt
 
 
+@njit(cache=True, inline="always")
+def _free_kick(vx, vy, wi, fx, fy, tq, h_m, h_i, alpha, h):
+    """Half-kick of a particle without prescribed DOFs: the velocities after it and the
+    local damping dissipation (the same operations as ``_kick_drift``'s)."""
+    if alpha == 0.0:
+        return vx + h_m * fx, vy + h_m * fy, wi + h_i * tq, 0.0
+    fx2, ex = _local_damping(fx, vx, alpha, h)
+    fy2, ey = _local_damping(fy, vy, alpha, h)
+    tq2, ew = _local_damping(tq, wi, alpha, h)
+    return vx + h_m * fx2, vy + h_m * fy2, wi + h_i * tq2, ex + ey + ew
+
+
 # columns of the per-block partials ``eblock`` beyond the seven energy terms of a step: what
 # the first half of the next step has already accumulated, and its largest squared
 # displacement since the last rebuild
@@ -565,31 +577,15 @@ def _kernels(LAW: int):
                         if kick:
                             h_m = h / mi
                             h_i = h / inertia[i]
-                            if alpha == 0.0:
-                                vx += h_m * fx
-                                vy += h_m * fy
-                                wi += h_i * tq
-                            else:
-                                fx2, ex = _local_damping(fx, vx, alpha, h)
-                                fy2, ey = _local_damping(fy, vy, alpha, h)
-                                tq2, ew = _local_damping(tq, wi, alpha, h)
-                                eloc += ex + ey + ew
-                                vx += h_m * fx2
-                                vy += h_m * fy2
-                                wi += h_i * tq2
+                            vx, vy, wi, e = _free_kick(vx, vy, wi, fx, fy, tq, h_m, h_i,
+                                                       alpha, h)
+                            if alpha != 0.0:  # (no chain of additions of zeros)
+                                eloc += e
                             if drift:  # _kick_drift without prescribed DOFs
-                                if alpha == 0.0:
-                                    vx += h_m * fx
-                                    vy += h_m * fy
-                                    wi += h_i * tq
-                                else:
-                                    fx2, ex = _local_damping(fx, vx, alpha, h)
-                                    fy2, ey = _local_damping(fy, vy, alpha, h)
-                                    tq2, ew = _local_damping(tq, wi, alpha, h)
-                                    eloc_next += ex + ey + ew
-                                    vx += h_m * fx2
-                                    vy += h_m * fy2
-                                    wi += h_i * tq2
+                                vx, vy, wi, e = _free_kick(vx, vy, wi, fx, fy, tq, h_m, h_i,
+                                                           alpha, h)
+                                if alpha != 0.0:
+                                    eloc_next += e
                                 xi = x[i, 0] + dt * vx
                                 yi = x[i, 1] + dt * vy
                                 x[i, 0] = xi
