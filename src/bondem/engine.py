@@ -372,6 +372,7 @@ def _kernels(LAW: int):
         only a model with rolling resistance (or Luding's) the column H_MR."""
         luding = LAW == LUDING
         rolling = hist.shape[1] > H_MR
+        single = coef.shape[0] == 1  # one material: no lookups of ``mat`` (memory traffic)
         for phase in range(2):
             nh = (nstrip - phase + 1) // 2
             for hs in prange(nh):
@@ -388,7 +389,7 @@ def _kernels(LAW: int):
                     wi = omega[i]
                     ri = radius[i]
                     mi = mass[i]
-                    mati = mat[i]
+                    mati = 0 if single else mat[i]
                     fxi = 0.0
                     fyi = 0.0
                     ti = 0.0
@@ -427,7 +428,8 @@ def _kernels(LAW: int):
                         vt = -dvx * ny + dvy * nx - ai * wi - aj * wj
                         mj = mass[j]
                         fn, ft, mr, dm, ed, es, er, eh = contact_force(
-                            LAW, coef[mati, mat[j]], ov, vn, vt, wi - wj, mi * mj / (mi + mj),
+                            LAW, coef[mati, 0 if single else mat[j]], ov, vn, vt, wi - wj,
+                            mi * mj / (mi + mj),
                             ri * rj / rs, hist[k, H_FT], hist[k, H_MR] if rolling else 0.0,
                             hist[k, H_DMAX] if luding else 0.0, dt)
                         hist[k, H_FT] = ft
