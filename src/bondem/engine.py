@@ -126,10 +126,10 @@ def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, 
     tmp2 = np.empty((n, 2))
     for a in (x, v, fext):
         _permute_pairs_with(a, order, tmp2)
-    tmp1 = tmp2[:, 0].copy()
+    tmp1 = np.empty(n)
     for b in (theta, omega, radius, mass, inertia, text):
         _permute_with(b, order, tmp1)
-    tmpi = order.copy()
+    tmpi = np.empty_like(order)
     for c in (mat, dof, pid, wtouch):
         _permute_with(c, order, tmpi)
     if sparse:
