@@ -7,7 +7,7 @@ import pytest
 
 import bondem
 from bondem import simulation as simulation_module
-from bondem.neighbors import brute_force_pairs
+from bondem.neighbors import TILE_MAX, brute_force_pairs, cell_grid, tile_width
 from conftest import random_packing
 
 
@@ -38,6 +38,23 @@ def test_list_matches_brute_force(rng, layout):
     want = set(brute_force_pairs(x, r, skin))
     assert got == want
     assert len(got) == len(sim.listed_pairs())  # each pair once
+
+
+@pytest.mark.parametrize("length, want_width", [(0.45, 3), (1.4, TILE_MAX)])
+def test_tiled_list_matches_brute_force(rng, length, want_width):
+    # a long thin box: a grid wide enough for tiles of several cell columns, the last one
+    # narrower (its own width), so every branch of the tile stencil is crossed
+    n = int(length * 4000)
+    x = np.column_stack([rng.uniform(0.0, length, n), rng.uniform(0.0, 0.012, n)])
+    r = rng.uniform(0.8e-3, 1.0e-3, n)
+    skin = 3e-4
+    _, _, _, nx, ny = cell_grid(x, r, skin)
+    assert tile_width(nx) == want_width and nx % want_width != 0 and ny > 3
+    sim = make(x, r, skin)
+    sim.compute_forces()
+    got = {tuple(p) for p in sim.listed_pairs().tolist()}
+    assert got == set(brute_force_pairs(x, r, skin))
+    assert len(got) == len(sim.listed_pairs())
 
 
 def test_list_after_motion_matches_brute_force(rng):

@@ -1,8 +1,8 @@
 """The compiled time step: velocity Verlet with rotation, neighbour rebuilds, contact forces.
 
 Everything between two Python callbacks runs in ``run_steps``. Threads: the pair loop runs
-owners in x-strips of cell columns (``neighbors.make_strips``); even strips first, then odd
-strips. A pair's partner lies in its owner's column or the next one, so two strips of the same
+owners in x-strips of cell tiles (``neighbors.make_strips``); even strips first, then odd
+strips. A pair's partner lies in its owner's tile or the next one, so two strips of the same
 parity never touch the same particle: forces are added in place without buffers or atomics,
 and every particle receives its contributions in an order fixed by the strips, which do not
 depend on the number of threads. Energies and wall forces are summed per strip / per block

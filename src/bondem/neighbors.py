@@ -1,11 +1,18 @@
 """Neighbour search: cell list + half Verlet list with a skin, O(N) per rebuild.
 
-At every rebuild the particles are reordered into cell order (column-major cells, ids inside a
-cell), which keeps neighbours close in memory and makes the order canonical: it depends only
-on the positions, never on the order the particles had before. The list is a compact CSR half
-list: ``partner[start[i]:start[i+1]]`` holds the partners j > i of owner i, each pair once,
-with its history row ``hist[k]`` aligned. Because cells are column-major, every partner lies in
-the owner's column or the next one, which the parallel force loop relies on (see ``engine``).
+At every rebuild the particles are reordered into cell order, which keeps neighbours close in
+memory and makes the order canonical: it depends only on the positions, never on the order
+the particles had before. Cells are grouped into tiles: vertical bands of ``tile_width(nx)``
+cell columns; tiles come left to right, the cells of a tile row by row (left to right in a
+row), ids ascending inside a cell. A particle's neighbours then sit a few cells away in
+memory, not a whole column away (at 10^6 disks a column is ~1000 cells: the force loop would
+re-read every particle from L2 instead of L1); narrow tiles keep enough of them for the
+thread strips on small systems (width 1 there: plain column-major cells).
+
+The list is a compact CSR half list: ``partner[start[i]:start[i+1]]`` holds the partners
+j > i of owner i, each pair once, with its history row ``hist[k]`` aligned. Every partner lies
+in the owner's tile or the next one, which the parallel force loop relies on (see
+``engine``).
 
 History survives rebuilds by matching pairs through the stable particle ids; a history column
 whose value changes sign when the two particles of a pair are swapped is flagged in
@@ -20,6 +27,22 @@ import numpy as np
 from numba import njit
 
 NSTRIPS_MAX = 16  # fixed: the decomposition (hence summation order) never depends on threads
+TILE_MAX = 8  # widest tile [cell columns]
+TILES_PER_STRIP = 4  # fewest tiles per thread strip wanted (granularity of the balancing)
+
+
+@njit(cache=True, inline="always")
+def tile_width(nx):
+    """Cell columns per tile for a grid nx cells wide (a function of the grid only)."""
+    return min(TILE_MAX, max(1, nx // (TILES_PER_STRIP * NSTRIPS_MAX)))
+
+
+@njit(cache=True, inline="always")
+def cell_index(cx, cy, nx, ny, tw):
+    """Index of cell (cx, cy) in tile order (see the module doc)."""
+    t = cx // tw
+    width = min(tw, nx - t * tw)
+    return t * tw * ny + cy * width + (cx - t * tw)
 
 
 @njit(cache=True)
@@ -55,7 +78,7 @@ def cell_grid(x, radius, skin):
 
 @njit(cache=True)
 def spatial_order(x, radius, pid, skin, cell_start):
-    """Canonical cell order: returns (order, nx, ny) with order[new] = current index.
+    """Canonical tile order: returns (order, nx, ny) with order[new] = current index.
 
     ``cell_start`` (size >= nx*ny+1, see ``cell_capacity``) receives the CSR of cells in the
     new order. Inside a cell particles are sorted by id, so the result depends only on
@@ -64,6 +87,7 @@ def spatial_order(x, radius, pid, skin, cell_start):
     n = x.shape[0]
     x0, y0, cs, nx, ny = cell_grid(x, radius, skin)
     ncell = nx * ny
+    tw = tile_width(nx)
     cur_of_id = np.empty(n, np.int64)
     for i in range(n):
         cur_of_id[pid[i]] = i
@@ -74,7 +98,7 @@ def spatial_order(x, radius, pid, skin, cell_start):
         cy = int((x[i, 1] - y0) / cs)
         cx = min(cx, nx - 1)
         cy = min(cy, ny - 1)
-        c = cx * ny + cy
+        c = cell_index(cx, cy, nx, ny, tw)
         cell[i] = c
         cell_start[c + 1] += 1
     for c in range(ncell):
@@ -94,50 +118,64 @@ def cell_capacity(n: int) -> int:
     return 2 * n + 64 + 1
 
 
+@njit(cache=True, inline="always")
+def _scan(i, xi, yi, ri, lo, hi, x, radius, partner, npair, cap):
+    """Append the j in [lo, hi) closer to particle i than r_i + r_j + skin (ri: r_i + skin)."""
+    for j in range(lo, hi):
+        dx = xi - x[j, 0]
+        dy = yi - x[j, 1]
+        rc = ri + radius[j]
+        if dx * dx + dy * dy < rc * rc:
+            if npair < cap:
+                partner[npair] = j
+            npair += 1
+    return npair
+
+
 @njit(cache=True)
 def build_pairs(x, radius, skin, cell_start, nx, ny, start, partner):
-    """Fill the half Verlet list (pairs closer than r_i + r_j + skin) in cell order.
+    """Fill the half Verlet list (pairs closer than r_i + r_j + skin) in tile order.
+
+    Each owner scans the cells after its own in memory order among its 8 neighbours: the
+    rest of its cell and the next cell of its row in the tile, the three cells above it in
+    the tile and, from a tile's last column, the three cells beside it in the next tile's
+    first column. Every pair of neighbouring cells is scanned once.
 
     Returns the number of pairs, or -(pairs needed) if ``partner`` is too small (the list is
     then incomplete and must be rebuilt after reallocation: contacts are never dropped).
     """
     n = x.shape[0]
     cap = partner.shape[0]
+    tw = tile_width(nx)
     npair = 0
-    c = 0
-    for cx in range(nx):
+    for t in range((nx + tw - 1) // tw):
+        width = min(tw, nx - t * tw)
+        base = t * tw * ny
+        nbase = base + width * ny  # the next tile
+        nwidth = min(tw, nx - (t + 1) * tw)  # its width (<= 0: none)
         for cy in range(ny):
-            c = cx * ny + cy
-            # same column: rest of this cell and the cell above (contiguous)
-            hi_same = cell_start[min(c + 2, cx * ny + ny)]
-            # next column: rows cy-1 .. cy+1 (contiguous)
-            if cx + 1 < nx:
-                lo_next = cell_start[(cx + 1) * ny + max(cy - 1, 0)]
-                hi_next = cell_start[(cx + 1) * ny + min(cy + 1, ny - 1) + 1]
-            else:
-                lo_next = 0
-                hi_next = 0
-            for i in range(cell_start[c], cell_start[c + 1]):
-                start[i] = npair
-                xi = x[i, 0]
-                yi = x[i, 1]
-                ri = radius[i] + skin
-                for j in range(i + 1, hi_same):
-                    dx = xi - x[j, 0]
-                    dy = yi - x[j, 1]
-                    rc = ri + radius[j]
-                    if dx * dx + dy * dy < rc * rc:
-                        if npair < cap:
-                            partner[npair] = j
-                        npair += 1
-                for j in range(lo_next, hi_next):
-                    dx = xi - x[j, 0]
-                    dy = yi - x[j, 1]
-                    rc = ri + radius[j]
-                    if dx * dx + dy * dy < rc * rc:
-                        if npair < cap:
-                            partner[npair] = j
-                        npair += 1
+            for u in range(width):
+                c = base + cy * width + u
+                # rest of this cell, then the next cell of the row (contiguous)
+                hi_row = cell_start[c + 2] if u + 1 < width else cell_start[c + 1]
+                if cy + 1 < ny:  # the row above: columns u-1 .. u+1 of the tile
+                    lo_up = cell_start[base + (cy + 1) * width + max(u - 1, 0)]
+                    hi_up = cell_start[base + (cy + 1) * width + min(u + 1, width - 1) + 1]
+                else:
+                    lo_up = hi_up = 0
+                edge = u == width - 1 and nwidth > 0
+                for i in range(cell_start[c], cell_start[c + 1]):
+                    start[i] = npair
+                    xi = x[i, 0]
+                    yi = x[i, 1]
+                    ri = radius[i] + skin
+                    npair = _scan(i, xi, yi, ri, i + 1, hi_row, x, radius, partner, npair, cap)
+                    npair = _scan(i, xi, yi, ri, lo_up, hi_up, x, radius, partner, npair, cap)
+                    if edge:  # the next tile's first column, rows cy-1 .. cy+1
+                        for r in range(max(cy - 1, 0), min(cy + 1, ny - 1) + 1):
+                            cn = nbase + r * nwidth
+                            npair = _scan(i, xi, yi, ri, cell_start[cn], cell_start[cn + 1],
+                                          x, radius, partner, npair, cap)
     start[n] = npair
     if npair > cap:
         return -npair
@@ -174,18 +212,20 @@ def remap_history(pid, pos_of_id_old, start_old, partner_old, hist_old, hist_fli
 
 @njit(cache=True)
 def make_strips(start, cell_start, nx, ny, strips):
-    """Split owners into at most NSTRIPS_MAX x-strips of whole cell columns, balanced by
-    pair count. Writes particle bounds into ``strips`` and returns the number of strips."""
-    ns = min(NSTRIPS_MAX, nx)
+    """Split owners into at most NSTRIPS_MAX x-strips of whole tiles, balanced by pair count.
+    Writes particle bounds into ``strips`` and returns the number of strips."""
+    tw = tile_width(nx)
+    ntile = (nx + tw - 1) // tw
+    ns = min(NSTRIPS_MAX, ntile)
     total = start[start.shape[0] - 1]
-    col = 0
+    t = 0
     strips[0] = 0
     for s in range(1, ns):
         target = total * s / ns
-        col = max(col + 1, 1)
-        while col < nx - (ns - s) and start[cell_start[col * ny]] < target:
-            col += 1
-        strips[s] = cell_start[col * ny]
+        t = max(t + 1, 1)
+        while t < ntile - (ns - s) and start[cell_start[t * tw * ny]] < target:
+            t += 1
+        strips[s] = cell_start[t * tw * ny]
     strips[ns] = start.shape[0] - 1
     return ns
 
