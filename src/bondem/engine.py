@@ -109,12 +109,15 @@ def _permute_touched(wall_hist, wtouch, order):
 
 @njit(cache=True)
 def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, dof, fext,
-            text, xbuild, wall_hist, wtouch, sparse, skin, start, partner, hist, start2,
+            text, xbuild, wall_hist, wtouch, sparse, in_list_order, skin, start, partner, hist, start2,
             partner2, hist2, pos_of_id, hist_flip, cell_start, strips, info, bint, bref, bij):
     """Sort particles into cell order, rebuild the list and carry the history over.
 
     ``sparse``: ``wtouch`` flags every particle whose wall history is not zero (see
     ``wall_touch``); only those rows of ``wall_hist`` are moved, instead of the whole array.
+    ``in_list_order``: the particles are in the order of the current list, so row i of the
+    list is particle i (inside a run; not after a reorder to ids, nor on the retry after an
+    overflow, which comes after the particles were sorted).
 
     Returns False on overflow (``info[I_NEEDED]`` then says the capacity to allocate); the
     current list and ``pos_of_id`` are left untouched so the history is not lost.
@@ -140,7 +143,15 @@ def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, 
     if npair < 0:
         info[I_NEEDED] = -npair
         return False
-    remap_history(pid, pos_of_id, start, partner, hist, hist_flip, start2, partner2, hist2)
+    n_old = start.shape[0] - 1
+    old_of_new = np.empty(n, np.int64)  # the old list's row of each particle
+    if in_list_order:
+        old_of_new[:] = order
+    else:
+        for a in range(n):
+            o = pos_of_id[pid[a]]
+            old_of_new[a] = o if o < n_old else -1
+    remap_history(old_of_new, start, partner, hist, hist_flip, start2, partner2, hist2)
     start[: n + 1] = start2[: n + 1]
     partner[:npair] = partner2[:npair]
     hist[:npair] = hist2[:npair]
@@ -708,8 +719,11 @@ def _kernels(LAW: int):
             else:
                 need = True
             if need:
+                # (the retry after an overflow comes after the particles were sorted)
+                in_list_order = not mid_step or k > 0
                 if not rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid,
-                               dof, fext, text, xbuild, wall_hist, wtouch, cull, skin, start,
+                               dof, fext, text, xbuild, wall_hist, wtouch, cull, in_list_order,
+                               skin, start,
                                partner, hist, start2, partner2, hist2, pos_of_id, hist_flip,
                                cell_start, strips, info, bint, bref, bij):
                     return k, OVERFLOW

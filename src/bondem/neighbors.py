@@ -82,22 +82,20 @@ def spatial_order(x, radius, pid, skin, cell_start):
 
     ``cell_start`` (size >= nx*ny+1, see ``cell_capacity``) receives the CSR of cells in the
     new order. Inside a cell particles are sorted by id, so the result depends only on
-    positions.
+    positions. The particles are counted into cells in their current order (which, between
+    rebuilds, is nearly the new one: the passes run almost sequentially through memory), then
+    each cell, a handful of particles, is sorted by id.
     """
     n = x.shape[0]
     x0, y0, cs, nx, ny = cell_grid(x, radius, skin)
     ncell = nx * ny
     tw = tile_width(nx)
-    cur_of_id = np.empty(n, np.int64)
-    for i in range(n):
-        cur_of_id[pid[i]] = i
+    inv_cs = 1.0 / cs
     cell = np.empty(n, np.int64)
     cell_start[: ncell + 1] = 0
     for i in range(n):
-        cx = int((x[i, 0] - x0) / cs)
-        cy = int((x[i, 1] - y0) / cs)
-        cx = min(cx, nx - 1)
-        cy = min(cy, ny - 1)
+        cx = min(int((x[i, 0] - x0) * inv_cs), nx - 1)
+        cy = min(int((x[i, 1] - y0) * inv_cs), ny - 1)
         c = cell_index(cx, cy, nx, ny, tw)
         cell[i] = c
         cell_start[c + 1] += 1
@@ -105,11 +103,19 @@ def spatial_order(x, radius, pid, skin, cell_start):
         cell_start[c + 1] += cell_start[c]
     fill = cell_start[:ncell].copy()
     order = np.empty(n, np.int64)
-    for k in range(n):  # ids ascending: stable inside each cell
-        i = cur_of_id[k]
+    for i in range(n):
         c = cell[i]
         order[fill[c]] = i
         fill[c] += 1
+    for c in range(ncell):  # insertion sort by id inside each cell
+        for q in range(cell_start[c] + 1, cell_start[c + 1]):
+            i = order[q]
+            key = pid[i]
+            r = q - 1
+            while r >= cell_start[c] and pid[order[r]] > key:
+                order[r + 1] = order[r]
+                r -= 1
+            order[r + 1] = i
     return order, nx, ny
 
 
@@ -183,21 +189,23 @@ def build_pairs(x, radius, skin, cell_start, nx, ny, start, partner):
 
 
 @njit(cache=True)
-def remap_history(pid, pos_of_id_old, start_old, partner_old, hist_old, hist_flip,
-                  start, partner, hist):
-    """Carry each pair's history from the old list to the new one, matching by ids."""
-    n = pid.shape[0]
+def remap_history(old_of_new, start_old, partner_old, hist_old, hist_flip, start, partner,
+                  hist):
+    """Carry each pair's history from the old list to the new one.
+
+    ``old_of_new[a]``: the old list's row of the particle now at a (-1: it was not in the old
+    list). Read through it, the old rows are visited almost in order."""
+    n = old_of_new.shape[0]
     nh = hist.shape[1]
-    n_old = start_old.shape[0] - 1
     for a in range(n):
-        oa = pos_of_id_old[pid[a]]
+        oa = old_of_new[a]
         for k in range(start[a], start[a + 1]):
             for h in range(nh):
                 hist[k, h] = 0.0
-            if oa < 0 or oa >= n_old:
+            if oa < 0:
                 continue
-            ob = pos_of_id_old[pid[partner[k]]]
-            if ob < 0 or ob >= n_old:
+            ob = old_of_new[partner[k]]
+            if ob < 0:
                 continue
             if oa < ob:
                 lo, hi, flip = oa, ob, False

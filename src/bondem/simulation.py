@@ -609,7 +609,7 @@ class Simulation:
         while not engine.rebuild(
                 p.x, p.v, p.theta, p.omega, p.force, p.torque, p.radius, p.mass, p.inertia,
                 p.material, p.id, p.dof, p.ext_force, p.ext_torque, self._xbuild,
-                self._wall_hist, wtouch, False, self.skin, self._start, self._partner,
+                self._wall_hist, wtouch, False, False, self.skin, self._start, self._partner,
                 self._hist,
                 self._start2, self._partner2, self._hist2, self._pos_of_id, self._hist_flip,
                 self._cell_start, self._strips, self._info, self.bonds.int, self.bonds.ref,
