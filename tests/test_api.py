@@ -41,6 +41,28 @@ def test_nan_set_between_runs_is_caught():
     sim.particles.v[0, 1] = math.inf
     with pytest.raises(BondemInputError, match=r"particles.v\[0, 1\]=inf"):
         sim.run(1)
+    sim.particles.v[0, 1] = 0.0
+    sim.run(2)  # the next run may skip validating what the last run left: not a changed state
+    sim.particles.x[0, 0] = math.nan
+    with pytest.raises(BondemInputError, match=r"particles.x\[0, 0\]=nan"):
+        sim.run(1)
+
+
+def test_arrays_changed_in_place_between_runs_take_effect():
+    # a run hands back the very arrays it never writes (loads, radii...) and keeps their
+    # internal order for the next run: a change made in place must still reach that run
+    sim = one_disk(dt=1e-5)
+    sim.run(3)
+    sim.run(2)
+    v0 = float(sim.particles.v[0, 0])
+    sim.particles.ext_force[0, 0] = 2.0e-3
+    sim.run(10)
+    # constant force, velocity Verlet: exactly F/m per step up to the rounding of 10 sums
+    m = float(sim.particles.mass[0])
+    assert sim.particles.v[0, 0] - v0 == pytest.approx(2.0e-3 / m * 10 * 1e-5, rel=1e-12)
+    sim.particles.radius[0] = -1e-3
+    with pytest.raises(BondemInputError, match=r"radius\[0\]=-0.001"):
+        sim.run(1)
 
 
 def test_dt_above_stable_is_an_error():

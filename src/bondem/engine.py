@@ -109,8 +109,9 @@ def _permute_touched(wall_hist, wtouch, order):
 
 @njit(cache=True)
 def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, dof, fext,
-            text, xbuild, wall_hist, wtouch, sparse, in_list_order, skin, start, partner, hist, start2,
-            partner2, hist2, pos_of_id, hist_flip, cell_start, strips, info, bint, bref, bij):
+            text, xbuild, wall_hist, wtouch, sparse, in_list_order, skin, start, partner, hist,
+            start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips, info, bint, bref,
+            bij):
     """Sort particles into cell order, rebuild the list and carry the history over.
 
     ``sparse``: ``wtouch`` flags every particle whose wall history is not zero (see

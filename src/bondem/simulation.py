@@ -33,6 +33,10 @@ from .walls import Line
 
 MAX_CHUNK = 20_000  # steps per compiled call when no callback is due (bounds wall tables)
 PAIRS_PER_PARTICLE = 4.0  # initial list capacity; the list grows on overflow
+# particle arrays a run reads but never writes (the rebuilds only reorder them)
+RUN_CONSTANT = ("ext_force", "radius", "mass", "inertia", "ext_torque", "material", "dof", "id")
+DERIVED = ("_kept_ids", "_kept_internal", "_critical_dt_key", "_critical_dt_value",
+           "_entry_state")  # caches of the run entry, not saved (see _reset_derived)
 # below this many particles a run uses one thread unless ``threads`` is given: a parallel
 # region costs more than it saves there, and much more on a loaded machine (a thread waits
 # for a core); trajectories do not depend on the thread count
@@ -84,6 +88,7 @@ class Simulation:
         self._coef_key = None
         self._coef = np.zeros((0, 0, 0))
         self._fingerprint = None
+        self._reset_derived()
         self.bonds = Bonds()
         self._break_rows: list[np.ndarray] = []
         self._blog = np.zeros((64, BL.NLOG))
@@ -459,9 +464,11 @@ class Simulation:
         walls = [a for w in self.walls for a in (w.point, w.normal)]
         return digest([*self._particle_arrays().values(), *walls, self.gravity])
 
-    def _permute_all(self, order: np.ndarray) -> None:
+    def _permute_all(self, order: np.ndarray, names=None) -> None:
         p = self.particles
         for name, a in self._particle_arrays().items():
+            if names is not None and name not in names:
+                continue
             b = np.take(a, order, axis=0)  # (fancy indexing is several times slower in 2-D)
             if name == "xbuild":
                 self._xbuild = b
@@ -470,28 +477,60 @@ class Simulation:
             else:
                 setattr(p, name, b)
 
-    def _to_internal(self, validated: bool = False) -> bool:
-        """Enter the run: validate (unless just done), then reorder arrays into the list's
-        internal order."""
+    def _unchanged(self) -> tuple[bool, int]:
+        """(nothing changed since the last run left, the state's fingerprint now)."""
         self._resize_particle_side()
+        fp = self._fingerprint_now()
+        return self._list_valid and fp == self._fingerprint, fp
+
+    def _to_internal(self, validated: bool = False, unchanged=None) -> bool:
+        """Enter the run: validate (unless just done, or nothing changed since the last run
+        left), then reorder arrays into the list's internal order. ``unchanged``: the result
+        of ``_unchanged`` if just computed."""
+        clean, _ = unchanged or self._unchanged()
         if not validated:
-            self._validate_state()
-        clean = self._list_valid and self._fingerprint == self._fingerprint_now()
+            self._validate_state(particles=not clean)
         if clean:
-            self._permute_all(self._internal_pid)
+            # the arrays a run never writes are taken in their internal order as the last run
+            # left them (they are unchanged: same object, same fingerprint), not reordered
+            p = self.particles
+            kept = {name: a for name, a in self._kept_internal.items()
+                    if getattr(p, name) is self._kept_ids.get(name)}
+            self._permute_all(self._internal_pid,
+                              [name for name in self._particle_arrays() if name not in kept])
+            self._kept_ids = {name: getattr(p, name) for name in RUN_CONSTANT}
+            for name, a in kept.items():
+                setattr(p, name, a)
+        else:  # the rebuild sorts the arrays in place: none is kept in id order
+            self._kept_ids = {}
+        self._kept_internal = {}
         return clean
 
     def _to_ids(self) -> None:
-        """Leave the run: arrays back to id order; remember the internal order."""
+        """Leave the run: arrays back to id order; remember the internal order. The arrays a
+        run never writes get back the id-order arrays they were taken from, and their
+        internal order is kept for the next run."""
         p = self.particles
         self._internal_pid = p.id.copy()
+        self._kept_internal = {name: getattr(p, name) for name in self._kept_ids}
+        for name, a in self._kept_ids.items():
+            setattr(p, name, a)
         inv = np.empty_like(p.id)
         inv[p.id] = np.arange(p.n)
-        self._permute_all(inv)
+        self._permute_all(inv, [name for name in self._particle_arrays()
+                                if name not in self._kept_ids])
         self._sync_walls()
         self._fingerprint = self._fingerprint_now()
 
-    def _validate_state(self) -> None:
+    def _validate_state(self, particles: bool = True) -> None:
+        """Refuse bad state with a clear message. ``particles`` False: the particle arrays
+        are as the last run left them (validated at its start, then advanced by the engine,
+        which stops on a blow-up), so only the bonds' writable strengths are checked."""
+        if particles:
+            self._validate_particles()
+        self._validate_bonds()
+
+    def _validate_particles(self) -> None:
         p = self.particles
         n = p.n
         for name in ("x", "v", "ext_force"):
@@ -508,6 +547,8 @@ class Simulation:
             raise BondemInputError("particles.material: index out of range of sim.materials")
         if n:
             self._validate_geometry()
+
+    def _validate_bonds(self) -> None:
         if len(self.bonds):  # ``strength`` is writable per bond
             st = self.bonds.strength
             bad = ~(st > 0.0)  # NaN compares false; inf: never reached
@@ -665,7 +706,9 @@ class Simulation:
                 k_target = min(steps - done_total, every or MAX_CHUNK, MAX_CHUNK)
                 self._blown_up = False
                 try:
-                    self._enter(validated=done_total == 0)  # _checked_dt validated chunk one
+                    # _checked_dt validated chunk one (and computed its fingerprint)
+                    self._enter(validated=done_total == 0,
+                                unchanged=self._entry_state if done_total == 0 else None)
                     self._advance(k_target, dt)
                 finally:  # whatever failed (a wall velocity function...), arrays back to id order
                     self._to_ids()
@@ -685,9 +728,15 @@ class Simulation:
             numba.set_num_threads(threads_before)
 
     def _checked_dt(self) -> float:
-        self._resize_particle_side()
-        self._validate_state()
-        dtc = self.critical_dt()
+        self._entry_state = self._unchanged()
+        clean, fp = self._entry_state
+        self._validate_state(particles=not clean)
+        b = self.bonds
+        key = (fp, type(self.contact), self._coefficients().tobytes(),
+               digest([b.int, b.ref, b.par]))
+        if self._critical_dt_key != key:  # (a pass over every particle and bond)
+            self._critical_dt_key, self._critical_dt_value = key, self.critical_dt()
+        dtc = self._critical_dt_value
         if self._dt_user is not None and self._dt_user > dtc:
             raise BondemInputError(
                 f"dt={self._dt_user:.6g} s: above the stable time step {dtc:.6g} s of this "
@@ -695,12 +744,12 @@ class Simulation:
                 f"{self.safety} x that)")
         return self._dt_user if self._dt_user is not None else self.safety * dtc
 
-    def _enter(self, validated: bool = False) -> None:
+    def _enter(self, validated: bool = False, unchanged=None) -> None:
         self._wall_p, self._wall_n, self._wall_mat = self._wall_arrays()
         self._wall_force = np.zeros((len(self.walls), 2))
         for w, wall in enumerate(self.walls):
             self._wall_force[w] = wall.force
-        clean = self._to_internal(validated)
+        clean = self._to_internal(validated, unchanged)
         b = self.bonds
         self._bhot = np.empty((len(b), bond_kernel.NHOT))
         self._bij = np.empty((len(b), bond_kernel.NBIJ), np.int64)
@@ -794,9 +843,21 @@ class Simulation:
     def __getstate__(self):
         """The state saved by checkpoints (and pickle, copy): everything but scratch."""
         state = self.__dict__.copy()
-        for name in ("_scratch_arrays", "_bhot", "_bij"):  # rebuilt at the next run
+        for name in ("_scratch_arrays", "_bhot", "_bij", *DERIVED):  # remade by the next run
             state.pop(name, None)
         return state
+
+    def __setstate__(self, state) -> None:
+        self.__dict__.update(state)
+        self._reset_derived()
+
+    def _reset_derived(self) -> None:
+        """Caches of the run entry (the names in DERIVED): none yet."""
+        self._kept_ids: dict[str, np.ndarray] = {}  # see _to_internal
+        self._kept_internal: dict[str, np.ndarray] = {}
+        self._critical_dt_key = None
+        self._critical_dt_value = math.inf
+        self._entry_state = None
 
     # ------------------------------------------------------------------ outputs
     @property
