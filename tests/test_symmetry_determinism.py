@@ -74,8 +74,10 @@ def settle(threads, rng_seed=7, split=None, n=400):
     for k in split or [3000]:
         sim.run(k)
     p = sim.particles
+    # (radius, mass and id too: the arrays a run never writes come back by another path)
     return np.concatenate([p.x.ravel(), p.v.ravel(), p.omega, p.theta, p.force.ravel(),
-                           [sim.energy()["balance"], sim.walls[0].force[1]]])
+                           p.radius, p.mass, p.id, [sim.energy()["balance"],
+                                                    sim.walls[0].force[1]]])
 
 
 def test_same_inputs_same_trajectory_bitwise():

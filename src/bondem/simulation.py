@@ -496,9 +496,9 @@ class Simulation:
             p = self.particles
             kept = {name: a for name, a in self._kept_internal.items()
                     if getattr(p, name) is self._kept_ids.get(name)}
+            self._kept_ids = {name: getattr(p, name) for name in RUN_CONSTANT}
             self._permute_all(self._internal_pid,
                               [name for name in self._particle_arrays() if name not in kept])
-            self._kept_ids = {name: getattr(p, name) for name in RUN_CONSTANT}
             for name, a in kept.items():
                 setattr(p, name, a)
         else:  # the rebuild sorts the arrays in place: none is kept in id order
@@ -515,8 +515,8 @@ class Simulation:
         self._kept_internal = {name: getattr(p, name) for name in self._kept_ids}
         for name, a in self._kept_ids.items():
             setattr(p, name, a)
-        inv = np.empty_like(p.id)
-        inv[p.id] = np.arange(p.n)
+        inv = np.empty_like(self._internal_pid)
+        inv[self._internal_pid] = np.arange(p.n)
         self._permute_all(inv, [name for name in self._particle_arrays()
                                 if name not in self._kept_ids])
         self._sync_walls()
