@@ -65,10 +65,25 @@ def _permute2(a, order):
 
 
 @njit(cache=True)
+def _uniform(a):
+    """True if every element of the 1-D ``a`` is bitwise the first (a reorder changes
+    nothing: external loads and DOF flags are mostly all zero, one material gives all-zero
+    indices; -0.0 is not 0.0 here). Stops at the first difference, so it costs nothing on
+    the other arrays."""
+    s0 = math.copysign(1.0, a[0]) if a.shape[0] else 1.0
+    for k in range(1, a.shape[0]):
+        if a[k] != a[0] or math.copysign(1.0, a[k]) != s0:
+            return False
+    return True
+
+
+@njit(cache=True)
 def _permute_with(a, order, tmp):
     """a[:] = a[order] for a 1-D ``a`` through the scratch ``tmp`` (one buffer for all the
     arrays of a rebuild, not a fresh temporary each, whose pages the system must map and
     zero every time)."""
+    if _uniform(a):
+        return
     for k in range(order.shape[0]):
         tmp[k] = a[order[k]]
     a[:] = tmp
@@ -77,6 +92,8 @@ def _permute_with(a, order, tmp):
 @njit(cache=True)
 def _permute_pairs_with(a, order, tmp):
     """``_permute_with`` for an (n, 2) array."""
+    if _uniform(a[:, 0]) and _uniform(a[:, 1]):
+        return
     for k in range(order.shape[0]):
         o = order[k]
         tmp[k, 0] = a[o, 0]

@@ -794,6 +794,10 @@ class Simulation:
 
     def _check_finite(self) -> None:
         p = self.particles
+        # a NaN or an infinity makes its sum non-finite: one vectorised pass per array in
+        # the common case (a finite sum that overflows only sends it to the row check)
+        if math.isfinite(float(p.x.sum()) + float(p.v.sum()) + float(p.omega.sum())):
+            return
         bad = ~(np.isfinite(p.x).all(axis=1) & np.isfinite(p.v).all(axis=1)
                 & np.isfinite(p.omega))
         if bad.any():
