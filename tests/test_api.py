@@ -9,6 +9,7 @@ import pytest
 
 import bondem
 from bondem import BondemInputError
+from conftest import random_packing
 
 
 def linear(**kw):
@@ -46,6 +47,22 @@ def test_nan_set_between_runs_is_caught():
     sim.particles.x[0, 0] = math.nan
     with pytest.raises(BondemInputError, match=r"particles.x\[0, 0\]=nan"):
         sim.run(1)
+
+
+def test_arrays_a_run_reorders_come_back_bitwise(rng):
+    # a rebuild skips reordering an array whose elements are all bitwise equal; -0.0 among
+    # zeros is not such an array and must come back at its particle, sign included
+    x, r = random_packing(rng, n=120, box=0.03)
+    sim = bondem.Simulation(contact=linear(damping_ratio=0.1), gravity=(0.0, -9.81), skin=1e-5)
+    sim.add_particles(x=x, radius=r, density=2500.0)
+    sim.add_wall(bondem.walls.Line(point=(0, 0), normal=(0, 1)))
+    sim.particles.ext_force[7, 1] = -0.0
+    sim.particles.dof[:] = 0
+    sim.run(400)
+    assert sim.n_rebuilds > 3  # the particles were reordered several times
+    signs = np.signbit(sim.particles.ext_force)
+    assert signs[7, 1] and signs.sum() == 1
+    assert np.array_equal(sim.particles.radius, r)
 
 
 def test_arrays_changed_in_place_between_runs_take_effect():
