@@ -92,6 +92,24 @@ def test_dt_above_stable_is_an_error():
     sim.run(1)
 
 
+def test_stable_step_is_rechecked_after_changes_between_runs():
+    # the run entry reuses the last critical step when nothing changed: a lighter particle
+    # or a stiffer model set between runs must still make dt too large
+    sim = one_disk()
+    sim.add_particles(x=[[3e-3, 0.0]], radius=1e-3, density=2500.0)
+    sim.dt = sim.critical_dt()
+    sim.run(2)
+    sim.run(2)
+    sim.particles.mass[1] *= 0.5
+    with pytest.raises(BondemInputError, match=r"dt=.*above the stable time step"):
+        sim.run(1)
+    sim.particles.mass[1] *= 2.0
+    sim.run(1)
+    sim.contact = bondem.contact.Linear(kn=2e5)
+    with pytest.raises(BondemInputError, match=r"dt=.*above the stable time step"):
+        sim.run(1)
+
+
 def test_default_dt_is_safety_times_critical():
     sim = one_disk(safety=0.3)
     assert sim.dt == pytest.approx(0.3 * sim.critical_dt(), rel=1e-15)

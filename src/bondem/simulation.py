@@ -729,20 +729,29 @@ class Simulation:
 
     def _checked_dt(self) -> float:
         self._entry_state = self._unchanged()
-        clean, fp = self._entry_state
+        clean = self._entry_state[0]
         self._validate_state(particles=not clean)
+        # the critical step depends on the model, the bonds and the particles' radii, masses
+        # and inertias; a run does not change the latter, so with nothing changed since the
+        # last run the value found at that run's start still holds. It is kept only for a
+        # state that passed (a refused one may be undone to the last run's state)
         b = self.bonds
-        key = (fp, type(self.contact), self._coefficients().tobytes(),
+        key = (type(self.contact), self._coefficients().tobytes(),
                digest([b.int, b.ref, b.par]))
-        if self._critical_dt_key != key:  # (a pass over every particle and bond)
-            self._critical_dt_key, self._critical_dt_value = key, self.critical_dt()
-        dtc = self._critical_dt_value
+        if clean and self._critical_dt_key == key:
+            dtc = self._critical_dt_value
+        else:
+            dtc = self.critical_dt()  # (a pass over every particle and bond)
+        self._critical_dt_key = None
         if self._dt_user is not None and self._dt_user > dtc:
             raise BondemInputError(
                 f"dt={self._dt_user:.6g} s: above the stable time step {dtc:.6g} s of this "
                 f"contact model and these particles; use dt <= {dtc:.6g} s (default: "
                 f"{self.safety} x that)")
-        return self._dt_user if self._dt_user is not None else self.safety * dtc
+        dt = self._dt_user if self._dt_user is not None else self.safety * dtc
+        if math.isfinite(dt) and dt > 0.0:  # (else run refuses it)
+            self._critical_dt_key, self._critical_dt_value = key, dtc
+        return dt
 
     def _enter(self, validated: bool = False, unchanged=None) -> None:
         self._wall_p, self._wall_n, self._wall_mat = self._wall_arrays()
