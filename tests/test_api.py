@@ -57,7 +57,6 @@ def test_arrays_a_run_reorders_come_back_bitwise(rng):
     sim.add_particles(x=x, radius=r, density=2500.0)
     sim.add_wall(bondem.walls.Line(point=(0, 0), normal=(0, 1)))
     sim.particles.ext_force[7, 1] = -0.0
-    sim.particles.dof[:] = 0
     sim.run(400)
     assert sim.n_rebuilds > 3  # the particles were reordered several times
     signs = np.signbit(sim.particles.ext_force)

@@ -35,8 +35,8 @@ MAX_CHUNK = 20_000  # steps per compiled call when no callback is due (bounds wa
 PAIRS_PER_PARTICLE = 4.0  # initial list capacity; the list grows on overflow
 # particle arrays a run reads but never writes (the rebuilds only reorder them)
 RUN_CONSTANT = ("ext_force", "radius", "mass", "inertia", "ext_torque", "material", "dof", "id")
-DERIVED = ("_kept_ids", "_kept_internal", "_critical_dt_key", "_critical_dt_value",
-           "_entry_state")  # caches of the run entry, not saved (see _reset_derived)
+DERIVED = ("_kept_ids", "_kept_internal", "_critical_dt_key",
+           "_critical_dt_value")  # caches of the run entry, not saved (see _reset_derived)
 # below this many particles a run uses one thread unless ``threads`` is given: a parallel
 # region costs more than it saves there, and much more on a loaded machine (a thread waits
 # for a core); trajectories do not depend on the thread count
@@ -478,7 +478,8 @@ class Simulation:
                 setattr(p, name, b)
 
     def _unchanged(self) -> tuple[bool, int]:
-        """(nothing changed since the last run left, the state's fingerprint now)."""
+        """(nothing changed since the last run left, the state's fingerprint now), after
+        sizing the neighbour arrays to particles or walls added since."""
         self._resize_particle_side()
         fp = self._fingerprint_now()
         return self._list_valid and fp == self._fingerprint, fp
@@ -692,7 +693,7 @@ class Simulation:
             every = steps or 1
         if self.particles.n == 0:
             raise BondemInputError("run: the simulation has no particles")
-        dt = self._checked_dt()
+        dt, entry_state = self._checked_dt()
         if not (math.isfinite(dt) and dt > 0.0):
             raise BondemInputError(
                 f"dt={dt!r} s: the time step must be finite and > 0; the stable step "
@@ -708,7 +709,7 @@ class Simulation:
                 try:
                     # _checked_dt validated chunk one (and computed its fingerprint)
                     self._enter(validated=done_total == 0,
-                                unchanged=self._entry_state if done_total == 0 else None)
+                                unchanged=entry_state if done_total == 0 else None)
                     self._advance(k_target, dt)
                 finally:  # whatever failed (a wall velocity function...), arrays back to id order
                     self._to_ids()
@@ -727,9 +728,10 @@ class Simulation:
         finally:  # numba's thread count is process-wide: leave it as it was
             numba.set_num_threads(threads_before)
 
-    def _checked_dt(self) -> float:
-        self._entry_state = self._unchanged()
-        clean = self._entry_state[0]
+    def _checked_dt(self) -> tuple[float, tuple[bool, int]]:
+        """Validate, then the time step [s] of the run and what ``_unchanged`` found."""
+        entry_state = self._unchanged()
+        clean = entry_state[0]
         self._validate_state(particles=not clean)
         # the critical step depends on the model, the bonds and the particles' radii, masses
         # and inertias; a run does not change the latter, so with nothing changed since the
@@ -751,7 +753,7 @@ class Simulation:
         dt = self._dt_user if self._dt_user is not None else self.safety * dtc
         if math.isfinite(dt) and dt > 0.0:  # (else run refuses it)
             self._critical_dt_key, self._critical_dt_value = key, dtc
-        return dt
+        return dt, entry_state
 
     def _enter(self, validated: bool = False, unchanged=None) -> None:
         self._wall_p, self._wall_n, self._wall_mat = self._wall_arrays()
@@ -870,7 +872,6 @@ class Simulation:
         self._kept_internal: dict[str, np.ndarray] = {}
         self._critical_dt_key = None
         self._critical_dt_value = math.inf
-        self._entry_state = None
 
     # ------------------------------------------------------------------ outputs
     @property
