@@ -62,8 +62,8 @@ def test_bonded_pair_in_tension_is_tension_positive():
     with pytest.raises(bondem.BondemInputError, match="compute_forces"):
         measure.stress(sim, area=1.0)  # state edited in place: stale forces are refused
     sim.compute_forces()
-    # bonds store f_n repulsive-positive: a bond in tension has fn = -k_n δn
-    assert sim.bonds.fn[0] == pytest.approx(-kb * d, rel=1e-9)
+    # bonds report N tension-positive: a stretched bond has fn = k_n δn
+    assert sim.bonds.fn[0] == pytest.approx(kb * d, rel=1e-9)
     area = 5e-6
     expected = kb * d * (2 * R + d) * np.outer(e, e) / area  # +f l / A: tension positive
     # δn = |x2 - x1| - d0 cancels 2R against d = 3e-6 (3 digits): round-off ~1e-12 relative

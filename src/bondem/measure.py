@@ -28,6 +28,7 @@ from numba import njit
 from numpy.typing import ArrayLike
 
 from .bonds import layout as BL
+from .bonds.conjugates import conjugate_loads, lever_factor
 from .contact.normal import LUDING
 from .contact.pair import H_BOND, H_DMAX, H_FT, H_MR, contact_force, contact_reach
 from .state import FIX_X, FIX_Y
@@ -128,21 +129,20 @@ def _interaction_kernel(x, v, theta, omega, radius, mass, mat, start, partner, h
         d = math.sqrt(dx * dx + dy * dy)
         nx = dx / d
         ny = dy / d
-        fn = bst[b, BL.S_FN]  # repulsive positive, along n (from j to i)
-        ft = bst[b, BL.S_FT]  # along t = n rotated by +90°
-        m1 = bst[b, BL.S_M]
-        fx = fn * nx - ft * ny  # on i (body 1); -f on j
-        fy = fn * ny + ft * nx
-        _add_pair(sig, force, i, j, dx, dy, fx, fy)
-        # the torques need the bond point P, the middle of the material points I1, I2
+        # the loads (tension-positive N, T, M; dashpots included) through the conjugates of
+        # δn, δt, θ, with the material points of now (bonds/conjugates.py)
         c1, s1 = math.cos(theta[i]), math.sin(theta[i])
         c2, s2 = math.cos(theta[j]), math.sin(theta[j])
-        px = 0.5 * (x[i, 0] + c1 * bref[b, BL.R_B1X] - s1 * bref[b, BL.R_B1Y]
-                    + x[j, 0] + c2 * bref[b, BL.R_B2X] - s2 * bref[b, BL.R_B2Y])
-        py = 0.5 * (x[i, 1] + s1 * bref[b, BL.R_B1X] + c1 * bref[b, BL.R_B1Y]
-                    + x[j, 1] + s2 * bref[b, BL.R_B2X] + c2 * bref[b, BL.R_B2Y])
-        torque[i] += (px - x[i, 0]) * fy - (py - x[i, 1]) * fx + m1
-        torque[j] -= (px - x[j, 0]) * fy - (py - x[j, 1]) * fx + m1
+        r1x = c1 * bref[b, BL.R_B1X] - s1 * bref[b, BL.R_B1Y]
+        r1y = s1 * bref[b, BL.R_B1X] + c1 * bref[b, BL.R_B1Y]
+        r2x = c2 * bref[b, BL.R_B2X] - s2 * bref[b, BL.R_B2Y]
+        r2y = s2 * bref[b, BL.R_B2X] + c2 * bref[b, BL.R_B2Y]
+        g = lever_factor(nx, ny, d, r1x, r1y, r2x, r2y)
+        fx, fy, tau1, tau2 = conjugate_loads(bst[b, BL.S_FN], bst[b, BL.S_FT], bst[b, BL.S_M],
+                                             nx, ny, g, r1x, r1y, r2x, r2y)
+        _add_pair(sig, force, i, j, dx, dy, fx, fy)
+        torque[i] += tau1
+        torque[j] += tau2
         z[i] += 1
         z[j] += 1
         counts[1] += 1

@@ -107,17 +107,33 @@ class Simulation:
         self.materials.append(material)
         return len(self.materials) - 1
 
-    def add_particles(self, x, radius, density: float | None = None,
-                      material: Material | None = None, v=None, omega=None, theta=None
-                      ) -> np.ndarray:
+    def add_particles(self, x, radius, density=None, material: Material | None = None,
+                      v=None, omega=None, theta=None, mass=None) -> np.ndarray:
         """Add disks at centres ``x`` [m] (n, 2) with ``radius`` [m] (scalar or (n,)).
 
-        Give ``density`` [kg/m³] or a ``material`` (whose density is used). Returns their ids.
-        Coordinates must lie within ±1e9 smallest radii of the origin (float64 resolution).
-        Disks with coincident centres (a duplicate) or centres on or behind a wall are refused
-        when the state is next used (``run``, ``compute_forces``, ``bond``); a large overlap
-        is not: the contact law pushes the disks apart.
+        ``material`` (a ``bondem.Material``) gives the contact properties (E, ν, μ, e) and a
+        default density. The masses come from at most one of ``density`` [kg/m³] (scalar or
+        (n,): m = ρπR²t, t the thickness) or ``mass`` [kg] (scalar or (n,)), else from the
+        material's density; the inertia is that of a uniform disk, I = m R²/2, in every case.
+        Give at least one of the three. Without a material the disks get one whose only set
+        field is the density (``density`` itself when a scalar, else the mean of the
+        particles' densities m/(πR²t), a label: the masses are per particle). Returns their
+        ids. Coordinates must lie within ±1e9 smallest radii of the origin (float64
+        resolution). Disks with coincident centres (a duplicate) or centres on or behind a
+        wall are refused when the state is next used (``run``, ``compute_forces``, ``bond``);
+        a large overlap is not: the contact law pushes the disks apart.
         """
+
+        def per_particle(name, value):
+            """(n,) floats, each finite and > 0, from a scalar or an (n,) sequence."""
+            if np.isscalar(value) or (isinstance(value, np.ndarray) and value.ndim == 0):
+                return np.full(n, positive(name, value))
+            a = finite_array(name, value, (), n)
+            if (a <= 0).any():
+                k = int(np.argmax(a <= 0))
+                raise BondemInputError(f"{name}[{k}]={float(a[k])!r}: must be > 0")
+            return a
+
         x = finite_array("x", x, (2,))
         n = x.shape[0]
         if n == 0:
@@ -126,14 +142,15 @@ class Simulation:
         if (r <= 0).any():
             k = int(np.argmax(r <= 0))
             raise BondemInputError(f"radius[{k}]={float(r[k])!r}: radii must be > 0")
-        if material is None:
-            if density is None:
-                raise BondemInputError("add_particles: give density= or material=")
-            material = Material(density=positive("density", density))
-        elif density is not None:
-            raise BondemInputError("add_particles: give density= or material=, not both")
-        elif not isinstance(material, Material):
+        if density is not None and mass is not None:
+            raise BondemInputError("add_particles: give density= or mass=, not both "
+                                   "(material= may go with either: its contact properties)")
+        if material is None and density is None and mass is None:
+            raise BondemInputError("add_particles: give density=, mass= or material=")
+        if material is not None and not isinstance(material, Material):
             raise BondemInputError(f"material={material!r}: expected bondem.Material")
+        rho = None if density is None else per_particle("density", density)
+        m_given = None if mass is None else per_particle("mass", mass)
         rmin = min(float(r.min()), float(self.particles.radius.min()) if self.particles.n
                    else math.inf)
         big = np.abs(x) > MAX_COORDINATE_RADII * rmin
@@ -144,17 +161,32 @@ class Simulation:
                 f"±{MAX_COORDINATE_RADII:.0e} × the smallest radius "
                 f"({MAX_COORDINATE_RADII * rmin:.6g} m), or float64 positions cannot resolve "
                 "the overlaps; move the origin near the particles")
-        with np.errstate(over="ignore", under="ignore"):
-            mass = material.density * math.pi * r**2 * self.thickness
+        if m_given is None and rho is None:
+            rho = np.full(n, float(material.density))
+        with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+            mass = m_given if m_given is not None else rho * math.pi * r**2 * self.thickness
             inertia = 0.5 * mass * r**2
         bad = ~(np.isfinite(mass) & (mass > 0) & np.isfinite(inertia) & (inertia > 0))
         if bad.any():
             k = int(np.argmax(bad))
+            if m_given is not None:
+                raise BondemInputError(
+                    f"mass[{k}]={float(mass[k])!r}: with radius[{k}]={float(r[k])!r} m the "
+                    f"inertia mR²/2 = {float(inertia[k])!r} kg m² is not a finite number > 0 "
+                    "in float64 (SI units: kg, metres)")
             raise BondemInputError(
-                f"radius[{k}]={float(r[k])!r}: with density {material.density!r} kg/m³ and "
+                f"radius[{k}]={float(r[k])!r}: with density {float(rho[k])!r} kg/m³ and "
                 f"thickness {self.thickness!r} m the mass ρπR²t = {float(mass[k])!r} kg or "
                 f"the inertia mR²/2 = {float(inertia[k])!r} kg m² is not a finite number > 0 "
                 "in float64 (SI units: metres, kg/m³)")
+        if material is None:
+            if rho is not None and np.ndim(density) == 0:
+                label = float(rho[0])  # the material a scalar density always made
+            else:
+                with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+                    label = float(np.mean(mass / (math.pi * r**2 * self.thickness)))
+            material = Material(density=label if math.isfinite(label) and label > 0
+                                else Material.density)
         zeros2 = np.zeros((n, 2))
         v = zeros2 if v is None else finite_array("v", v, (2,), n)
         theta = np.zeros(n) if theta is None else finite_array("theta", theta, (), n)

@@ -36,7 +36,7 @@ def drive(sim, velocity=(0.0, 0.0), omega=0.0, steps=1000, every=1, omega0=0.0):
 
     def cb(s):
         b = s.bonds
-        rec.append((s.step, b.dn[0], b.dt[0], b.theta[0], -b.fn[0], b.ft[0], b.moment[0],
+        rec.append((s.step, b.dn[0], b.dt[0], b.theta[0], b.fn[0], b.ft[0], b.moment[0],
                     b.damage[0], bool(b.intact[0]), -s.particles.force[1, 0]))
 
     sim.run(steps, callback=cb, every=every)

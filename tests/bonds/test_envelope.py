@@ -60,14 +60,17 @@ def forces(p):
 
 def chord_error(p):
     """Bound [m] on the error of δn and δt that moving along chords allows. Over one chunk the
-    target centre C1 = ρ e(β) moves with ρ and β nearly linear in time (θ is exactly linear:
-    no error on it); the chord leaves that curve by |C1''| Δt²/8 at most: ρ Δβ²/8 along n
-    (the sagitta) and 2 |Δρ Δβ|/8 along t, Δρ and Δβ the changes of one chunk; doubled for
-    margin. That position error moves δn and δt by as much."""
+    target centre C1 = ρ e(β) moves with ρ and β nearly linear in time; the chord leaves that
+    curve by |C1''| Δt²/8 at most: ρ Δβ²/8 along n (the sagitta) and 2 |Δρ Δβ|/8 along t, Δρ
+    and Δβ the changes of one chunk. θ is exactly linear, but the material point I1 turns
+    with it on a circle of radius R about C1, whose chord in a chunk is R Δθ²/8 off the arc
+    (the bound that matters when the orbit of C1 nearly stops: δt and θ of the same sign
+    cancel in β). Doubled for margin. That position error moves δn and δt by as much."""
     c = p.curves
     beta, rho = np.arctan2(c["y1"], c["x1"]), np.hypot(c["x1"], c["y1"])
     dbeta, drho = np.abs(np.diff(beta)).max(), np.abs(np.diff(rho)).max()
-    return 2.0 * (rho.max() * dbeta**2 / 8 + drho * dbeta / 4) + 1e-18  # + position rounding
+    dtheta = np.abs(np.diff(c["theta"])).max()
+    return 2.0 * (rho.max() * dbeta**2 / 8 + drho * dbeta / 4 + R * dtheta**2 / 8) + 1e-18
 
 
 def chord_bound(res, p):

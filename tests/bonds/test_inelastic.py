@@ -118,7 +118,7 @@ def test_paraboloid_plastic_flow_stays_on_the_surface():
     rec = []
     sim.run(int(3 * ft_c / KT / (V * sim.dt)), every=20,
             callback=lambda s: rec.append((s.bonds.kappa[0], *s.bonds.plastic[0],
-                                          -s.bonds.fn[0], s.bonds.ft[0])))
+                                          s.bonds.fn[0], s.bonds.ft[0])))
     rec = np.array(rec)
     flowing = rec[:, 2] != 0
     assert flowing.sum() > 10

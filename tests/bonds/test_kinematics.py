@@ -31,10 +31,11 @@ def test_deltas_match_their_definitions():
     assert bo.dn[0] == pytest.approx(d - 2 * R, rel=1e-12)  # eq. 4
     assert bo.dt[0] == pytest.approx((i2 - i1) @ t, rel=1e-9)  # eq. 5
     assert bo.theta[0] == pytest.approx(t0 - t1, rel=1e-12)  # eq. 6
-    # ψ: linear elastic (tension-positive N, moment on particle 1 = -k_r θ)
-    assert -bo.fn[0] == pytest.approx(KN * bo.dn[0], rel=1e-12)
+    # ψ: linear elastic, the loads conjugate to (δn, δt, θ): N = k_n δn (tension positive),
+    # T = k_t δt, M = k_r θ
+    assert bo.fn[0] == pytest.approx(KN * bo.dn[0], rel=1e-12)
     assert bo.ft[0] == pytest.approx(KT * bo.dt[0], rel=1e-12)
-    assert bo.moment[0] == pytest.approx(-KR * bo.theta[0], rel=1e-12)
+    assert bo.moment[0] == pytest.approx(KR * bo.theta[0], rel=1e-12)
 
 
 @pytest.mark.parametrize("phi", [0.3, 2.0, -2.9])

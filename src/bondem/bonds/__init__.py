@@ -2,12 +2,13 @@
 (eqs. 4-6), cohesion law ψ (eq. 7), failure criteria κ (eqs. 8-9), damage and plasticity.
 
 Build a ``BondModel(law=LinearElastic(...), criterion=Paraboloid(...))`` and give it to
-``Simulation.bond(pairs, model)`` or ``Simulation.bond_touching(model)``.
+``Simulation.bond(pairs, model)`` or ``Simulation.bond_touching(model)``; ``Unbreakable()``
+(or ``criterion=None``) is a bond that never fails.
 """
 
-from .criteria import Elliptic, Paraboloid, TensionOnly, Thresholds
+from .criteria import Elliptic, Paraboloid, TensionOnly, Thresholds, Unbreakable
 from .model import BondModel, Damage, LinearElastic, Plasticity
 from .store import Bonds
 
 __all__ = ["BondModel", "Bonds", "Damage", "Elliptic", "LinearElastic", "Paraboloid",
-           "Plasticity", "TensionOnly", "Thresholds"]
+           "Plasticity", "TensionOnly", "Thresholds", "Unbreakable"]

@@ -1,6 +1,7 @@
 """Failure criteria κ(f_n, f_t, M) = 0 of eq. 8 of the seed; κ < 0 is intact.
 
-f_n enters **tension-positive** (N = -f_n of the cohesion law), so compression lowers κ.
+N is the **tension-positive** normal load, as ``sim.bonds.fn`` and ``sim.breaks['fn']`` report
+it (one convention everywhere), so compression lowers κ.
 Each criterion returns κ and its three terms (normal, shear, moment), whose dominant one
 names the failure mode, and a *load factor* s: the factor by which the forces must be divided
 to lie on the surface (s = 1 on it, s < 1 inside), which drives damage.
@@ -137,9 +138,24 @@ class TensionOnly(Criterion):
 
 class Thresholds(Criterion):
     """Fig. 4b: independent thresholds: tension fn_c, compression fc_c (binder crushing),
-    shear ft_c [N], moment m_c [N m]; κ = max of the ratios - 1."""
+    shear ft_c [N], moment m_c [N m]; κ = max of the ratios - 1. An omitted threshold is
+    infinite (``Thresholds()`` never breaks: say ``Unbreakable()``)."""
 
     kind = THRESHOLDS
+
+
+class Unbreakable(Criterion):
+    """A bond that never breaks: every strength infinite, κ = -1 whatever the loads (the
+    THRESHOLDS code with inverse strengths 0, so every term is 0). ``BondModel(criterion=None)``
+    means the same. Damage never starts (load factor 0) and plasticity never yields."""
+
+    kind = THRESHOLDS
+
+    def __init__(self):
+        super().__init__()
+
+    def __repr__(self) -> str:
+        return "Unbreakable()"
 
 
 class Elliptic(Criterion):

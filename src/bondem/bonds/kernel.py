@@ -16,6 +16,7 @@ from ..contact.normal import elastic_normal_energy
 from ..contact.pair import BONDED, C_KN, H_BOND, contact_reach
 from ..trig import cos_sin_all
 from . import layout as L
+from .conjugates import conjugate_loads, conjugate_rates, lever_factor
 from .criteria import MODE_NONE, failure_mode, inverse_strength, kappa_terms, kappa_terms_inv
 from .inelastic import (
     BRITTLE,
@@ -193,7 +194,7 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
         dn = d - bhot[b, HOT_REF + L.R_D0]
         dtt = (i2x - i1x) * tx + (i2y - i1y) * ty
         th = (theta[i] - bhot[b, HOT_REF + L.R_TH1]) - (theta[j] - bhot[b, HOT_REF + L.R_TH2])
-        # --- cohesion law ψ (eq. 7), "positive" convention N, T, W (see inelastic.py)
+        # --- cohesion law ψ (eq. 7): tension-positive conjugates N, T, W = M of δn, δt, θ
         kn, kt, kr = bhot[b, HOT_PAR + L.P_KN], bhot[b, HOT_PAR + L.P_KT], bhot[b, HOT_PAR + L.P_KR]
         kind = code & 15
         inel = code >> 4
@@ -273,7 +274,6 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
             bst[b, L.S_KN] = tn
             bst[b, L.S_KT] = tt
             bst[b, L.S_KM] = tm
-        px, py = 0.5 * (i1x + i2x), 0.5 * (i1y + i2y)
         if broken and dt > 0.0:
             # failure: the pair becomes a frictional contact without cohesion, this step
             bint[b, L.I_INTACT] = 0
@@ -291,52 +291,47 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
             bst[b, L.S_FT] = 0.0
             bst[b, L.S_M] = 0.0
             row = info[0]
-            if row < log.shape[0]:
+            if row < log.shape[0]:  # logged at the bond point, the middle of I1 and I2
                 log[row, L.L_STEP] = step
                 log[row, L.L_BOND] = b
                 log[row, L.L_ID1] = bint[b, L.I_ID1]
                 log[row, L.L_ID2] = bint[b, L.I_ID2]
-                log[row, L.L_X] = px
-                log[row, L.L_Y] = py
+                log[row, L.L_X] = 0.5 * (i1x + i2x)
+                log[row, L.L_Y] = 0.5 * (i1y + i2y)
                 log[row, L.L_MODE] = mode
                 log[row, L.L_FN] = N
                 log[row, L.L_FT] = T
-                log[row, L.L_M] = -W
+                log[row, L.L_M] = W
                 log[row, L.L_KN] = tn
                 log[row, L.L_KT] = tt
                 log[row, L.L_KM] = tm
                 info[0] = row + 1
             continue
-        # --- dashpots, then forces on the particles (repulsive-positive f_n)
+        # --- dashpots, then the loads on the particles: the work conjugates of (δn, δt, θ)
+        # (conjugates.py), tension-positive N, T, M as the criteria read them
+        g = lever_factor(nx, ny, d, r1x, r1y, r2x, r2y)
         cn = bhot[b, HOT_PAR + L.P_CN]
         ct = bhot[b, HOT_PAR + L.P_CT]
         cr = bhot[b, HOT_PAR + L.P_CR]
-        fn = -N
-        ft = T
-        m1 = -W
         if cn != 0.0 or ct != 0.0 or cr != 0.0:  # (bonds without dashpots skip the rates)
-            dn_dot = (v[i, 0] - v[j, 0]) * nx + (v[i, 1] - v[j, 1]) * ny
-            vi1x, vi1y = v[i, 0] - omega[i] * r1y, v[i, 1] + omega[i] * r1x
-            vi2x, vi2y = v[j, 0] - omega[j] * r2y, v[j, 1] + omega[j] * r2x
-            dt_dot = (vi2x - vi1x) * tx + (vi2y - vi1y) * ty
-            th_dot = omega[i] - omega[j]
-            fn -= cn * dn_dot
-            ft += ct * dt_dot
-            m1 -= cr * th_dot
+            dn_dot, dt_dot, th_dot = conjugate_rates(
+                v[i, 0], v[i, 1], omega[i], v[j, 0], v[j, 1], omega[j], nx, ny, g,
+                r1x, r1y, r2x, r2y)
+            N += cn * dn_dot
+            T += ct * dt_dot
+            W += cr * th_dot
             if dt > 0.0:
                 e_dashpot += (cn * dn_dot * dn_dot + ct * dt_dot * dt_dot
                               + cr * th_dot * th_dot) * dt
         if keep:
-            bst[b, L.S_FN] = fn
-            bst[b, L.S_FT] = ft
-            bst[b, L.S_M] = m1
-        fx = fn * nx + ft * tx
-        fy = fn * ny + ft * ty
+            bst[b, L.S_FN] = N
+            bst[b, L.S_FT] = T
+            bst[b, L.S_M] = W
+        fx, fy, tau1, tau2 = conjugate_loads(N, T, W, nx, ny, g, r1x, r1y, r2x, r2y)
         force[i, 0] += fx
         force[i, 1] += fy
         force[j, 0] -= fx
         force[j, 1] -= fy
-        # both forces act at the bond point P: angular momentum is conserved exactly
-        torque[i] += (px - x[i, 0]) * fy - (py - x[i, 1]) * fx + m1
-        torque[j] += -((px - x[j, 0]) * fy - (py - x[j, 1]) * fx) - m1
+        torque[i] += tau1
+        torque[j] += tau2
     benergy[L.B_DAMP] += e_dashpot

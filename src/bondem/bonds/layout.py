@@ -46,9 +46,11 @@ NPAR = 13
 S_DN = 0  # δn [m] (eq. 4; > 0 opening)
 S_DT = 1  # δt [m] (eq. 5)
 S_TH = 2  # θ [rad] (eq. 6)
-S_FN = 3  # normal force [N], repulsive positive (the criteria use -S_FN, tension positive)
-S_FT = 4  # tangential force on particle 1 along t [N]
-S_M = 5  # moment on particle 1 [N m]
+# the loads, work conjugates of δn, δt, θ (conjugates.py), dashpots included: one sign
+# convention everywhere (sim.bonds, sim.breaks, the criteria, VTK, CSV)
+S_FN = 3  # normal load N [N], tension positive (N = k_n δn)
+S_FT = 4  # tangential load T [N] (T = k_t δt)
+S_M = 5  # moment M [N m] (M = k_r θ; the moment acting on particle 1 is -M)
 S_KAPPA = 6  # κ (eq. 8; < 0 intact)
 S_KN = 7  # normal term of κ
 S_KT = 8  # shear term
@@ -66,10 +68,10 @@ L_STEP = 0
 L_BOND = 1
 L_ID1 = 2
 L_ID2 = 3
-L_X = 4  # position of the bond point [m]
+L_X = 4  # position of the bond point, the middle of I1 and I2 [m]
 L_Y = 5
 L_MODE = 6
-L_FN = 7  # tension-positive normal force at failure [N]
+L_FN = 7  # N, T, M at failure, as S_FN, S_FT, S_M
 L_FT = 8
 L_M = 9
 L_KN = 10

@@ -7,12 +7,18 @@ import math
 import numpy as np
 
 from ..validation import BondemInputError, in_range, positive, real
-from .criteria import Criterion
+from .criteria import Criterion, Unbreakable
 from .inelastic import BRITTLE, DAMAGE_EXPONENTIAL, DAMAGE_LINEAR, PLASTIC
 
 
 class LinearElastic:
-    """Linear elastic cohesion law ψ (eq. 7): N = k_n δn, f_t = k_t δt, M = -k_r θ.
+    """Linear elastic cohesion law ψ (eq. 7): N = k_n δn, T = k_t δt, M = k_r θ.
+
+    The loads (N, T, M) are the work conjugates of the bond's displacements (δn, δt, θ)
+    (``conjugates.py``): N is tension-positive (δn > 0 opens the bond), T has the sign of δt,
+    and M that of θ = θ1 - θ2 (the moment acting on particle 1 is -M, on particle 2 +M).
+    ``sim.bonds.fn, ft, moment`` and ``sim.breaks`` report N, T, M in this convention, the
+    one the criteria read.
 
     kn [N/m], kt [N/m], kr [N m/rad]; damping_ratio ζ [-] of bond dashpots on the three DOFs
     (c = 2ζ sqrt(m* k), with m* and I* of the pair); while intact the bond carries tension and
@@ -82,18 +88,22 @@ class Plasticity:
 
 
 class BondModel:
-    """A bond model: ``law`` (ψ), ``criterion`` (κ), at most one of ``damage`` or
-    ``plasticity``, and ``rebond`` (a broken bond re-forms, unstressed, when its particles
-    touch again: reversible adhesion)."""
+    """A bond model: ``law`` (ψ), ``criterion`` (κ; None is ``Unbreakable()``: say it, a
+    forgotten criterion is refused rather than silently unbreakable),
+    at most one of ``damage`` or ``plasticity``, and ``rebond`` (a broken bond re-forms,
+    unstressed, when its particles touch again: reversible adhesion)."""
 
-    def __init__(self, law: LinearElastic, criterion: Criterion,
+    def __init__(self, law: LinearElastic, criterion: Criterion | None,
                  damage: Damage | None = None, plasticity: Plasticity | None = None,
                  rebond: bool = False):
         if not isinstance(law, LinearElastic):
             raise BondemInputError(f"law={law!r}: expected bondem.bonds.LinearElastic")
+        if criterion is None:
+            criterion = Unbreakable()
         if not isinstance(criterion, Criterion):
             raise BondemInputError(f"criterion={criterion!r}: expected a bondem.bonds "
-                                   "criterion (TensionOnly, Thresholds, Elliptic, Paraboloid)")
+                                   "criterion (TensionOnly, Thresholds, Elliptic, Paraboloid, "
+                                   "Unbreakable) or None (unbreakable)")
         if damage is not None and not isinstance(damage, Damage):
             raise BondemInputError(f"damage={damage!r}: expected bondem.bonds.Damage or None")
         if plasticity is not None and not isinstance(plasticity, Plasticity):

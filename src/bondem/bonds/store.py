@@ -11,10 +11,12 @@ from .criteria import MODE_NAMES
 class Bonds:
     """Per-bond arrays readable from Python (one row per bond, SI units).
 
-    i, j: particle ids; dn [m], dt [m], theta [rad] (eqs. 4-6); fn [N] (repulsive positive:
-    a bond in tension has fn < 0), ft [N], moment [N m] (on particle i); kappa (eq. 8), its
-    terms kappa_n, kappa_t, kappa_m; damage η; intact (bool); mode (failure mode name, "none"
-    while intact); plastic displacements plastic (n, 3).
+    i, j: particle ids; dn [m], dt [m], theta [rad] (eqs. 4-6); the loads fn [N], ft [N],
+    moment [N m], work conjugates of dn, dt, theta (tension-positive fn = k_n dn, ft = k_t dt,
+    moment = k_r theta for the linear law, dashpots included; the moment acting on particle i
+    is -moment, see ``bondem.bonds.conjugates``); kappa (eq. 8), its terms kappa_n, kappa_t,
+    kappa_m; damage η; intact (bool); mode (failure mode name, "none" while intact); plastic
+    displacements plastic (n, 3).
     """
 
     def __init__(self):

@@ -7,7 +7,10 @@ f_d = -c vn, with vn the normal relative velocity (> 0 separating) and
 
 The Hertz form makes the restitution coefficient independent of the impact velocity (the
 non-dimensional collision has no free parameter but A); ``restitution.py`` maps a target e to
-A for both laws, including the clipping of the total normal force at zero.
+A for both laws, including the clipping of the total normal force at zero. It is Tsuji's
+(1992) dashpot c = 2ζ sqrt(m* df_e/d(-δn)), a damping ratio ζ on the tangent stiffness
+df_e/d(-δn) = 2E* sqrt(R* (-δn)) = 3/2 k_H (-δn)^{1/2}: A = sqrt(6) ζ, what
+``Hertz(damping_ratio=ζ)`` sets. No dashpot acts on the tangential spring (either law).
 """
 
 from __future__ import annotations

@@ -34,6 +34,7 @@ from .restitution import (
     HERTZ_A_MAX,
     LINEAR_ZETA_MAX,
     hertz_damped_collision,
+    hertz_damping_for_ratio,
     hertz_damping_for_restitution,
     linear_clipped_collision,
     linear_zeta_for_restitution,
@@ -177,22 +178,33 @@ class Hertz(ContactModel):
     f_e = 4/3 E* sqrt(R*) ov^{3/2} with 1/E* = (1-ν1²)/E1 + (1-ν2²)/E2 and R* = R1R2/(R1+R2);
     tangential stiffness k_t = 8 G* a, a = sqrt(R* ov), 1/G* = 2(2-ν1)(1+ν1)/E1 + (same for 2).
     E and ν come from the particle materials (``young``/``poisson`` here are defaults for
-    materials that lack them). Damping: restitution e [-] (exact for any impact velocity, see
-    ``restitution.py``). Rolling as for ``Linear``. ``overlap_ratio`` sets the overlap, as a
+    materials that lack them). Damping: at most one of restitution e [-] (exact for any
+    impact velocity, see ``restitution.py``) or damping_ratio ζ [-] on the tangent stiffness
+    (Tsuji et al. 1992): c = 2ζ sqrt(m* df_e/dov) = 2ζ sqrt(m* 2E* sqrt(R* ov)), which grows
+    as ov^{1/4}, so the restitution it gives does not depend on the impact velocity either
+    (``restitution.hertz_damped_collision(sqrt(6) ζ)``); neither: the materials' restitution,
+    else no damping. Rolling as for ``Linear``. ``overlap_ratio`` sets the overlap, as a
     fraction of R*, at which the stiffness used for the stable time step is evaluated.
     """
 
     law = normal.HERTZ
+    damping_ratio: float | None = None  # (the state of a model saved before it existed)
 
     def __init__(self, young: float | None = None, poisson: float | None = None,
                  friction: float | None = None, restitution: float | None = None,
                  rolling_stiffness: float = 0.0, rolling_friction: float = 0.0,
-                 overlap_ratio: float = 0.05):
+                 overlap_ratio: float = 0.05, damping_ratio: float | None = None):
         super().__init__(friction, rolling_stiffness, rolling_friction)
         self.young = None if young is None else positive("young", young)
         self.poisson = None if poisson is None else real("poisson", poisson)
         if self.poisson is not None and not -1.0 < self.poisson < 0.5:
             raise BondemInputError(f"poisson={poisson!r}: must be in (-1, 0.5)")
+        given = [p for p, v in (("damping_ratio", damping_ratio), ("restitution", restitution))
+                 if v is not None]
+        if len(given) > 1:
+            raise BondemInputError(f"Hertz: give at most one of {given}, not all of them")
+        self.damping_ratio = None if damping_ratio is None else in_range(
+            "damping_ratio", damping_ratio, 0.0, 0.999)
         self.restitution = None if restitution is None else _restitution(
             "restitution", restitution, "Hertz")
         self.overlap_ratio = in_range("overlap_ratio", overlap_ratio, 1e-6, 1.0)
@@ -206,7 +218,7 @@ class Hertz(ContactModel):
         return E, nu
 
     def table(self, mats: Sequence[Material]) -> np.ndarray:
-        if self.restitution is None:
+        if self.restitution is None and self.damping_ratio is None:
             _check_materials(mats, "Hertz")
         n = len(mats)
         coef = np.zeros((n, n, NCOEF))
@@ -219,6 +231,9 @@ class Hertz(ContactModel):
                 coef[a, b, C_KN] = 4.0 / 3.0 * e_star
                 coef[a, b, C_KT] = 8.0 * g_star
         self._common(coef, mats)
+        if self.damping_ratio is not None:
+            coef[:, :, C_DA] = hertz_damping_for_ratio(self.damping_ratio)
+            return coef
         e = _pair_value(self.restitution, mats, "restitution", 1.0, min)
         cache: dict[float, float] = {}
         for a in range(n):
@@ -236,7 +251,8 @@ class Hertz(ContactModel):
         w2 = np.maximum.reduce([kn_tan / m_eff,
                                 coef_max[:, C_KT] * a * (2.0 / mass + 2.0 * radius**2 / inertia),
                                 coef_max[:, C_KR] * 2.0 / inertia])
-        # c / (2 sqrt(m* k_tan)) with c = A sqrt(m* 4/3 E* a): ζ = A sqrt(2/3) / 2
+        # c / (2 sqrt(m* k_tan)) with c = A sqrt(m* 4/3 E* a): ζ = A sqrt(2/3) / 2 at every
+        # overlap (both grow as a^{1/2}); exactly ``damping_ratio`` when it was given
         zeta = 0.5 * math.sqrt(2.0 / 3.0) * coef_max[:, C_DA]
         return w2, zeta
 

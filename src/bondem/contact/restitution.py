@@ -96,6 +96,16 @@ def hertz_damped_collision(a: float, h: float = 2e-5) -> tuple[float, float]:
 HERTZ_A_MAX = 5.0
 
 
+def hertz_damping_for_ratio(zeta: float) -> float:
+    """Dimensionless Hertz dashpot ``a`` of a damping ratio ζ on the tangent stiffness.
+
+    Tsuji et al. (1992): c = 2ζ sqrt(m* df_e/dov) with df_e/dov = 2E* sqrt(R* ov) = 3/2 k_H
+    sqrt(ov), k_H = 4/3 E* sqrt(R*); the kernel's c = a sqrt(m* k_H) ov^{1/4} then has
+    a = 2ζ sqrt(3/2) = sqrt(6) ζ. The restitution is ``hertz_damped_collision(a)[0]``.
+    """
+    return 2.0 * math.sqrt(1.5) * zeta
+
+
 def hertz_damping_for_restitution(e: float) -> float:
     """Dimensionless Hertz dashpot ``a`` giving restitution ``e`` (bisection on the ODE)."""
     e_min = hertz_damped_collision(HERTZ_A_MAX)[0]

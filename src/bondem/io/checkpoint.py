@@ -45,10 +45,11 @@ Registered classes (stable names independent of the module layout): ``Simulation
 ``Particles``, ``Bonds``, ``Material``, ``walls.Line``, ``contact.Linear`` / ``Hertz`` /
 ``Luding``, and the bond model classes ``bonds.BondModel``, ``bonds.LinearElastic``,
 ``bonds.Damage``, ``bonds.Plasticity``, ``bonds.TensionOnly`` / ``Thresholds`` /
-``Elliptic`` / ``Paraboloid``. ``register(name, cls)`` adds one. Nothing else is ever
-instantiated: the reader uses no pickle and no eval; the only code a checkpoint can name is
-a wall velocity function (a module-level function, re-imported by ``module:qualname`` and
-called by the next run: load checkpoints whose velocity functions you trust).
+``Elliptic`` / ``Paraboloid`` / ``Unbreakable``. ``register(name, cls)`` adds one. Nothing
+else is ever instantiated: the reader uses no pickle and no eval; the only code a checkpoint
+can name is a wall velocity function (a module-level function, re-imported by
+``module:qualname`` and called by the next run: load checkpoints whose velocity functions you
+trust).
 
 The simulation state is the object's ``__getstate__`` (its ``__dict__`` less scratch arrays):
 particles in id order, the Verlet list (``_start``, ``_partner``) with the contact history
@@ -84,7 +85,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..bonds.criteria import Elliptic, Paraboloid, TensionOnly, Thresholds
+from ..bonds.criteria import Elliptic, Paraboloid, TensionOnly, Thresholds, Unbreakable
 from ..bonds.model import BondModel, Damage, LinearElastic, Plasticity
 from ..bonds.store import Bonds
 from ..contact.model import Hertz, Linear, Luding
@@ -129,7 +130,7 @@ for _name, _cls in (("Simulation", Simulation), ("Particles", Particles), ("Bond
                     ("bonds.LinearElastic", LinearElastic), ("bonds.Damage", Damage),
                     ("bonds.Plasticity", Plasticity), ("bonds.TensionOnly", TensionOnly),
                     ("bonds.Thresholds", Thresholds), ("bonds.Elliptic", Elliptic),
-                    ("bonds.Paraboloid", Paraboloid)):
+                    ("bonds.Paraboloid", Paraboloid), ("bonds.Unbreakable", Unbreakable)):
     register(_name, _cls)
 
 

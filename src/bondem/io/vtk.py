@@ -9,8 +9,8 @@
   ``material`` (index into ``sim.materials``), ``dof`` (bits FIX_X=1 | FIX_Y=2 | FIX_ROT=4);
 * ``bonds_{index:06d}.vtu``: the particle centres as points (point k = particle id k), one
   line cell per bond, intact or broken, between its particles; cell data ``bond`` (index
-  into ``sim.bonds``), ``i``, ``j`` (particle ids), ``fn`` [N] (repulsive positive: tension
-  is negative), ``ft`` [N], ``moment`` [N m] (on particle i), ``dn`` [m], ``dt`` [m],
+  into ``sim.bonds``), ``i``, ``j`` (particle ids), ``fn`` [N] (tension positive), ``ft``
+  [N], ``moment`` [N m] (the conjugates of dn, dt, theta, as ``sim.bonds``), ``dn`` [m], ``dt`` [m],
   ``theta`` [rad] (eqs. 4-6), ``kappa`` (eq. 8, < 0 intact), ``damage`` η, ``intact``
   (UInt8: 1 intact, 0 broken; VTK has no boolean) and ``mode``, the failure mode code:
 

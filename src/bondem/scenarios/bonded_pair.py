@@ -56,9 +56,9 @@ f_c^c for compression, f_t^c, M^c), an infinite one replaced by a finite one (f_
 f_c^c; M^c by that force times the lever arm min(a1, a2)). Default paths are unit vectors in
 these normalised force coordinates, so their λ is the load in units of the strengths.
 
-Conventions as in ``bondem.bonds.criteria``: f_n tension-positive, f_t along t on particle 1,
-M the moment on particle 1 (M = -k_r θ): the default paths load with positive f_t and M
-(the rotation path turns particle 1 clockwise, θ < 0).
+Conventions as ``sim.bonds`` reports them (the README's table): f_n tension-positive, f_t and
+M the work conjugates of δt and θ (f_t = k_t δt, M = k_r θ): the default paths load with
+positive f_t and M (the rotation path turns particle 1 counter-clockwise, θ > 0).
 """
 
 from __future__ import annotations
@@ -202,7 +202,7 @@ class _Geometry:
     def force_of(self, d) -> np.ndarray:
         """Elastic (tension-positive f_n, f_t, M) of displacements (δn, δt, θ)."""
         d = np.asarray(d, float)
-        return np.array([self.kn * d[0], self.kt * d[1], -self.kr * d[2]]) + 0.0  # no -0
+        return np.array([self.kn * d[0], self.kt * d[1], self.kr * d[2]]) + 0.0  # no -0
 
     def pose(self, dn: float, dt: float, th: float) -> tuple[float, float, float]:
         """(x, y, φ) of particle 1 realising (δn, δt, θ) exactly (module doc)."""
@@ -260,7 +260,7 @@ def default_paths(model: BondModel, radius=(1e-3, 1e-3), gap: float = 0.0) -> li
             continue
         f = (gn * (Fn if gn >= 0 else Fc), gt * Ft, gm * Mr)
         out.append(Path(name, (f[0] / g.kn, f[1] / g.kt if gt else 0.0,
-                               -f[2] / g.kr if gm else 0.0)))
+                               f[2] / g.kr if gm else 0.0)))
     return out
 
 
@@ -519,7 +519,7 @@ def _drive(model, g: _Geometry, path: Path, density, steps, every, max_load, ove
 
     def record(s):
         b, p = s.bonds, s.particles
-        rows.append((s.step, s.step * dlam, b.dn[0], b.dt[0], b.theta[0], -b.fn[0], b.ft[0],
+        rows.append((s.step, s.step * dlam, b.dn[0], b.dt[0], b.theta[0], b.fn[0], b.ft[0],
                      b.moment[0] + 0.0, b.kappa[0], p.x[0, 0], p.x[0, 1], p.theta[0], 1.0))
 
     def aim(s):  # velocity and spin that land particle 1 on the pose of the next record
