@@ -82,7 +82,7 @@ def run(threads: int, steps: int, every: int) -> dict:
 
     def record(s):
         hist.append((s.step, 0.01 * s.time / top, s.walls[1].force[1] / width,
-                     int(np.sum(~s.bonds.intact))))
+                     int(np.sum(~s.bonds.intact)), time.perf_counter()))
 
     sim.run(10)  # compile / load the cache outside the timer
     t0 = time.perf_counter()
@@ -91,12 +91,20 @@ def run(threads: int, steps: int, every: int) -> dict:
     h = np.array(hist)
     k = int(np.argmax(h[:, 2]))
     n = sim.particles.n
+    # throughput of each chunk between callbacks, before the peak and after it (when many
+    # bonds have broken: the broken ones are skipped by the bond pass, their pairs become
+    # contacts): the post-peak figure should stay >= 90 % of the pre-peak one
+    chunk = n * np.diff(h[:, 0]) / np.diff(h[:, 4])
+    before = float(np.median(chunk[: max(k - 1, 1)]))
+    after = float(np.median(chunk[k + 1:])) if k + 1 < len(chunk) else float("nan")
     return dict(code="bondem", threads=threads, n=n, bonds0=nb, steps=steps - 10,
                 wall_s=wall, ps_per_s=n * (steps - 10) / wall,
                 ns_per_bond_step=wall / ((steps - 10) * nb) * 1e9,
                 ratio_vs_yade_reference=n * (steps - 10) / wall / YADE_PS,
                 peak_force_per_width_N_per_m=float(h[k, 2]), peak_strain=float(h[k, 1]),
                 broken_at_peak=int(h[k, 3]), broken_end=int(h[-1, 3]),
+                ps_per_s_before_peak=before, ps_per_s_after_peak=after,
+                after_over_before=after / before,
                 modes=sim.bonds.counts_by_mode())
 
 

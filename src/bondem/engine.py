@@ -749,7 +749,7 @@ def _kernels(LAW: int):
                     chunk_bounds(xbuild, radius, wtouch, nw, skin, wchunk)
             bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar, bst,
                       hist, dt, step0 + k + 1, blog, blog_info, benergy, cs, k == nsteps - 1,
-                      LAW, coef, mat)
+                      LAW, coef, mat, True)
             pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist,
                         strips, info[I_NSTRIP], coef, dt, estrip)
             log_full = blog_info[0] > blog.shape[0] - bint.shape[0]
@@ -769,15 +769,16 @@ def _kernels(LAW: int):
                      wall_hist, start, partner, hist, strips, info, coef, wall_p, wall_n,
                      wall_v, wall_mat, wall_force, gravity, estrip, eblock, wblock, pos_of_id,
                      bint, bref, bpar, bst, blog, blog_info, benergy, bhot, bij, cs, wchunk,
-                     wtouch):
-        """Forces of the current configuration without advancing time or springs."""
+                     wtouch, step, failure):
+        """Forces of the current configuration without advancing time or springs; with
+        ``failure``, bonds fail (logged at ``step``), damage and yield at this state."""
         n = x.shape[0]
         for i in range(n):
             force[i, 0] = 0.0
             force[i, 1] = 0.0
             torque[i] = 0.0
         bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar, bst,
-                  hist, 0.0, 0, blog, blog_info, benergy, cs, True, LAW, coef, mat)
+                  hist, 0.0, step, blog, blog_info, benergy, cs, True, LAW, coef, mat, failure)
         pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist, strips,
                     info[I_NSTRIP], coef, 0.0, estrip)
         eblock[:, EB_NEXT_LOCAL] = 0.0

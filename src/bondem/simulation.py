@@ -676,8 +676,9 @@ class Simulation:
                 np.zeros((max(nb, 1), nw, 3)), np.zeros(engine.chunk_shape(n, nw)),
                 np.zeros(n, np.int64))
 
-    def _rebuild_and_probe(self, scratch) -> None:
-        """Fresh list (canonical order, history kept by id) and forces without advancing."""
+    def _rebuild_and_probe(self, scratch, failure: bool = False) -> None:
+        """Fresh list (canonical order, history kept by id) and forces without advancing
+        (``failure``: bonds fail, damage and yield at this state; see ``compute_forces``)."""
         p = self.particles
         estrip, eblock, wblock, wchunk, wtouch = scratch
         while not engine.rebuild(
@@ -696,8 +697,11 @@ class Simulation:
             self._hist, self._strips, self._info, self._coefficients(),
             self._wall_p, self._wall_n, wv, self._wall_mat, self._wall_force, self.gravity,
             estrip, eblock, wblock, self._pos_of_id, *self._bond_args(), self._cos_sin, wchunk,
-            wtouch)
+            wtouch, self.step, failure)
         self._list_valid = True
+        if self._blog_info[0]:  # (a probe with failure): logged at this step and time
+            self._step_time[self.step] = self.time
+            self._flush_breaks()
 
     def _bond_args(self):
         b = self.bonds
@@ -787,7 +791,7 @@ class Simulation:
             self._critical_dt_key, self._critical_dt_value = key, dtc
         return dt, entry_state
 
-    def _enter(self, validated: bool = False, unchanged=None) -> None:
+    def _enter(self, validated: bool = False, unchanged=None, failure: bool = False) -> None:
         self._wall_p, self._wall_n, self._wall_mat = self._wall_arrays()
         self._wall_force = np.zeros((len(self.walls), 2))
         for w, wall in enumerate(self.walls):
@@ -798,8 +802,8 @@ class Simulation:
         self._bij = np.empty((len(b), bond_kernel.NBIJ), np.int64)
         bond_kernel.hot_table(b.int, b.ref, b.par, self._pos_of_id, self._bhot, self._bij)
         self._scratch_arrays = self._scratch()
-        if not clean:
-            self._rebuild_and_probe(self._scratch_arrays)
+        if not clean or failure:
+            self._rebuild_and_probe(self._scratch_arrays, failure)
 
     def _advance(self, k: int, dt: float) -> None:
         p = self.particles
@@ -850,13 +854,23 @@ class Simulation:
                 f"(dt {self.dt:.3g} s vs critical {self.critical_dt():.3g} s; check stiffness "
                 "and overlaps)")
 
-    def compute_forces(self) -> None:
-        """Evaluate forces and torques of the current state without advancing time."""
+    def compute_forces(self, failure: bool = False) -> None:
+        """Evaluate forces and torques of the current state without advancing time.
+
+        By default a pure probe: bonds report δ, their loads and κ at this state (κ > 0 is
+        possible: an imposed state beyond the surface), but nothing breaks, damages, yields
+        or re-bonds, and nothing is dissipated. ``failure=True`` applies the criteria as a
+        step would: bonds with κ >= 0 break (logged in ``sim.breaks`` at the current step and
+        time, the pair handed over to the contact law at once), damage and plastic flow
+        update, broken ``rebond`` bonds re-form; time does not advance.
+        """
         if self.particles.n == 0:
             raise BondemInputError("compute_forces: the simulation has no particles")
+        if not isinstance(failure, bool | np.bool_):
+            raise BondemInputError(f"failure={failure!r}: expected True or False")
         self._resize_particle_side()
         try:
-            self._enter()
+            self._enter(failure=bool(failure))
         finally:
             self._to_ids()
 

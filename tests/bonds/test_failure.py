@@ -175,3 +175,24 @@ def test_strength_lowered_between_runs_takes_effect_at_once():
     assert not sim.bonds.intact[0]
     # it breaks on that step, carrying the opening of one step more
     assert sim.breaks["fn"][0] == pytest.approx(KN * V * sim.dt * (steps + 1), rel=1e-9)
+
+
+def test_compute_forces_is_a_probe_unless_failure_is_asked():
+    sim = bonded_pair(TensionOnly(FN))
+    sim.run(3)
+    sim.particles.x[1, 0] += 1.5 * FN / KN  # an imposed opening beyond the strength
+    sim.compute_forces()
+    # the probe reports the state beyond the surface (κ = N/f_n^c - 1 = 0.5) and keeps it
+    assert sim.bonds.intact[0] and sim.bonds.kappa[0] == pytest.approx(0.5, rel=1e-9)
+    assert len(sim.breaks["step"]) == 0
+    assert sim.particles.force[1, 0] == pytest.approx(-1.5 * FN, rel=1e-9)
+    sim.compute_forces(failure=True)
+    log = sim.breaks
+    assert not sim.bonds.intact[0] and list(log["mode"]) == ["tension"]
+    assert log["step"][0] == sim.step == 3 and log["time"][0] == sim.time
+    assert log["fn"][0] == pytest.approx(1.5 * FN, rel=1e-9)
+    assert np.abs(sim.particles.force).max() == 0.0  # handed over at once: apart, no force
+    sim.run(10)
+    assert len(sim.breaks["step"]) == 1
+    with pytest.raises(bondem.BondemInputError, match="failure="):
+        sim.compute_forces(failure="yes")

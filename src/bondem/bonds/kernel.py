@@ -142,8 +142,12 @@ def mark_bonds(bint, bref, radius, pos_of_id, start, partner, hist, bij):
 
 @njit(cache=True)
 def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar, bst,
-              hist, dt, step, log, info, benergy, cs, record, law, coef, mat):
-    """Bond forces of one step (``dt`` = 0: a probe that breaks nothing and logs nothing).
+              hist, dt, step, log, info, benergy, cs, record, law, coef, mat, commit):
+    """Bond forces of one step, or of a probe (``dt`` = 0: nothing is dissipated).
+
+    ``commit``: apply the irreversible part — failure (break, hand-over, log), damage and
+    plastic flow, re-bonding — at this state (every step does; a probe does only when asked,
+    ``Simulation.compute_forces(failure=True)``); a probe without it breaks nothing.
 
     ``law``, ``coef``, ``mat``: the contact law that takes a broken pair over (its elastic
     energy at the hand-over is not released: see ``handover_energy``).
@@ -167,7 +171,7 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
         j = bij[b, J_P2]
         code = bij[b, J_LAW]
         if code < 0:  # broken
-            if bint[b, L.I_REBOND] == 1 and dt > 0.0:
+            if bint[b, L.I_REBOND] == 1 and commit:
                 dx = x[i, 0] - x[j, 0]
                 dy = x[i, 1] - x[j, 1]
                 if dx * dx + dy * dy < (radius[i] + radius[j]) ** 2:
@@ -222,7 +226,7 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
                 if kap > 0.0:
                     N, T, W = plastic_return(kind, Ntr, Ttr, Wtr, kn, kt, kr, q * fn_c,
                                              q * fc_c, q * ft_c, q * m_c)
-                if kap > 0.0 and dt > 0.0:
+                if kap > 0.0 and commit:
                     dpn = (Ntr - N) / kn
                     dpt = (Ttr - T) / kt if kt > 0.0 else 0.0
                     dpr = (Wtr - W) / kr if kr > 0.0 else 0.0
@@ -247,11 +251,11 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
             else:  # damage
                 N0, T, W = kn * dn, kt * dtt, kr * th
                 s = damage_load_factor(kind, N0, T, W, fn_c, fc_c, ft_c, m_c)
-                if dt > 0.0 and s > bst[b, L.S_SMAX]:
+                if commit and s > bst[b, L.S_SMAX]:
                     bst[b, L.S_SMAX] = s
                 eta = damage_from_memory(inel, bst[b, L.S_SMAX], bpar[b, L.P_SOFT])
                 e0 = 0.5 * ((kn * dn * dn if dn > 0.0 else 0.0) + kt * dtt * dtt + kr * th * th)
-                if dt > 0.0 and eta > bst[b, L.S_ETA]:
+                if commit and eta > bst[b, L.S_ETA]:
                     # dissipation E0 dη, E0 at mid-step (trapezoid with the last step's state)
                     dn0, dt0, th0 = bst[b, L.S_DN], bst[b, L.S_DT], bst[b, L.S_TH]
                     e_prev = 0.5 * ((kn * dn0 * dn0 if dn0 > 0.0 else 0.0) + kt * dt0 * dt0
@@ -274,7 +278,7 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
             bst[b, L.S_KN] = tn
             bst[b, L.S_KT] = tt
             bst[b, L.S_KM] = tm
-        if broken and dt > 0.0:
+        if broken and commit:
             # failure: the pair becomes a frictional contact without cohesion, this step
             bint[b, L.I_INTACT] = 0
             bij[b, J_LAW] = -1
