@@ -17,6 +17,7 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m ruff check src tests benchmarks examples
+	$(PY) -m pytest -q tests/test_layout.py  # import cycles, module sizes: seconds, first
 	$(PY) -m pytest -q
 
 bench: $(STAMP)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import bondem
-from bondem import simulation as simulation_module
+from bondem import run_context
 from bondem.neighbors import TILE_MAX, brute_force_pairs, cell_grid, tile_width
 from conftest import random_packing
 
@@ -98,7 +98,7 @@ def test_overflow_grows_list_and_changes_nothing(rng, monkeypatch):
         return sim, cap0
 
     ref, _ = run()
-    monkeypatch.setattr(simulation_module, "PAIRS_PER_PARTICLE", 0.05)  # 64 slots at first
+    monkeypatch.setattr(run_context, "PAIRS_PER_PARTICLE", 0.05)  # 64 slots at first
     small, cap0 = run()
     assert cap0 < small.n_pairs_listed <= small._partner.shape[0]  # it overflowed and grew
     assert np.array_equal(small.particles.x, ref.particles.x)  # bitwise: nothing dropped

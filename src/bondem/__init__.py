@@ -6,12 +6,18 @@ Public API: ``Simulation``, ``Material``, ``contact.Linear`` / ``Hertz`` / ``Lud
 ``scenarios`` (laboratory tests, scenario files). SI units throughout.
 """
 
-from . import bonds, contact, generation, io, measure, walls
-from .materials import Material
-from .simulation import Simulation
-from .state import FIX_ROT, FIX_X, FIX_Y
-from .validation import BondemInputError
+# first, before numba is imported and before any parallel kernel runs: the threading layer
+# and the thread count (see bondem.parallel)
+from . import parallel
 
-__version__ = "0.1.0"
+parallel.configure()
+
+from . import bonds, contact, generation, io, measure, walls  # noqa: E402
+from ._version import __version__ as __version__  # noqa: E402 (re-exported)
+from .materials import Material  # noqa: E402
+from .simulation import Simulation  # noqa: E402
+from .state import FIX_ROT, FIX_X, FIX_Y  # noqa: E402
+from .validation import BondemInputError  # noqa: E402
+
 __all__ = ["FIX_ROT", "FIX_X", "FIX_Y", "BondemInputError", "Material", "Simulation",
-           "bonds", "contact", "generation", "io", "measure", "walls"]
+           "bonds", "contact", "generation", "io", "measure", "parallel", "walls"]

@@ -1,4 +1,6 @@
-"""The Simulation: particles, walls, a contact model, and the compiled step loop."""
+"""The Simulation: particles, walls, bonds, a contact model, and the user's API to build and
+run them (a facade: the run's bookkeeping is in ``run_context.py``, the state checks in
+``state_checks.py``, the compiled step in ``engine``)."""
 
 from __future__ import annotations
 
@@ -9,18 +11,19 @@ import numba
 import numpy as np
 
 from . import engine
-from .bonds import kernel as bond_kernel
 from .bonds import layout as BL
 from .bonds.kernel import set_reference
 from .bonds.model import BondModel
-from .bonds.store import Bonds
+from .bonds.store import Bonds, break_table
 from .contact.model import ContactModel
 from .integrator import DEFAULT_SAFETY, bond_critical_time_step, critical_time_step
+from .io import checkpoint
 from .materials import Material
-from .neighbors import cell_capacity, pairs_within, suggested_capacity
-from .state import FIX_ROT, FIX_X, FIX_Y, Particles, digest
+from .neighbors import pairs_within
+from .run_context import DERIVED, MAX_CHUNK, SCRATCH, RunContext
+from .state import FIX_ROT, FIX_X, FIX_Y, Particles
+from .state_checks import StateChecks, disk_masses
 from .validation import (
-    COINCIDENT_TOLERANCE,
     MAX_COORDINATE_RADII,
     BondemInputError,
     finite,
@@ -28,22 +31,12 @@ from .validation import (
     has_bool,
     integer,
     positive,
+    positive_per_particle,
 )
 from .walls import Line
 
-MAX_CHUNK = 20_000  # steps per compiled call when no callback is due (bounds wall tables)
-PAIRS_PER_PARTICLE = 4.0  # initial list capacity; the list grows on overflow
-# particle arrays a run reads but never writes (the rebuilds only reorder them)
-RUN_CONSTANT = ("ext_force", "radius", "mass", "inertia", "ext_torque", "material", "dof", "id")
-DERIVED = ("_kept_ids", "_kept_internal", "_critical_dt_key",
-           "_critical_dt_value")  # caches of the run entry, not saved (see _reset_derived)
-# below this many particles a run uses one thread unless ``threads`` is given: a parallel
-# region costs more than it saves there, and much more on a loaded machine (a thread waits
-# for a core); trajectories do not depend on the thread count
-PARALLEL_MIN_PARTICLES = 2000
 
-
-class Simulation:
+class Simulation(StateChecks, RunContext):
     """A 2D DEM simulation of disks.
 
     contact: the non-bonded contact model (``bondem.contact.Linear`` or ``Hertz``);
@@ -124,16 +117,6 @@ class Simulation:
         a large overlap is not: the contact law pushes the disks apart.
         """
 
-        def per_particle(name, value):
-            """(n,) floats, each finite and > 0, from a scalar or an (n,) sequence."""
-            if np.isscalar(value) or (isinstance(value, np.ndarray) and value.ndim == 0):
-                return np.full(n, positive(name, value))
-            a = finite_array(name, value, (), n)
-            if (a <= 0).any():
-                k = int(np.argmax(a <= 0))
-                raise BondemInputError(f"{name}[{k}]={float(a[k])!r}: must be > 0")
-            return a
-
         x = finite_array("x", x, (2,))
         n = x.shape[0]
         if n == 0:
@@ -149,8 +132,8 @@ class Simulation:
             raise BondemInputError("add_particles: give density=, mass= or material=")
         if material is not None and not isinstance(material, Material):
             raise BondemInputError(f"material={material!r}: expected bondem.Material")
-        rho = None if density is None else per_particle("density", density)
-        m_given = None if mass is None else per_particle("mass", mass)
+        rho = None if density is None else positive_per_particle("density", density, n)
+        m_given = None if mass is None else positive_per_particle("mass", mass, n)
         rmin = min(float(r.min()), float(self.particles.radius.min()) if self.particles.n
                    else math.inf)
         big = np.abs(x) > MAX_COORDINATE_RADII * rmin
@@ -163,22 +146,7 @@ class Simulation:
                 "the overlaps; move the origin near the particles")
         if m_given is None and rho is None:
             rho = np.full(n, float(material.density))
-        with np.errstate(over="ignore", under="ignore", invalid="ignore"):
-            mass = m_given if m_given is not None else rho * math.pi * r**2 * self.thickness
-            inertia = 0.5 * mass * r**2
-        bad = ~(np.isfinite(mass) & (mass > 0) & np.isfinite(inertia) & (inertia > 0))
-        if bad.any():
-            k = int(np.argmax(bad))
-            if m_given is not None:
-                raise BondemInputError(
-                    f"mass[{k}]={float(mass[k])!r}: with radius[{k}]={float(r[k])!r} m the "
-                    f"inertia mR²/2 = {float(inertia[k])!r} kg m² is not a finite number > 0 "
-                    "in float64 (SI units: kg, metres)")
-            raise BondemInputError(
-                f"radius[{k}]={float(r[k])!r}: with density {float(rho[k])!r} kg/m³ and "
-                f"thickness {self.thickness!r} m the mass ρπR²t = {float(mass[k])!r} kg or "
-                f"the inertia mR²/2 = {float(inertia[k])!r} kg m² is not a finite number > 0 "
-                "in float64 (SI units: metres, kg/m³)")
+        mass, inertia = disk_masses(r, self.thickness, rho, m_given)
         if material is None:
             if rho is not None and np.ndim(density) == 0:
                 label = float(rho[0])  # the material a scalar density always made
@@ -319,29 +287,8 @@ class Simulation:
                     f"model.law: bond {name}={float(k_[b])!r} for the radii "
                     f"{float(r1[b])!r}, {float(r2[b])!r} m of pairs[{b}] is not a finite "
                     "number >= 0 (binder young × width_ratio too large for float64?)")
-        m1, m2 = p.mass[ids[:, 0]], p.mass[ids[:, 1]]
-        i1, i2 = p.inertia[ids[:, 0]], p.inertia[ids[:, 1]]
-        zeta = model.law.damping_ratio
-        crit = model.criterion
-        par = np.zeros((k, BL.NPAR))
-        par[:, BL.P_KN], par[:, BL.P_KT], par[:, BL.P_KR] = kn, kt, kr
-        par[:, BL.P_CN] = 2 * zeta * np.sqrt(m1 * m2 / (m1 + m2) * kn)
-        par[:, BL.P_CT] = 2 * zeta * np.sqrt(m1 * m2 / (m1 + m2) * kt)
-        par[:, BL.P_CR] = 2 * zeta * np.sqrt(i1 * i2 / (i1 + i2) * kr)
-        par[:, BL.P_FN], par[:, BL.P_FC] = crit.fn_c, crit.fc_c
-        par[:, BL.P_FT], par[:, BL.P_MC] = crit.ft_c, crit.m_c
-        par[:, BL.P_SOFT] = model.damage.softening_ratio if model.damage else 1.0
-        if model.plasticity is not None:
-            par[:, BL.P_HARD] = model.plasticity.hardening
-            par[:, BL.P_PULT] = model.plasticity.ultimate
-        ints = np.zeros((k, BL.NINT), np.int64)
-        ints[:, BL.I_ID1], ints[:, BL.I_ID2] = ids[:, 0], ids[:, 1]
-        ints[:, BL.I_SLOT] = -1
-        ints[:, BL.I_CRIT] = crit.kind
-        ints[:, BL.I_INELASTIC] = model.inelastic_code
-        ints[:, BL.I_REBOND] = int(model.rebond)
-        ref = np.zeros((k, BL.NREF))
-        new = self.bonds.append(ints, ref, par)
+        ints, par = model.table(ids, (kn, kt, kr), p.mass[ids], p.inertia[ids])
+        new = self.bonds.append(ints, np.zeros((k, BL.NREF)), par)
         for b in new:  # few calls, at set-up; the kernel does the geometry
             set_reference(b, self.bonds.int[b, 0], self.bonds.int[b, 1], p.x, p.theta,
                           p.radius, self.bonds.int, self.bonds.ref)
@@ -364,26 +311,7 @@ class Simulation:
         """Every bond failure so far: step, time, bond, particle ids i, j, position x, y [m],
         mode, and the forces (tension-positive fn, ft [N], moment [N m]) and κ terms at
         failure."""
-        from .bonds.criteria import MODE_NAMES
-
-        rows = (np.vstack(self._break_rows) if self._break_rows
-                else np.zeros((0, BL.NLOG)))
-        out = {"step": rows[:, BL.L_STEP].astype(np.int64),
-               "bond": rows[:, BL.L_BOND].astype(np.int64),
-               "i": rows[:, BL.L_ID1].astype(np.int64), "j": rows[:, BL.L_ID2].astype(np.int64),
-               "x": rows[:, BL.L_X], "y": rows[:, BL.L_Y],
-               "mode": np.array(MODE_NAMES, dtype=object)[rows[:, BL.L_MODE].astype(int)],
-               "fn": rows[:, BL.L_FN], "ft": rows[:, BL.L_FT], "moment": rows[:, BL.L_M],
-               "kappa_n": rows[:, BL.L_KN], "kappa_t": rows[:, BL.L_KT],
-               "kappa_m": rows[:, BL.L_KM]}
-        out["time"] = np.array([self._step_time.get(int(k), np.nan) for k in out["step"]])
-        return out
-
-    def _flush_breaks(self) -> None:
-        n = int(self._blog_info[0])
-        if n:
-            self._break_rows.append(self._blog[:n].copy())
-            self._blog_info[0] = 0
+        return break_table(self._break_rows, self._step_time)
 
     # ------------------------------------------------------------------ parameters
     @property
@@ -391,13 +319,6 @@ class Simulation:
         if self._skin_user is not None:
             return self._skin_user
         return 0.25 * float(self.particles.radius.min()) if self.particles.n else 0.0
-
-    def _coefficients(self) -> np.ndarray:
-        key = (id(self.contact), len(self.materials))
-        if key != self._coef_key:
-            self._coef = np.ascontiguousarray(self.contact.table(self.materials))
-            self._coef_key = key
-        return self._coef
 
     def critical_dt(self) -> float:
         """Two-body stable time step [s] of contacts and bonds (see ``bondem.integrator``)."""
@@ -416,301 +337,6 @@ class Simulation:
     @dt.setter
     def dt(self, value: float | None) -> None:
         self._dt_user = None if value is None else positive("dt", value)
-
-    # ------------------------------------------------------------------ neighbour state
-    def _init_neighbours(self, n: int, cap: int) -> None:
-        nh = self._nhist
-        self._start = np.zeros(n + 1, np.int64)
-        self._start2 = np.zeros(n + 1, np.int64)
-        self._partner = np.zeros(cap, np.int64)
-        self._partner2 = np.zeros(cap, np.int64)
-        self._hist = np.zeros((cap, nh))
-        self._hist2 = np.zeros((cap, nh))
-        self._pos_of_id = np.full(n, -1, np.int64)
-        self._cell_start = np.zeros(cell_capacity(n), np.int64)
-        self._strips = np.zeros(64, np.int64)
-        self._info = np.zeros(engine.NINFO, np.int64)
-        self._xbuild = np.zeros((n, 2))
-        self._wall_hist = np.zeros((n, len(self.walls), nh))
-        self._internal_pid = np.arange(n)
-        self._list_valid = False
-
-    def _grow(self, needed: int) -> None:
-        cap = max(suggested_capacity(self.particles.n, needed), self._partner.shape[0])
-        for name in ("_partner", "_partner2"):
-            a = np.zeros(cap, np.int64)
-            old = getattr(self, name)
-            a[: old.shape[0]] = old
-            setattr(self, name, a)
-        for name in ("_hist", "_hist2"):
-            a = np.zeros((cap, self._nhist))
-            old = getattr(self, name)
-            a[: old.shape[0]] = old
-            setattr(self, name, a)
-
-    def _match_history_columns(self) -> None:
-        """A contact model needing more history columns (rolling resistance, Luding's δmax)
-        than the list has was set: add them, zero (no moment, no plastic memory yet)."""
-        need = self.contact.nhist
-        if self._nhist >= need:
-            return
-        for name in ("_hist", "_hist2", "_wall_hist"):
-            a = getattr(self, name)
-            b = np.zeros((*a.shape[:-1], need))
-            b[..., : a.shape[-1]] = a
-            setattr(self, name, b)
-        self._nhist = need
-        self._hist_flip = np.array(self.contact.hist_flip)
-
-    def _resize_particle_side(self) -> None:
-        """Particles or walls were added: extend the per-particle neighbour arrays."""
-        self._match_history_columns()
-        n, nw = self.particles.n, len(self.walls)
-        if self._pos_of_id.shape[0] != n or self._wall_hist.shape[1] != nw:
-            n_old = self._pos_of_id.shape[0]
-            pos = np.full(n, -1, np.int64)
-            pos[:n_old] = self._pos_of_id
-            self._pos_of_id = pos
-            start = np.zeros(max(n + 1, self._start.shape[0]), np.int64)
-            start[: self._start.shape[0]] = self._start
-            self._start = start  # rows beyond the old n are never read (pos_of_id = -1)
-            self._start2 = np.zeros_like(start)
-            self._cell_start = np.zeros(cell_capacity(n), np.int64)
-            xb = np.zeros((n, 2))
-            xb[:n_old] = self._xbuild[:n_old]
-            self._xbuild = xb
-            wh = np.zeros((n, nw, self._nhist))
-            ow = self._wall_hist
-            wh[: ow.shape[0], : ow.shape[1]] = ow
-            self._wall_hist = wh
-            self._list_valid = False
-            if self._partner.shape[0] < PAIRS_PER_PARTICLE * n:
-                self._grow(int(PAIRS_PER_PARTICLE * n))
-
-    # ------------------------------------------------------------------ order changes
-    def _particle_arrays(self):
-        p = self.particles
-        return p.arrays() | {"xbuild": self._xbuild, "wall_hist": self._wall_hist}
-
-    def _fingerprint_now(self) -> int:
-        walls = [a for w in self.walls for a in (w.point, w.normal)]
-        return digest([*self._particle_arrays().values(), *walls, self.gravity])
-
-    def _permute_all(self, order: np.ndarray, names=None) -> None:
-        p = self.particles
-        for name, a in self._particle_arrays().items():
-            if names is not None and name not in names:
-                continue
-            b = np.take(a, order, axis=0)  # (fancy indexing is several times slower in 2-D)
-            if name == "xbuild":
-                self._xbuild = b
-            elif name == "wall_hist":
-                self._wall_hist = b
-            else:
-                setattr(p, name, b)
-
-    def _unchanged(self) -> tuple[bool, int]:
-        """(nothing changed since the last run left, the state's fingerprint now), after
-        sizing the neighbour arrays to particles or walls added since."""
-        self._resize_particle_side()
-        fp = self._fingerprint_now()
-        return self._list_valid and fp == self._fingerprint, fp
-
-    def _to_internal(self, validated: bool = False, unchanged=None) -> bool:
-        """Enter the run: validate (unless just done, or nothing changed since the last run
-        left), then reorder arrays into the list's internal order. ``unchanged``: the result
-        of ``_unchanged`` if just computed."""
-        clean, _ = unchanged or self._unchanged()
-        if not validated:
-            self._validate_state(particles=not clean)
-        if clean:
-            # the arrays a run never writes are taken in their internal order as the last run
-            # left them (they are unchanged: same object, same fingerprint), not reordered
-            p = self.particles
-            kept = {name: a for name, a in self._kept_internal.items()
-                    if getattr(p, name) is self._kept_ids.get(name)}
-            self._kept_ids = {name: getattr(p, name) for name in RUN_CONSTANT}
-            self._permute_all(self._internal_pid,
-                              [name for name in self._particle_arrays() if name not in kept])
-            for name, a in kept.items():
-                setattr(p, name, a)
-        else:  # the rebuild sorts the arrays in place: none is kept in id order
-            self._kept_ids = {}
-        self._kept_internal = {}
-        return clean
-
-    def _to_ids(self) -> None:
-        """Leave the run: arrays back to id order; remember the internal order. The arrays a
-        run never writes get back the id-order arrays they were taken from, and their
-        internal order is kept for the next run."""
-        p = self.particles
-        self._internal_pid = p.id.copy()
-        self._kept_internal = {name: getattr(p, name) for name in self._kept_ids}
-        for name, a in self._kept_ids.items():
-            setattr(p, name, a)
-        inv = np.empty_like(self._internal_pid)
-        inv[self._internal_pid] = np.arange(p.n)
-        self._permute_all(inv, [name for name in self._particle_arrays()
-                                if name not in self._kept_ids])
-        self._sync_walls()
-        self._fingerprint = self._fingerprint_now()
-
-    def _validate_state(self, particles: bool = True) -> None:
-        """Refuse bad state with a clear message. ``particles`` False: the particle arrays
-        are as the last run left them (validated at its start, then advanced by the engine,
-        which stops on a blow-up), so only the bonds' writable strengths are checked."""
-        if particles:
-            self._validate_particles()
-        self._validate_bonds()
-
-    def _validate_particles(self) -> None:
-        p = self.particles
-        n = p.n
-        for name in ("x", "v", "ext_force"):
-            setattr(p, name, finite_array(f"particles.{name}", getattr(p, name), (2,), n))
-        for name in ("theta", "omega", "ext_torque"):
-            setattr(p, name, finite_array(f"particles.{name}", getattr(p, name), (), n))
-        for name in ("radius", "mass", "inertia"):
-            a = finite_array(f"particles.{name}", getattr(p, name), (), n)
-            if (a <= 0).any():
-                k = int(np.argmax(a <= 0))
-                raise BondemInputError(f"particles.{name}[{k}]={float(a[k])!r}: must be > 0")
-            setattr(p, name, a)
-        if n and (p.material.min() < 0 or p.material.max() >= len(self.materials)):
-            raise BondemInputError("particles.material: index out of range of sim.materials")
-        if n:
-            self._validate_geometry()
-
-    def _validate_bonds(self) -> None:
-        if len(self.bonds):  # ``strength`` is writable per bond
-            st = self.bonds.strength
-            bad = ~(st > 0.0)  # NaN compares false; inf: never reached
-            if bad.any():
-                b, c = (int(v) for v in np.argwhere(bad)[0])
-                name = ("fn_c", "fc_c", "ft_c", "m_c")[c]
-                raise BondemInputError(
-                    f"bonds.strength[{b}, {c}]={float(st[b, c])!r}: bond strengths ({name} "
-                    "of bond " f"{b}) must be > 0 (inf: never reached)")
-
-    def _validate_geometry(self) -> None:
-        """Refuse what the kernels cannot handle: coordinates too large for float64 to
-        resolve the radii, coincident centres (no contact normal) and centres on or behind a
-        wall (the wall would push them through with a force of the order of k_n × distance).
-        A large but finite overlap is left to the contact law (the disks are pushed apart;
-        a run that blows up stops with FloatingPointError)."""
-        p = self.particles
-        rmin = float(p.radius.min())
-        lim = MAX_COORDINATE_RADII * rmin
-        big = np.abs(p.x) > lim
-        if big.any():
-            k, c = (int(v) for v in np.argwhere(big)[0])
-            raise BondemInputError(
-                f"particles.x[{k}, {c}]={float(p.x[k, c])!r}: coordinates must be within "
-                f"±{MAX_COORDINATE_RADII:.0e} × the smallest radius ({lim:.6g} m), or float64 "
-                "positions cannot resolve the overlaps; move the origin near the particles")
-        if self._skin_user is not None and self._skin_user < 1e-12 * rmin:
-            raise BondemInputError(f"skin={self._skin_user!r}: must be >= 1e-12 × the smallest "
-                                   f"radius ({1e-12 * rmin:.6g} m)")
-        for w, wall in enumerate(self.walls):
-            dist = (p.x - wall.point) @ wall.normal
-            behind = ~(dist > 0.0)
-            if behind.any():
-                k = int(np.argmax(behind))
-                raise BondemInputError(
-                    f"particles.x[{k}]={p.x[k].tolist()}: the centre of particle {k} is on or "
-                    f"behind wall {w} ({wall!r}; signed distance {float(dist[k]):.6g} m along "
-                    "its normal); a wall pushes the particles on the side its normal points "
-                    "to: move the particle or the wall, or flip the normal")
-        if p.n > 1:
-            pairs = pairs_within(p.x, p.radius, 0.0)
-            if len(pairs):
-                i, j = pairs[:, 0], pairs[:, 1]
-                d = np.hypot(p.x[i, 0] - p.x[j, 0], p.x[i, 1] - p.x[j, 1])
-                close = d <= COINCIDENT_TOLERANCE * np.minimum(p.radius[i], p.radius[j])
-                if close.any():
-                    k = int(np.argmax(close))
-                    a, b = sorted((int(i[k]), int(j[k])))
-                    raise BondemInputError(
-                        f"particles.x: particles {a} and {b} have coincident centres "
-                        f"({p.x[a].tolist()} and {p.x[b].tolist()}, distance {float(d[k])!r} m "
-                        f"<= {COINCIDENT_TOLERANCE:g} × the smaller radius): a contact has no "
-                        "normal; remove the duplicate or move it")
-
-    # ------------------------------------------------------------------ walls
-    def _wall_arrays(self):
-        nw = len(self.walls)
-        wp = np.array([w.point for w in self.walls]).reshape(nw, 2)
-        wn = np.array([w.normal for w in self.walls]).reshape(nw, 2)
-        wm = np.array([-1 if w.material is None else self.materials.index(w.material)
-                       for w in self.walls], np.int64)
-        return wp, wn, wm
-
-    def _wall_velocities(self, t0: float, dt: float, k: int) -> np.ndarray:
-        nw = len(self.walls)
-        out = np.zeros((k, nw, 2))
-        tm = t0 + (np.arange(k) + 0.5) * dt
-        for w, wall in enumerate(self.walls):
-            out[:, w] = wall.velocities(tm)
-        return out
-
-    def _sync_walls(self) -> None:
-        for w, wall in enumerate(self.walls):
-            wall.point = self._wall_p[w].copy()
-            wall.force = self._wall_force[w].copy()
-
-    # ------------------------------------------------------------------ running
-    def _set_threads(self):
-        if self.threads is not None:
-            numba.set_num_threads(self.threads)
-        elif self.particles.n < PARALLEL_MIN_PARTICLES:
-            numba.set_num_threads(1)
-        else:
-            numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-
-    def _scratch(self):
-        n = self.particles.n
-        self._cos_sin = np.zeros((2, n if len(self.bonds) else 0))
-        nb = (n + engine.BLOCK - 1) // engine.BLOCK
-        nw = len(self.walls)
-        return (np.zeros((64, 4)), np.zeros((max(nb, 1), engine.NEBLOCK)),
-                np.zeros((max(nb, 1), nw, 3)), np.zeros(engine.chunk_shape(n, nw)),
-                np.zeros(n, np.int64))
-
-    def _rebuild_and_probe(self, scratch, failure: bool = False) -> None:
-        """Fresh list (canonical order, history kept by id) and forces without advancing
-        (``failure``: bonds fail, damage and yield at this state; see ``compute_forces``)."""
-        p = self.particles
-        estrip, eblock, wblock, wchunk, wtouch = scratch
-        while not engine.rebuild(
-                p.x, p.v, p.theta, p.omega, p.force, p.torque, p.radius, p.mass, p.inertia,
-                p.material, p.id, p.dof, p.ext_force, p.ext_torque, self._xbuild,
-                self._wall_hist, wtouch, False, False, self.skin, self._start, self._partner,
-                self._hist,
-                self._start2, self._partner2, self._hist2, self._pos_of_id, self._hist_flip,
-                self._cell_start, self._strips, self._info, self.bonds.int, self.bonds.ref,
-                self._bij):
-            self._grow(int(self._info[engine.I_NEEDED]))
-        wv = self._wall_velocities(self.time, 0.0, 1)[0]
-        engine.KERNELS[self.contact.law].probe_forces(
-            p.x, p.v, p.theta, p.omega, p.force, p.torque, p.radius, p.mass, p.inertia, p.material,
-            p.dof, p.ext_force, p.ext_torque, self._wall_hist, self._start, self._partner,
-            self._hist, self._strips, self._info, self._coefficients(),
-            self._wall_p, self._wall_n, wv, self._wall_mat, self._wall_force, self.gravity,
-            estrip, eblock, wblock, self._pos_of_id, *self._bond_args(), self._cos_sin, wchunk,
-            wtouch, self.step, failure)
-        self._list_valid = True
-        if self._blog_info[0]:  # (a probe with failure): logged at this step and time
-            self._step_time[self.step] = self.time
-            self._flush_breaks()
-
-    def _bond_args(self):
-        b = self.bonds
-        need = len(b) + 64
-        if self._blog.shape[0] < need:
-            self._flush_breaks()
-            self._blog = np.zeros((2 * need, BL.NLOG))
-        return (b.int, b.ref, b.par, b.state, self._blog, self._blog_info, self._benergy,
-                self._bhot, self._bij)
 
     def run(self, steps: int, callback: Callable[[Simulation], object] | None = None,
             every: int | None = None) -> None:
@@ -764,96 +390,6 @@ class Simulation:
         finally:  # numba's thread count is process-wide: leave it as it was
             numba.set_num_threads(threads_before)
 
-    def _checked_dt(self) -> tuple[float, tuple[bool, int]]:
-        """Validate, then the time step [s] of the run and what ``_unchanged`` found."""
-        entry_state = self._unchanged()
-        clean = entry_state[0]
-        self._validate_state(particles=not clean)
-        # the critical step depends on the model, the bonds and the particles' radii, masses
-        # and inertias; a run does not change the latter, so with nothing changed since the
-        # last run the value found at that run's start still holds. It is kept only for a
-        # state that passed (a refused one may be undone to the last run's state)
-        b = self.bonds
-        key = (type(self.contact), self._coefficients().tobytes(),
-               digest([b.int, b.ref, b.par]))
-        if clean and self._critical_dt_key == key:
-            dtc = self._critical_dt_value
-        else:
-            dtc = self.critical_dt()  # (a pass over every particle and bond)
-        self._critical_dt_key = None
-        if self._dt_user is not None and self._dt_user > dtc:
-            raise BondemInputError(
-                f"dt={self._dt_user:.6g} s: above the stable time step {dtc:.6g} s of this "
-                f"contact model and these particles; use dt <= {dtc:.6g} s (default: "
-                f"{self.safety} x that)")
-        dt = self._dt_user if self._dt_user is not None else self.safety * dtc
-        if math.isfinite(dt) and dt > 0.0:  # (else run refuses it)
-            self._critical_dt_key, self._critical_dt_value = key, dtc
-        return dt, entry_state
-
-    def _enter(self, validated: bool = False, unchanged=None, failure: bool = False) -> None:
-        self._wall_p, self._wall_n, self._wall_mat = self._wall_arrays()
-        self._wall_force = np.zeros((len(self.walls), 2))
-        for w, wall in enumerate(self.walls):
-            self._wall_force[w] = wall.force
-        clean = self._to_internal(validated, unchanged)
-        b = self.bonds
-        self._bhot = np.empty((len(b), bond_kernel.NHOT))
-        self._bij = np.empty((len(b), bond_kernel.NBIJ), np.int64)
-        bond_kernel.hot_table(b.int, b.ref, b.par, self._pos_of_id, self._bhot, self._bij)
-        self._scratch_arrays = self._scratch()
-        if not clean or failure:
-            self._rebuild_and_probe(self._scratch_arrays, failure)
-
-    def _advance(self, k: int, dt: float) -> None:
-        p = self.particles
-        wall_vt = self._wall_velocities(self.time, dt, k)
-        estrip, eblock, wblock, wchunk, wtouch = self._scratch_arrays
-        # time from a fixed origin, not accumulated per call: split runs stay bitwise equal
-        if dt != self._dt_last:
-            self._t_base, self._s_base, self._dt_last = self.time, self.step, dt
-        done, mid = 0, False
-        while done < k:
-            n_done, status = engine.KERNELS[self.contact.law].run_steps(
-                k - done, mid, dt, p.x, p.v, p.theta, p.omega, p.force, p.torque, p.radius,
-                p.mass, p.inertia, p.material, p.id, p.dof, p.ext_force, p.ext_torque,
-                self._xbuild, self._wall_hist, self.skin, self._start, self._partner,
-                self._hist, self._start2, self._partner2, self._hist2, self._pos_of_id,
-                self._hist_flip, self._cell_start, self._strips, self._info,
-                self._coefficients(), self._wall_p, self._wall_n,
-                wall_vt[done:], self._wall_mat, self._wall_force, self.gravity,
-                self.local_damping, self._energy, estrip, eblock, wblock, *self._bond_args(),
-                self.step + done, self._cos_sin, wchunk, wtouch)
-            done += n_done
-            if status == engine.BLOWUP:
-                k = done
-                self._blown_up = True
-                break
-            mid = status == engine.OVERFLOW
-            if mid:
-                self._grow(int(self._info[engine.I_NEEDED]))
-            if self._blog_info[0]:
-                for s_ in np.unique(self._blog[: self._blog_info[0], BL.L_STEP]):
-                    self._step_time[int(s_)] = self._t_base + (int(s_) - self._s_base) * dt
-                self._flush_breaks()
-        self.step += k
-        self.time = self._t_base + (self.step - self._s_base) * dt
-
-    def _check_finite(self) -> None:
-        p = self.particles
-        # a NaN or an infinity makes its sum non-finite: one vectorised pass per array in
-        # the common case (a finite sum that overflows only sends it to the row check)
-        if math.isfinite(float(p.x.sum()) + float(p.v.sum()) + float(p.omega.sum())):
-            return
-        bad = ~(np.isfinite(p.x).all(axis=1) & np.isfinite(p.v).all(axis=1)
-                & np.isfinite(p.omega))
-        if bad.any():
-            ids = np.flatnonzero(bad)[:10].tolist()
-            raise FloatingPointError(
-                f"step {self.step}: non-finite state for particles {ids}: the run blew up "
-                f"(dt {self.dt:.3g} s vs critical {self.critical_dt():.3g} s; check stiffness "
-                "and overlaps)")
-
     def compute_forces(self, failure: bool = False) -> None:
         """Evaluate forces and torques of the current state without advancing time.
 
@@ -888,8 +424,6 @@ class Simulation:
         module-level function (not a lambda or closure). ``bondem.io.checkpoint.save`` also
         stores a caller's ``extra`` dict.
         """
-        from .io import checkpoint
-
         checkpoint.save(path, self)
 
     @staticmethod
@@ -897,27 +431,18 @@ class Simulation:
         """Read a checkpoint written by ``save_checkpoint`` (or ``bondem.io.checkpoint.save``,
         whose ``extra`` ``bondem.io.checkpoint.load`` returns). A corrupt or truncated file,
         or an unknown format version, raises ``BondemInputError``."""
-        from .io import checkpoint
-
         return checkpoint.load(path)[0]
 
     def __getstate__(self):
         """The state saved by checkpoints (and pickle, copy): everything but scratch."""
         state = self.__dict__.copy()
-        for name in ("_scratch_arrays", "_bhot", "_bij", *DERIVED):  # remade by the next run
+        for name in (*SCRATCH, *DERIVED):  # remade by the next run
             state.pop(name, None)
         return state
 
     def __setstate__(self, state) -> None:
         self.__dict__.update(state)
         self._reset_derived()
-
-    def _reset_derived(self) -> None:
-        """Caches of the run entry (the names in DERIVED): none yet."""
-        self._kept_ids: dict[str, np.ndarray] = {}  # see _to_internal
-        self._kept_internal: dict[str, np.ndarray] = {}
-        self._critical_dt_key = None
-        self._critical_dt_value = math.inf
 
     # ------------------------------------------------------------------ outputs
     @property
@@ -961,5 +486,7 @@ def finite_value(name: str, value) -> float:
     """``value`` as a float; any sign allowed; NaN, Inf and non-numbers refused."""
     return finite(name, value)
 
+
+checkpoint.register("Simulation", Simulation)  # checkpoints hold it (bondem.io.checkpoint)
 
 __all__ = ["Simulation"]

@@ -141,3 +141,14 @@ def no_unknown(name: str, given: Iterable[str], allowed: Iterable[str]) -> None:
     if unknown:
         raise BondemInputError(f"{name}: unknown parameter(s) {unknown}; allowed: "
                                f"{sorted(allowed)}")
+
+
+def positive_per_particle(name: str, value, n: int) -> np.ndarray:
+    """(n,) floats, each finite and > 0, from a scalar or an (n,) sequence."""
+    if np.isscalar(value) or (isinstance(value, np.ndarray) and value.ndim == 0):
+        return np.full(n, positive(name, value))
+    a = finite_array(name, value, (), n)
+    if (a <= 0).any():
+        k = int(np.argmax(a <= 0))
+        raise BondemInputError(f"{name}[{k}]={float(a[k])!r}: must be > 0")
+    return a

@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from ..validation import BondemInputError, in_range, positive, real
+from . import layout as L
 from .criteria import Criterion, Unbreakable
 from .inelastic import BRITTLE, DAMAGE_EXPONENTIAL, DAMAGE_LINEAR, PLASTIC
 
@@ -126,3 +127,32 @@ class BondModel:
         if self.plasticity is not None:
             return PLASTIC
         return BRITTLE
+
+    def table(self, ids, stiffness, mass, inertia) -> tuple[np.ndarray, np.ndarray]:
+        """The integer and parameter rows (``layout``) of bonds between the particle ids
+        ``ids`` (k, 2) with stiffnesses (k_n, k_t, k_r) (each (k,)) and the pairs' masses
+        and inertias (k, 2): dashpots c = 2ζ sqrt(m* k) (I* for the rotation)."""
+        kn, kt, kr = stiffness
+        k = ids.shape[0]
+        m1, m2 = mass[:, 0], mass[:, 1]
+        i1, i2 = inertia[:, 0], inertia[:, 1]
+        zeta = self.law.damping_ratio
+        crit = self.criterion
+        par = np.zeros((k, L.NPAR))
+        par[:, L.P_KN], par[:, L.P_KT], par[:, L.P_KR] = kn, kt, kr
+        par[:, L.P_CN] = 2 * zeta * np.sqrt(m1 * m2 / (m1 + m2) * kn)
+        par[:, L.P_CT] = 2 * zeta * np.sqrt(m1 * m2 / (m1 + m2) * kt)
+        par[:, L.P_CR] = 2 * zeta * np.sqrt(i1 * i2 / (i1 + i2) * kr)
+        par[:, L.P_FN], par[:, L.P_FC] = crit.fn_c, crit.fc_c
+        par[:, L.P_FT], par[:, L.P_MC] = crit.ft_c, crit.m_c
+        par[:, L.P_SOFT] = self.damage.softening_ratio if self.damage else 1.0
+        if self.plasticity is not None:
+            par[:, L.P_HARD] = self.plasticity.hardening
+            par[:, L.P_PULT] = self.plasticity.ultimate
+        ints = np.zeros((k, L.NINT), np.int64)
+        ints[:, L.I_ID1], ints[:, L.I_ID2] = ids[:, 0], ids[:, 1]
+        ints[:, L.I_SLOT] = -1
+        ints[:, L.I_CRIT] = crit.kind
+        ints[:, L.I_INELASTIC] = self.inelastic_code
+        ints[:, L.I_REBOND] = int(self.rebond)
+        return ints, par

@@ -67,3 +67,19 @@ class Bonds:
     @property
     def broken_fraction(self) -> float:
         return float(np.mean(~self.intact)) if len(self) else 0.0
+
+
+def break_table(chunks, step_time) -> dict[str, np.ndarray]:
+    """``Simulation.breaks``: the break log rows (a list of (k, NLOG) arrays) as named
+    columns, with the time of each step from ``step_time`` (step -> time [s])."""
+    rows = np.vstack(chunks) if chunks else np.zeros((0, L.NLOG))
+    out = {"step": rows[:, L.L_STEP].astype(np.int64),
+           "bond": rows[:, L.L_BOND].astype(np.int64),
+           "i": rows[:, L.L_ID1].astype(np.int64), "j": rows[:, L.L_ID2].astype(np.int64),
+           "x": rows[:, L.L_X], "y": rows[:, L.L_Y],
+           "mode": np.array(MODE_NAMES, dtype=object)[rows[:, L.L_MODE].astype(int)],
+           "fn": rows[:, L.L_FN], "ft": rows[:, L.L_FT], "moment": rows[:, L.L_M],
+           "kappa_n": rows[:, L.L_KN], "kappa_t": rows[:, L.L_KT],
+           "kappa_m": rows[:, L.L_KM]}
+    out["time"] = np.array([step_time.get(int(k), np.nan) for k in out["step"]])
+    return out

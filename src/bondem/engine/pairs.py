@@ -1,0 +1,112 @@
+"""The pair contact forces: the loop over the Verlet list in strips of cell tiles, even
+strips then odd ones (see the package docstring), one compiled kernel per contact law."""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit, prange
+
+from ..contact.normal import LUDING
+from ..contact.pair import H_BOND, H_DMAX, H_FT, H_MR, contact_force, contact_reach
+from .cache import keyed
+
+
+def make_pair_forces(LAW: int):
+    """``pair_forces`` of the contact law ``LAW``, a constant of the closure."""
+
+    @njit(cache=True, parallel=True)
+    def pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist, strips,
+                    nstrip, coef, dt, estrip):
+        """Add the pair contact forces into ``force``/``torque`` (strip scheme, see module doc).
+
+        Only a law with a memory of the overlap (Luding) has the history column H_DMAX, and
+        only a model with rolling resistance (or Luding's) the column H_MR."""
+        luding = LAW == LUDING
+        rolling = hist.shape[1] > H_MR
+        single = coef.shape[0] == 1  # one material: no lookups of ``mat`` (memory traffic)
+        for phase in range(2):
+            nh = (nstrip - phase + 1) // 2
+            for hs in prange(nh):
+                s = 2 * hs + phase
+                e_damp = 0.0
+                e_slip = 0.0
+                e_roll = 0.0
+                e_hyst = 0.0
+                for i in range(strips[s], strips[s + 1]):
+                    xi = x[i, 0]
+                    yi = x[i, 1]
+                    vxi = v[i, 0]
+                    vyi = v[i, 1]
+                    wi = omega[i]
+                    ri = radius[i]
+                    mi = mass[i]
+                    mati = 0 if single else mat[i]
+                    fxi = 0.0
+                    fyi = 0.0
+                    ti = 0.0
+                    for k in range(start[i], start[i + 1]):
+                        off = hist[k, H_BOND]
+                        if off < 0.0:
+                            continue  # an intact bond carries the whole interaction
+                        j = partner[k]
+                        dx = xi - x[j, 0]
+                        dy = yi - x[j, 1]
+                        rj = radius[j]
+                        rs = ri + rj
+                        rc = contact_reach(ri, rj, off)
+                        d2 = dx * dx + dy * dy
+                        if d2 >= rc * rc:
+                            if hist[k, H_FT] != 0.0:
+                                hist[k, H_FT] = 0.0  # the contact opened: forget its history
+                            if rolling and hist[k, H_MR] != 0.0:
+                                hist[k, H_MR] = 0.0
+                            if luding:
+                                hist[k, H_DMAX] = 0.0
+                            continue
+                        d = math.sqrt(d2)
+                        inv_d = 1.0 / d
+                        nx = dx * inv_d
+                        ny = dy * inv_d
+                        ov = rc - d
+                        # lever arms to the middle of the geometric overlap: a_i + a_j = d,
+                        # so the pair conserves angular momentum
+                        ai = ri - 0.5 * (rs - d)
+                        aj = rj - 0.5 * (rs - d)
+                        dvx = vxi - v[j, 0]
+                        dvy = vyi - v[j, 1]
+                        wj = omega[j]
+                        vn = dvx * nx + dvy * ny
+                        vt = -dvx * ny + dvy * nx - ai * wi - aj * wj
+                        mj = mass[j]
+                        fn, ft, mr, dm, ed, es, er, eh = contact_force(
+                            LAW, coef[mati, 0 if single else mat[j]], ov, vn, vt, wi - wj,
+                            mi * mj / (mi + mj),
+                            ri * rj / rs, hist[k, H_FT], hist[k, H_MR] if rolling else 0.0,
+                            hist[k, H_DMAX] if luding else 0.0, dt)
+                        hist[k, H_FT] = ft
+                        if rolling:
+                            hist[k, H_MR] = mr
+                        if luding:
+                            hist[k, H_DMAX] = dm
+                        e_damp += ed
+                        e_slip += es
+                        e_roll += er
+                        e_hyst += eh
+                        fx = fn * nx - ft * ny
+                        fy = fn * ny + ft * nx
+                        fxi += fx
+                        fyi += fy
+                        ti += mr - ai * ft
+                        force[j, 0] -= fx
+                        force[j, 1] -= fy
+                        torque[j] -= mr + aj * ft
+                    force[i, 0] += fxi
+                    force[i, 1] += fyi
+                    torque[i] += ti
+                estrip[s, 0] = e_damp
+                estrip[s, 1] = e_slip
+                estrip[s, 2] = e_roll
+                estrip[s, 3] = e_hyst
+
+    return keyed(pair_forces, LAW)

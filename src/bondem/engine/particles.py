@@ -1,0 +1,219 @@
+"""The particle update of velocity Verlet: local (Cundall) damping, the half kicks and the
+drift, the first half of a step (``first_half``, or fused into the previous step's second half
+by ``particle_chunk``), gravity and external loads, prescribed DOFs and their work."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from .cache import keyed
+from .layout import BLOCK, EB_DMAX, EB_NEXT_EXT, EB_NEXT_LOCAL, FIX_ROT, FIX_X, FIX_Y
+
+
+@njit(cache=True, inline="always")
+def _local_damping(f, vel, alpha, dt):
+    """Cundall's non-viscous local damping f - α|f| sign(v); returns (f', dissipated).
+
+    Branch-free in the sign of v (selects, not jumps): velocity signs are random, and a
+    mispredicted branch per DOF and half-step cost more than the rest of the update."""
+    if alpha == 0.0:
+        return f, 0.0
+    fd = alpha * abs(f)
+    sgn = np.float64(vel > 0.0) - np.float64(vel < 0.0)
+    return f - fd * sgn, fd * abs(vel) * dt
+
+
+@njit(cache=True, inline="always")
+def _free_kick(vx, vy, wi, fx, fy, tq, h_m, h_i, alpha, h):
+    """Half-kick of a particle without prescribed DOFs: the velocities after it and the
+    local damping dissipation (the same operations as ``_kick_drift``'s)."""
+    if alpha == 0.0:
+        return vx + h_m * fx, vy + h_m * fy, wi + h_i * tq, 0.0
+    fx2, ex = _local_damping(fx, vx, alpha, h)
+    fy2, ey = _local_damping(fy, vy, alpha, h)
+    tq2, ew = _local_damping(tq, wi, alpha, h)
+    return vx + h_m * fx2, vy + h_m * fy2, wi + h_i * tq2, ex + ey + ew
+
+
+@njit(cache=True, inline="always")
+def _kick_drift(i, x, v, theta, omega, force, torque, dof, fext, text, xbuild, fx, fy, tq,
+                h_m, h_i, alpha, h, dt):
+    """First half of a step for particle i: v += dt/2 F/m, x += dt v, forces zeroed.
+
+    ``h_m`` = (dt/2)/m, ``h_i`` = (dt/2)/I. Returns (local damping dissipation, external
+    work of the prescribed DOFs, squared displacement since the last rebuild). A prescribed
+    DOF: the driver's work uses the trapezoid of the old and new reaction (this half, then
+    the other half in the second half of the step)."""
+    fl = dof[i]
+    eloc = 0.0
+    wext = 0.0
+    if not fl & FIX_X:
+        f2, e = _local_damping(fx, v[i, 0], alpha, h)
+        eloc += e
+        v[i, 0] += h_m * f2
+    else:
+        wext -= (fx - fext[i, 0]) * v[i, 0] * h
+    if not fl & FIX_Y:
+        f2, e = _local_damping(fy, v[i, 1], alpha, h)
+        eloc += e
+        v[i, 1] += h_m * f2
+    else:
+        wext -= (fy - fext[i, 1]) * v[i, 1] * h
+    if not fl & FIX_ROT:
+        t2, e = _local_damping(tq, omega[i], alpha, h)
+        eloc += e
+        omega[i] += h_i * t2
+    else:
+        wext -= (tq - text[i]) * omega[i] * h
+    x[i, 0] += dt * v[i, 0]
+    x[i, 1] += dt * v[i, 1]
+    theta[i] += dt * omega[i]
+    force[i, 0] = 0.0
+    force[i, 1] = 0.0
+    torque[i] = 0.0
+    ddx = x[i, 0] - xbuild[i, 0]
+    ddy = x[i, 1] - xbuild[i, 1]
+    return eloc, wext, ddx * ddx + ddy * ddy
+
+
+@keyed
+@njit(cache=True, parallel=True)
+def first_half(x, v, theta, omega, force, torque, mass, inertia, dof, fext, text, xbuild,
+               alpha, dt, eblock):
+    """The first half of a step on its own (the first step of a call; later steps have it
+    fused into the previous ``second_half``). Returns the largest squared displacement
+    since the last rebuild."""
+    n = x.shape[0]
+    nb = (n + BLOCK - 1) // BLOCK
+    h = 0.5 * dt
+    for b in prange(nb):
+        dm = 0.0
+        eloc = 0.0
+        wext = 0.0
+        for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
+            el, we, d2 = _kick_drift(i, x, v, theta, omega, force, torque, dof, fext, text,
+                                     xbuild, force[i, 0], force[i, 1], torque[i],
+                                     h / mass[i], h / inertia[i], alpha, h, dt)
+            eloc += el
+            wext += we
+            dm = max(dm, d2)
+        eblock[b, EB_DMAX] = dm
+        eblock[b, EB_NEXT_LOCAL] = eloc
+        eblock[b, EB_NEXT_EXT] = wext
+    return eblock[:nb, EB_DMAX].max()
+
+
+@keyed
+@njit(cache=True)
+def is_plain(dof, fext, text):
+    """True when no DOF is prescribed and no external load is set."""
+    for i in range(dof.shape[0]):
+        if dof[i] != 0 or fext[i, 0] != 0.0 or fext[i, 1] != 0.0 or text[i] != 0.0:
+            return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def particle_chunk(i0, i1, x, v, theta, omega, force, torque, mass, inertia, dof, fext, text,
+                   xbuild, gravity, alpha, h, dt, kick, drift, plain, eloc, wg, wext, eloc_next,
+                   wext_next, disp2):
+    """The particle pass of ``second_half`` over particles i0..i1-1 (their pair and wall
+    forces are summed): gravity and external loads, then v += dt/2 F/m (if ``kick``), then
+    (if ``drift``) the first half of the next step, the same operations per particle as
+    ``first_half``. Returns the block's sums (local damping, gravity work, external work,
+    the next step's local damping and external work, largest squared displacement since
+    the last rebuild), ``eloc`` ... ``disp2`` added to in the particles' order.
+
+    (Fewer than 30 arguments: CPython passes more as ``*args``, which numba cannot inline.)"""
+    for i in range(i0, i1):
+        fx = force[i, 0]
+        fy = force[i, 1]
+        tq = torque[i]
+        mi = mass[i]
+        if plain:
+            gx = mi * gravity[0]
+            gy = mi * gravity[1]
+            fx += gx
+            fy += gy
+            vx = v[i, 0]
+            vy = v[i, 1]
+            wi = omega[i]
+            wg += (gx * vx + gy * vy) * dt
+            if kick:
+                h_m = h / mi
+                h_i = h / inertia[i]
+                vx, vy, wi, e = _free_kick(vx, vy, wi, fx, fy, tq, h_m, h_i,
+                                           alpha, h)
+                if alpha != 0.0:  # (no chain of additions of zeros)
+                    eloc += e
+                if drift:  # _kick_drift without prescribed DOFs
+                    vx, vy, wi, e = _free_kick(vx, vy, wi, fx, fy, tq, h_m, h_i,
+                                               alpha, h)
+                    if alpha != 0.0:
+                        eloc_next += e
+                    xi = x[i, 0] + dt * vx
+                    yi = x[i, 1] + dt * vy
+                    x[i, 0] = xi
+                    x[i, 1] = yi
+                    theta[i] += dt * wi
+                    fx = 0.0
+                    fy = 0.0
+                    tq = 0.0
+                    ddx = xi - xbuild[i, 0]
+                    ddy = yi - xbuild[i, 1]
+                    disp2 = max(disp2, ddx * ddx + ddy * ddy)
+                v[i, 0] = vx
+                v[i, 1] = vy
+                omega[i] = wi
+            force[i, 0] = fx
+            force[i, 1] = fy
+            torque[i] = tq
+            continue
+        fl = dof[i]
+        if fl & FIX_X:
+            wext -= fx * v[i, 0] * h  # the driver supplies the reaction
+            fx += fext[i, 0]
+        else:
+            fx += mi * gravity[0] + fext[i, 0]
+            wg += mi * gravity[0] * v[i, 0] * dt
+            wext += fext[i, 0] * v[i, 0] * dt
+        if fl & FIX_Y:
+            wext -= fy * v[i, 1] * h
+            fy += fext[i, 1]
+        else:
+            fy += mi * gravity[1] + fext[i, 1]
+            wg += mi * gravity[1] * v[i, 1] * dt
+            wext += fext[i, 1] * v[i, 1] * dt
+        if fl & FIX_ROT:
+            wext -= tq * omega[i] * h
+            tq += text[i]
+        else:
+            tq += text[i]
+            wext += text[i] * omega[i] * dt
+        force[i, 0] = fx
+        force[i, 1] = fy
+        torque[i] = tq
+        if kick:
+            h_m = h / mi
+            h_i = h / inertia[i]
+            if not fl & FIX_X:
+                f2, e = _local_damping(fx, v[i, 0], alpha, h)
+                eloc += e
+                v[i, 0] += h_m * f2
+            if not fl & FIX_Y:
+                f2, e = _local_damping(fy, v[i, 1], alpha, h)
+                eloc += e
+                v[i, 1] += h_m * f2
+            if not fl & FIX_ROT:
+                t2, e = _local_damping(tq, omega[i], alpha, h)
+                eloc += e
+                omega[i] += h_i * t2
+            if drift:
+                el, we, d2 = _kick_drift(i, x, v, theta, omega, force, torque, dof,
+                                         fext, text, xbuild, fx, fy, tq, h_m, h_i,
+                                         alpha, h, dt)
+                eloc_next += el
+                wext_next += we
+                disp2 = max(disp2, d2)
+    return eloc, wg, wext, eloc_next, wext_next, disp2

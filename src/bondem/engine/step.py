@@ -1,0 +1,247 @@
+"""The time step of one contact law: ``second_half`` (walls, gravity and loads, the kick and
+the fused drift of the next step), ``run_steps`` (every step between two Python callbacks:
+rebuilds, bonds, pairs, second halves, energies) and ``probe_forces`` (the forces of the
+current state); ``kernels(LAW)`` compiles the set of one law."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+from numba import njit, prange
+
+from ..bonds.kernel import bond_pass
+from .cache import keyed
+from .layout import (
+    BLOCK,
+    BLOWUP,
+    DONE,
+    E_DAMP,
+    E_HYST,
+    E_LOCAL,
+    E_ROLL,
+    E_SLIP,
+    EB_DMAX,
+    EB_NEXT_EXT,
+    EB_NEXT_LOCAL,
+    I_NSTRIP,
+    LOG_FULL,
+    OVERFLOW,
+    W_EXT,
+    W_GRAV,
+)
+from .pairs import make_pair_forces
+from .particles import first_half, is_plain, particle_chunk
+from .rebuild import rebuild
+from .walls import MAX_CULL_WALLS, WCHUNK, chunk_bounds, wall_chunk, wall_touch
+
+
+@keyed
+@njit(cache=True)
+def _reduce(energy, estrip, nstrip, eblock, nb, wblock, wall_force, nw):
+    """Fixed-order sums of the per-strip and per-block partials."""
+    for b in range(nb):
+        energy[E_LOCAL] += eblock[b, 0]
+        energy[W_GRAV] += eblock[b, 1]
+        energy[W_EXT] += eblock[b, 2]
+        energy[E_DAMP] += eblock[b, 3]
+        energy[E_SLIP] += eblock[b, 4]
+        energy[E_ROLL] += eblock[b, 5]
+        energy[E_HYST] += eblock[b, 6]
+    for s in range(nstrip):
+        energy[E_DAMP] += estrip[s, 0]
+        energy[E_SLIP] += estrip[s, 1]
+        energy[E_ROLL] += estrip[s, 2]
+        energy[E_HYST] += estrip[s, 3]
+    for w in range(nw):
+        fxw = 0.0
+        fyw = 0.0
+        for b in range(nb):
+            fxw += wblock[b, w, 0]
+            fyw += wblock[b, w, 1]
+            energy[W_EXT] += wblock[b, w, 2]
+        wall_force[w, 0] = fxw
+        wall_force[w, 1] = fyw
+
+
+def make_second_half(LAW: int):
+    """``second_half`` of the contact law ``LAW``, a constant of the closure."""
+
+    @njit(cache=True, parallel=True)
+    def second_half(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext,
+                    text, xbuild, wall_p, wall_n, wall_v, wall_mat, wall_hist, coef, gravity,
+                    alpha, dt, kick, drift, plain, cull, eblock, wblock, wchunk, wtouch):
+        """Wall contacts, gravity, external forces, then v += dt/2 F/m (if ``kick``), then
+        (if ``drift``) the first half of the next step, fused in the same pass over the
+        particles: the same operations per particle as ``first_half``, one memory pass less.
+
+        ``dt`` = 0 is a probe: forces are evaluated, springs and energies are not advanced.
+        eblock[b, :7] = (local damping, gravity work, external work, dashpot, slip, rolling,
+        hysteresis) of this step; columns EB_* carry the next step's first half.
+
+        Walls are evaluated per chunk of WCHUNK particles; with ``cull``, a wall is skipped
+        for a chunk that cannot touch it and holds no history with it (``chunk_bounds``),
+        and the wall contact flags ``wtouch`` are kept up to date.
+
+        ``plain``: no DOF is prescribed and no external load is set (the common case, see
+        ``is_plain``). The particle's update then skips those terms and their energy sums,
+        and sums a particle's local damping terms before adding them to the block's: the
+        same trajectory, with shorter dependent chains of additions.
+        """
+        n = x.shape[0]
+        nw = wall_p.shape[0]
+        nb = (n + BLOCK - 1) // BLOCK
+        h = 0.5 * dt
+        cpb = BLOCK // WCHUNK
+        nchunk = (n + WCHUNK - 1) // WCHUNK
+        for b in prange(nb):
+            eloc = eblock[b, EB_NEXT_LOCAL]
+            wg = 0.0
+            wext = eblock[b, EB_NEXT_EXT]
+            eloc_next = 0.0
+            wext_next = 0.0
+            disp2 = 0.0  # largest squared displacement since the last rebuild
+            e_damp = 0.0
+            e_slip = 0.0
+            e_roll = 0.0
+            e_hyst = 0.0
+            for w in range(nw):
+                wblock[b, w, 0] = 0.0
+                wblock[b, w, 1] = 0.0
+                wblock[b, w, 2] = 0.0
+            for c in range(b * cpb, min(nchunk, (b + 1) * cpb)):
+                i0 = c * WCHUNK
+                i1 = min(n, i0 + WCHUNK)
+                e_damp, e_slip, e_roll, e_hyst = wall_chunk(
+                    LAW, cull, b, c, i0, i1, x, v, omega, force, torque, radius, mass, mat,
+                    wall_p, wall_n, wall_v, wall_mat, wall_hist, coef, dt, wblock, wchunk,
+                    wtouch, e_damp, e_slip, e_roll, e_hyst)
+                eloc, wg, wext, eloc_next, wext_next, disp2 = particle_chunk(
+                    i0, i1, x, v, theta, omega, force, torque, mass, inertia, dof, fext, text,
+                    xbuild, gravity, alpha, h, dt, kick, drift, plain, eloc, wg, wext,
+                    eloc_next, wext_next, disp2)
+            eblock[b, EB_NEXT_LOCAL] = eloc_next
+            eblock[b, EB_NEXT_EXT] = wext_next
+            eblock[b, EB_DMAX] = disp2
+            eblock[b, 0] = eloc
+            eblock[b, 1] = wg
+            eblock[b, 2] = wext
+            eblock[b, 3] = e_damp
+            eblock[b, 4] = e_slip
+            eblock[b, 5] = e_roll
+            eblock[b, 6] = e_hyst
+
+    return keyed(second_half, LAW)
+
+
+def kernels(LAW: int) -> SimpleNamespace:
+    """The step kernels of one contact law: ``LAW`` is a constant of the closures, so each law
+    is compiled on its own, without the other laws' branches (and cached separately)."""
+    pair_forces = make_pair_forces(LAW)
+    second_half = make_second_half(LAW)
+
+    @njit(cache=True)
+    def run_steps(nsteps, mid_step, dt, x, v, theta, omega, force, torque, radius, mass, inertia,
+                  mat, pid, dof, fext, text, xbuild, wall_hist, skin, start, partner, hist,
+                  start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips, info,
+                  coef, wall_p, wall_n, wall_vt, wall_mat, wall_force, gravity, alpha,
+                  energy, estrip, eblock, wblock, bint, bref, bpar, bst, blog, blog_info,
+                  benergy, bhot, bij, step0, cs, wchunk, wtouch):
+        """Advance ``nsteps`` velocity-Verlet steps; ``wall_vt[k]``: wall velocities of step k.
+
+        Returns (steps completed, status). On OVERFLOW the current step has drifted but has no
+        forces yet; call again with ``mid_step=True`` after growing the list. On LOG_FULL the
+        steps are complete; flush the break log and call again.
+        """
+        half_skin2 = 0.25 * skin * skin
+        # since the last build a particle moves at most half the skin plus one step; a step
+        # longer than two radii is a blow-up (contacts would be jumped over)
+        rmax = 0.0
+        for i in range(radius.shape[0]):
+            rmax = max(rmax, radius[i])
+        blowup2 = (0.5 * skin + 2.0 * rmax) ** 2
+        nw = wall_p.shape[0]
+        nb = eblock.shape[0]
+        fused = False  # the previous step's second half already did this step's first half
+        plain = is_plain(dof, fext, text)
+        cull = nw <= MAX_CULL_WALLS
+        if cull:
+            wall_touch(wall_hist, wtouch)
+            chunk_bounds(xbuild, radius, wtouch, nw, skin, wchunk)
+        for k in range(nsteps):
+            if not (mid_step and k == 0):
+                if fused:
+                    dmax2 = eblock[:nb, EB_DMAX].max()
+                else:
+                    dmax2 = first_half(x, v, theta, omega, force, torque, mass, inertia, dof,
+                                       fext, text, xbuild, alpha, dt, eblock)
+                for w in range(nw):
+                    wall_p[w, 0] += dt * wall_vt[k, w, 0]
+                    wall_p[w, 1] += dt * wall_vt[k, w, 1]
+                if not dmax2 < blowup2:  # NaN compares false
+                    return k, BLOWUP
+                need = dmax2 > half_skin2
+            else:
+                need = True
+            if need:
+                # (the retry after an overflow comes after the particles were sorted)
+                in_list_order = not mid_step or k > 0
+                if not rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid,
+                               dof, fext, text, xbuild, wall_hist, wtouch, cull, in_list_order,
+                               skin, start,
+                               partner, hist, start2, partner2, hist2, pos_of_id, hist_flip,
+                               cell_start, strips, info, bint, bref, bij):
+                    return k, OVERFLOW
+                if cull:
+                    chunk_bounds(xbuild, radius, wtouch, nw, skin, wchunk)
+            bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar, bst,
+                      hist, dt, step0 + k + 1, blog, blog_info, benergy, cs, k == nsteps - 1,
+                      LAW, coef, mat, True)
+            pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist,
+                        strips, info[I_NSTRIP], coef, dt, estrip)
+            log_full = blog_info[0] > blog.shape[0] - bint.shape[0]
+            fused = k < nsteps - 1 and not log_full
+            second_half(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext,
+                        text, xbuild, wall_p, wall_n, wall_vt[k], wall_mat, wall_hist, coef,
+                        gravity, alpha, dt, True, fused, plain, cull, eblock, wblock, wchunk,
+                        wtouch)
+            _reduce(energy, estrip, info[I_NSTRIP], eblock, nb, wblock, wall_force, nw)
+            if log_full:
+                return k + 1, LOG_FULL
+        return nsteps, DONE
+
+    @njit(cache=True)
+    def probe_forces(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
+                     wall_hist, start, partner, hist, strips, info, coef, wall_p, wall_n,
+                     wall_v, wall_mat, wall_force, gravity, estrip, eblock, wblock, pos_of_id,
+                     bint, bref, bpar, bst, blog, blog_info, benergy, bhot, bij, cs, wchunk,
+                     wtouch, step, failure):
+        """Forces of the current configuration without advancing time or springs; with
+        ``failure``, bonds fail (logged at ``step``), damage and yield at this state."""
+        n = x.shape[0]
+        for i in range(n):
+            force[i, 0] = 0.0
+            force[i, 1] = 0.0
+            torque[i] = 0.0
+        bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar, bst,
+                  hist, 0.0, step, blog, blog_info, benergy, cs, True, LAW, coef, mat, failure)
+        pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist, strips,
+                    info[I_NSTRIP], coef, 0.0, estrip)
+        eblock[:, EB_NEXT_LOCAL] = 0.0
+        eblock[:, EB_NEXT_EXT] = 0.0
+        second_half(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext,
+                    text, x, wall_p, wall_n, wall_v, wall_mat, wall_hist, coef, gravity,
+                    0.0, 0.0, False, False, False, False, eblock, wblock, wchunk, wtouch)
+        nw = wall_p.shape[0]
+        for w in range(nw):
+            fxw = 0.0
+            fyw = 0.0
+            for b in range(eblock.shape[0]):
+                fxw += wblock[b, w, 0]
+                fyw += wblock[b, w, 1]
+            wall_force[w, 0] = fxw
+            wall_force[w, 1] = fyw
+
+    keyed(run_steps, LAW)
+    keyed(probe_forces, LAW)
+    return SimpleNamespace(pair_forces=pair_forces, second_half=second_half,
+                           run_steps=run_steps, probe_forces=probe_forces)

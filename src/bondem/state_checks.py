@@ -1,0 +1,127 @@
+"""Validation of a simulation's state before a run: what the kernels cannot handle is
+refused with a message naming the array, the index, the value and what is allowed.
+
+``Simulation`` inherits ``StateChecks`` (a mixin, as ``RunContext``); the run entry calls
+``_validate_state`` unless nothing changed since the last run left.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .neighbors import pairs_within
+from .validation import (
+    COINCIDENT_TOLERANCE,
+    MAX_COORDINATE_RADII,
+    BondemInputError,
+    finite_array,
+)
+
+
+class StateChecks:
+    """Mixin of ``Simulation``: checks of particles, bonds and geometry."""
+
+    def _validate_state(self, particles: bool = True) -> None:
+        """Refuse bad state with a clear message. ``particles`` False: the particle arrays
+        are as the last run left them (validated at its start, then advanced by the engine,
+        which stops on a blow-up), so only the bonds' writable strengths are checked."""
+        if particles:
+            self._validate_particles()
+        self._validate_bonds()
+
+    def _validate_particles(self) -> None:
+        p = self.particles
+        n = p.n
+        for name in ("x", "v", "ext_force"):
+            setattr(p, name, finite_array(f"particles.{name}", getattr(p, name), (2,), n))
+        for name in ("theta", "omega", "ext_torque"):
+            setattr(p, name, finite_array(f"particles.{name}", getattr(p, name), (), n))
+        for name in ("radius", "mass", "inertia"):
+            a = finite_array(f"particles.{name}", getattr(p, name), (), n)
+            if (a <= 0).any():
+                k = int(np.argmax(a <= 0))
+                raise BondemInputError(f"particles.{name}[{k}]={float(a[k])!r}: must be > 0")
+            setattr(p, name, a)
+        if n and (p.material.min() < 0 or p.material.max() >= len(self.materials)):
+            raise BondemInputError("particles.material: index out of range of sim.materials")
+        if n:
+            self._validate_geometry()
+
+    def _validate_bonds(self) -> None:
+        if len(self.bonds):  # ``strength`` is writable per bond
+            st = self.bonds.strength
+            bad = ~(st > 0.0)  # NaN compares false; inf: never reached
+            if bad.any():
+                b, c = (int(v) for v in np.argwhere(bad)[0])
+                name = ("fn_c", "fc_c", "ft_c", "m_c")[c]
+                raise BondemInputError(
+                    f"bonds.strength[{b}, {c}]={float(st[b, c])!r}: bond strengths ({name} "
+                    "of bond " f"{b}) must be > 0 (inf: never reached)")
+
+    def _validate_geometry(self) -> None:
+        """Refuse what the kernels cannot handle: coordinates too large for float64 to
+        resolve the radii, coincident centres (no contact normal) and centres on or behind a
+        wall (the wall would push them through with a force of the order of k_n × distance).
+        A large but finite overlap is left to the contact law (the disks are pushed apart;
+        a run that blows up stops with FloatingPointError)."""
+        p = self.particles
+        rmin = float(p.radius.min())
+        lim = MAX_COORDINATE_RADII * rmin
+        big = np.abs(p.x) > lim
+        if big.any():
+            k, c = (int(v) for v in np.argwhere(big)[0])
+            raise BondemInputError(
+                f"particles.x[{k}, {c}]={float(p.x[k, c])!r}: coordinates must be within "
+                f"±{MAX_COORDINATE_RADII:.0e} × the smallest radius ({lim:.6g} m), or float64 "
+                "positions cannot resolve the overlaps; move the origin near the particles")
+        if self._skin_user is not None and self._skin_user < 1e-12 * rmin:
+            raise BondemInputError(f"skin={self._skin_user!r}: must be >= 1e-12 × the smallest "
+                                   f"radius ({1e-12 * rmin:.6g} m)")
+        for w, wall in enumerate(self.walls):
+            dist = (p.x - wall.point) @ wall.normal
+            behind = ~(dist > 0.0)
+            if behind.any():
+                k = int(np.argmax(behind))
+                raise BondemInputError(
+                    f"particles.x[{k}]={p.x[k].tolist()}: the centre of particle {k} is on or "
+                    f"behind wall {w} ({wall!r}; signed distance {float(dist[k]):.6g} m along "
+                    "its normal); a wall pushes the particles on the side its normal points "
+                    "to: move the particle or the wall, or flip the normal")
+        if p.n > 1:
+            pairs = pairs_within(p.x, p.radius, 0.0)
+            if len(pairs):
+                i, j = pairs[:, 0], pairs[:, 1]
+                d = np.hypot(p.x[i, 0] - p.x[j, 0], p.x[i, 1] - p.x[j, 1])
+                close = d <= COINCIDENT_TOLERANCE * np.minimum(p.radius[i], p.radius[j])
+                if close.any():
+                    k = int(np.argmax(close))
+                    a, b = sorted((int(i[k]), int(j[k])))
+                    raise BondemInputError(
+                        f"particles.x: particles {a} and {b} have coincident centres "
+                        f"({p.x[a].tolist()} and {p.x[b].tolist()}, distance {float(d[k])!r} m "
+                        f"<= {COINCIDENT_TOLERANCE:g} × the smaller radius): a contact has no "
+                        "normal; remove the duplicate or move it")
+
+
+def disk_masses(r, thickness, rho, m_given) -> tuple[np.ndarray, np.ndarray]:
+    """(mass [kg], inertia [kg m²]) of uniform disks of radii ``r`` [m]: the given masses, or
+    ρπR²t from the densities ``rho`` [kg/m³]; refused unless finite and > 0 in float64."""
+    with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+        mass = m_given if m_given is not None else rho * math.pi * r**2 * thickness
+        inertia = 0.5 * mass * r**2
+    bad = ~(np.isfinite(mass) & (mass > 0) & np.isfinite(inertia) & (inertia > 0))
+    if bad.any():
+        k = int(np.argmax(bad))
+        if m_given is not None:
+            raise BondemInputError(
+                f"mass[{k}]={float(mass[k])!r}: with radius[{k}]={float(r[k])!r} m the "
+                f"inertia mR²/2 = {float(inertia[k])!r} kg m² is not a finite number > 0 "
+                "in float64 (SI units: kg, metres)")
+        raise BondemInputError(
+            f"radius[{k}]={float(r[k])!r}: with density {float(rho[k])!r} kg/m³ and "
+            f"thickness {thickness!r} m the mass ρπR²t = {float(mass[k])!r} kg or "
+            f"the inertia mR²/2 = {float(inertia[k])!r} kg m² is not a finite number > 0 "
+            "in float64 (SI units: metres, kg/m³)")
+    return mass, inertia
