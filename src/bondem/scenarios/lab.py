@@ -1,13 +1,28 @@
 """The laboratory tests on a glued sample: how each is built, driven and measured.
 
-Sign conventions of the records: ``axial_strain`` > 0 shortens the sample in compression
-tests and lengthens it in tension; ``axial_stress`` [Pa] is compression-positive in the
-compression tests (uniaxial, biaxial: σ1; Brazilian: the splitting tensile stress
-σ_t = 2F/(π D t) of the diametral load F) and tension-positive in the direct tension test.
-The Love–Weber tensor ``sxx, syy, sxy`` is always tension-positive (``bondem.measure``).
+Sign conventions of the records. Lab quantities are compression-positive, as geomechanics
+reports them, except in the direct tension test: ``axial_strain`` > 0 shortens the sample in
+compression tests (uniaxial, biaxial: ε1; Brazilian: the platen displacement over the
+diameter D) and lengthens it in tension; ``axial_stress`` [Pa] is σ1 in the compression
+tests (uniaxial, biaxial), the splitting tensile stress σ_t = 2F/(π D t) of the diametral
+load F in the Brazilian test, and the (tension-positive) tensile stress in the direct tension
+test. Biaxial: ``lateral_stress`` σ3 (compression-positive), the deviator
+``deviator`` q = σ1 − σ3 and the volumetric strain ``volumetric_strain`` ε_v = 1 − A/A0 of
+the area A between the walls (compression-positive: ε_v < 0 is dilation; ε_v = ε1 + ε3 −
+ε1 ε3 with ε3 the lateral shortening). ``lateral_strain`` is extension-positive (the width's
+relative change). The Love–Weber tensor ``sxx, syy, sxy`` is always tension-positive
+(``bondem.measure``): a compressed sample has syy < 0.
 
-Control: platens and grips move symmetrically at ± v/2 with v = ε̇ H0, the velocity ramped
-up linearly over ``ramp_strain``; the biaxial lateral walls are servo-controlled on the
+Control: platens and grips move symmetrically at ± v/2 with v = ε̇ L0 (L0: the height, the
+grips' distance, or the Brazilian diameter), the velocity ramped up linearly over
+``ramp_strain``; it is set once per control period (``loading.control_every`` steps, on the
+steps that are multiples of it, whatever the outputs). The Brazilian disc is flattened at
+the top and bottom (half-angle α = ``loading.arc_angle``, the ISRM flattened disc); the
+disks of each flat (one layer, at most one largest diameter deep, within the flat's width
+2 (D/2) sin α) are the loading arcs: they move rigidly with the platens, glued to the disc by
+their bonds, so the platen always bears on the whole flat (a flat wall on a ragged flat
+bears on one disk and crushes it) and never loses the disc; the load F is the force the
+disc exerts on them. The biaxial lateral walls are servo-controlled on the
 confining stress (as in PFC and YADE), the wall velocity of each control period correcting
 ``servo_gain`` of the stress error with an estimate of the stiffness the wall sees: its
 contacts (k_n each for a linear law, 1.5 f/δ for Hertz) in series with the sample (modulus
@@ -38,6 +53,7 @@ CONSOLIDATION_TOLERANCE = 0.02  # biaxial: |σ/σ3 - 1| below which loading star
 # about 1/0.2 = 5 periods, slowly enough that the stiffness estimate (an upper bound: springs
 # in series) cannot make the loop oscillate
 SERVO_INTEGRAL = 0.2
+CAP_DEPTH = 1.0  # Brazilian: depth of the loading arcs below the flat [largest diameters]
 
 
 def contact_model(sc: Scenario):
@@ -86,7 +102,7 @@ def build(sc: Scenario) -> tuple[Simulation, dict]:
         porosity=s.compaction_porosity,
         thickness=s.thickness, **s.size_kwargs())
     if sc.test == "brazilian":
-        packing = generation.carve_disk(packing)
+        packing = generation.carve_disk(packing, flat_angle=sc.loading.arc_angle)
     grain = Material(density=s.density, friction=sc.contact.friction, name="grain")
     platen = Material(density=s.density, friction=sc.loading.platen_friction, name="platen")
     sim = Simulation(contact=contact_model(sc), thickness=s.thickness,
@@ -103,7 +119,8 @@ def build(sc: Scenario) -> tuple[Simulation, dict]:
            "t_load": 0.0, "n_particles": packing.n, "n_bonds": len(sim.bonds),
            "compaction_pressure": packing.pressure, "compaction_steps": packing.steps,
            "porosity": packing.porosity, "coordination": packing.coordination,
-           "mean_diameter": 2.0 * float(r.mean()), "x0": x0, "y0": y0}
+           "mean_diameter": 2.0 * float(r.mean()), "max_diameter": 2.0 * float(r.max()),
+           "x0": x0, "y0": y0, "y1": y1}
     if sc.test == "tension":
         depth = sc.loading.grip_layers * 2.0 * float(r.max())
         bottom = np.flatnonzero(x[:, 1] - r < y0 + depth)
@@ -113,6 +130,9 @@ def build(sc: Scenario) -> tuple[Simulation, dict]:
         lab["grip_bottom"] = bottom.tolist()
         lab["grip_top"] = top.tolist()
         lab["gauge0"] = float(x[top, 1].mean() - x[bottom, 1].mean())
+        lab["grip_depth"] = depth
+    elif sc.test == "brazilian":
+        _loading_arcs(sim, sc, lab, packing)
     else:
         sim.add_wall(Line(point=(0.0, y0), normal=(0.0, 1.0), material=platen))
         sim.add_wall(Line(point=(0.0, y1), normal=(0.0, -1.0), material=platen))
@@ -123,9 +143,47 @@ def build(sc: Scenario) -> tuple[Simulation, dict]:
     return sim, lab
 
 
+def _loading_arcs(sim: Simulation, sc: Scenario, lab: dict, packing) -> None:
+    """Brazilian: the disks of the top and bottom flats move with the platens (rigidly)."""
+    x, r = packing.x, packing.radius
+    b = packing.box
+    xc, yc, d = 0.5 * (b[0] + b[1]), 0.5 * (b[2] + b[3]), b[1] - b[0]
+    half = 0.5 * d * math.sin(math.radians(sc.loading.arc_angle))
+    depth = CAP_DEPTH * 2.0 * float(r.max())
+    inside = np.abs(x[:, 0] - xc) <= half
+    top = np.flatnonzero(inside & (x[:, 1] + r >= float((x[:, 1] + r).max()) - depth))
+    bottom = np.flatnonzero(inside & (x[:, 1] - r <= float((x[:, 1] - r).min()) + depth))
+    if len(top) < 2 or len(bottom) < 2:
+        raise BondemInputError(
+            f"loading.arc_angle={sc.loading.arc_angle}: the loading arcs hold {len(top)} and "
+            f"{len(bottom)} disks (at least 2 each); widen the arcs or use smaller disks")
+    sim.prescribe(top, velocity=(0.0, 0.0), omega=0.0)
+    sim.prescribe(bottom, velocity=(0.0, 0.0), omega=0.0)
+    lab["grip_top"], lab["grip_bottom"] = top.tolist(), bottom.tolist()
+    lab["gauge0"] = float(x[top, 1].mean() - x[bottom, 1].mean())
+    lab["centre"] = [xc, yc]
+    lab["diameter"] = d
+
+
+def _grip_force(sim: Simulation, lab: dict) -> float:
+    """Mean of the forces [N] the sample exerts on the top grip (+y) and the bottom grip
+    (−y): > 0 when the sample pushes the grips (or loading arcs) apart."""
+    f = sim.particles.force
+    top, bot = np.asarray(lab["grip_top"]), np.asarray(lab["grip_bottom"])
+    return 0.5 * float(f[top, 1].sum() - f[bot, 1].sum())
+
+
+def _gauge(sim: Simulation, lab: dict) -> float:
+    """Distance [m] between the mean heights of the top and bottom grips (loading arcs)."""
+    x = sim.particles.x
+    return float(x[np.asarray(lab["grip_top"]), 1].mean()
+                 - x[np.asarray(lab["grip_bottom"]), 1].mean())
+
+
 def platen_velocity(sc: Scenario, lab: dict, t_mid: float) -> float:
     """Relative velocity [m/s] of the platens (or grips), ramped from 0 over ramp_strain."""
-    length0 = lab.get("gauge0", lab["height0"]) if sc.test == "tension" else lab["height0"]
+    length0 = {"tension": lab.get("gauge0"), "brazilian": lab.get("diameter")}.get(
+        sc.test) or lab["height0"]
     v = sc.loading.strain_rate * length0
     t_ramp = sc.loading.ramp_strain / sc.loading.strain_rate
     return v * min(1.0, t_mid / t_ramp) if t_ramp > 0 else v
@@ -140,10 +198,11 @@ def control(sim: Simulation, sc: Scenario, lab: dict, steps: int) -> None:
     else:
         v = platen_velocity(sc, lab, t_mid)
         lab["t_load"] += steps * dt
-    if sc.test == "tension":
+    if sc.test in ("tension", "brazilian"):
         p = sim.particles
-        p.v[np.asarray(lab["grip_bottom"]), 1] = -0.5 * v
-        p.v[np.asarray(lab["grip_top"]), 1] = 0.5 * v
+        sign = 1.0 if sc.test == "tension" else -1.0  # grips pulled apart, arcs pushed in
+        p.v[np.asarray(lab["grip_bottom"]), 1] = -0.5 * sign * v
+        p.v[np.asarray(lab["grip_top"]), 1] = 0.5 * sign * v
         return
     sim.walls[0].set_velocity((0.0, 0.5 * v))
     sim.walls[1].set_velocity((0.0, -0.5 * v))
@@ -205,6 +264,8 @@ def _dimensions(sim, lab) -> tuple[float, float]:
         return float(w[3].point[0] - w[2].point[0]), float(w[1].point[1] - w[0].point[1])
     if lab["test"] == "tension":
         return lab["width0"], lab["height0"]
+    if lab["test"] == "brazilian":  # the flats' distance follows the loading arcs
+        return lab["width0"], lab["height0"] - (lab["gauge0"] - _gauge(sim, lab))
     return lab["width0"], float(sim.walls[1].point[1] - sim.walls[0].point[1])
 
 
@@ -220,34 +281,48 @@ def _lateral_width(sim) -> float:
     return float(right.mean() - left.mean())
 
 
+def axial(sim: Simulation, sc: Scenario, lab: dict) -> dict[str, float]:
+    """The boundary measures (cheap: no pass over the contacts), the same in the history
+    rows and in the per-control-period tracking of the peak and failure: ``axial_strain``,
+    ``axial_stress``, ``lateral_strain``, ``broken``; biaxial also ``lateral_stress`` σ3,
+    ``deviator`` q = σ1 − σ3, ``volumetric_strain`` ε_v (see the module docstring)."""
+    width, height = _dimensions(sim, lab)
+    t = sim.thickness
+    m = {}
+    if sc.test == "tension":
+        m["axial_strain"] = (_gauge(sim, lab) - lab["gauge0"]) / lab["gauge0"]
+        m["axial_stress"] = -_grip_force(sim, lab) / (lab["width0"] * t)
+    elif sc.test == "brazilian":
+        m["axial_strain"] = (lab["gauge0"] - _gauge(sim, lab)) / lab["diameter"]
+        m["axial_stress"] = 2.0 * _grip_force(sim, lab) / (math.pi * lab["width0"] * t)
+    else:
+        m["axial_strain"] = (lab["height0"] - height) / lab["height0"]
+        force = 0.5 * float(sim.walls[1].force[1] - sim.walls[0].force[1])  # pushed apart
+        m["axial_stress"] = force / (width * t)
+    if sc.test == "biaxial":
+        lat = 0.5 * float(sim.walls[3].force[0] - sim.walls[2].force[0])
+        m["lateral_stress"] = lat / (height * t)
+        m["lateral_strain"] = (width - lab["width0"]) / lab["width0"]
+        m["deviator"] = m["axial_stress"] - m["lateral_stress"]
+        m["volumetric_strain"] = 1.0 - width * height / (lab["width0"] * lab["height0"])
+    elif sc.test == "brazilian":
+        m["lateral_strain"] = 0.0  # no free sides to refer it to
+    else:
+        m["lateral_strain"] = (_lateral_width(sim) - lab["lateral0"]) / lab["lateral0"] \
+            if "lateral0" in lab else 0.0
+    m["broken"] = float(np.count_nonzero(~sim.bonds.intact)) if len(sim.bonds) else 0.0
+    return m
+
+
 def record(sim: Simulation, sc: Scenario, lab: dict) -> dict[str, float]:
     """One row of the history: time, strains, stresses, breaks by mode, quasi-static checks."""
     width, height = _dimensions(sim, lab)
-    t = sim.thickness
     row = {"step": float(sim.step), "time": sim.time}
-    if sc.test == "tension":
-        p = sim.particles
-        top, bot = np.asarray(lab["grip_top"]), np.asarray(lab["grip_bottom"])
-        gauge = float(p.x[top, 1].mean() - p.x[bot, 1].mean())
-        row["axial_strain"] = (gauge - lab["gauge0"]) / lab["gauge0"]
-        force = 0.5 * float(p.force[bot, 1].sum() - p.force[top, 1].sum())
-        row["axial_stress"] = force / (lab["width0"] * t)
-        row["lateral_strain"] = (_lateral_width(sim) - lab["lateral0"]) / lab["lateral0"] \
-            if "lateral0" in lab else 0.0
-    else:
-        row["axial_strain"] = (lab["height0"] - height) / lab["height0"]
-        force = 0.5 * float(sim.walls[1].force[1] - sim.walls[0].force[1])  # pushed apart
-        if sc.test == "brazilian":
-            row["axial_stress"] = 2.0 * force / (math.pi * lab["width0"] * t)
-        else:
-            row["axial_stress"] = force / (width * t)
-        if sc.test == "biaxial":
-            lat = 0.5 * float(sim.walls[3].force[0] - sim.walls[2].force[0])
-            row["lateral_stress"] = lat / (height * t)
-            row["lateral_strain"] = (width - lab["width0"]) / lab["width0"]
-        else:
-            row["lateral_strain"] = (_lateral_width(sim) - lab["lateral0"]) / lab["lateral0"] \
-                if "lateral0" in lab else 0.0
+    m = axial(sim, sc, lab)
+    keys = ("lateral_stress", "lateral_strain", "deviator", "volumetric_strain") \
+        if sc.test == "biaxial" else ("lateral_strain",)
+    for key in ("axial_strain", "axial_stress", *keys):
+        row[key] = m[key]
     sig = measure.stress(sim, area=width * height if sc.test != "brazilian"
                          else math.pi * lab["width0"] ** 2 / 4)
     row["sxx"], row["syy"], row["sxy"] = float(sig[0, 0]), float(sig[1, 1]), float(sig[0, 1])
@@ -269,12 +344,17 @@ def record(sim: Simulation, sc: Scenario, lab: dict) -> dict[str, float]:
     e = sim.energy()
     for key in ("kinetic", "elastic", "dissipated", "work", "balance"):
         row[f"energy_{key}"] = e[key]
-    row["unbalanced_force_ratio"] = float(measure.unbalanced_force_ratio(sim))
-    pressure = max(abs(row["axial_stress"]), sc.loading.confining_stress
-                   if sc.test == "biaxial" else 0.0, 1.0)
-    row["inertial_number"] = float(measure.inertial_number(
-        sc.loading.strain_rate, lab["mean_diameter"], sc.sample.density, pressure))
+    row.update(quasi_static(sim, sc, lab, row["axial_stress"]))
     return row
+
+
+def quasi_static(sim: Simulation, sc: Scenario, lab: dict, stress: float) -> dict:
+    """The unbalanced force ratio and the inertial number (at the pressure of ``stress``)."""
+    pressure = max(abs(stress), sc.loading.confining_stress
+                   if sc.test == "biaxial" else 0.0, 1.0)
+    return {"unbalanced_force_ratio": float(measure.unbalanced_force_ratio(sim)),
+            "inertial_number": float(measure.inertial_number(
+                sc.loading.strain_rate, lab["mean_diameter"], sc.sample.density, pressure))}
 
 
 def consolidated(sim: Simulation, sc: Scenario, lab: dict) -> bool:

@@ -1,6 +1,8 @@
-"""Figures and tables of a laboratory test: stress–strain curve with breaks by mode, broken
-bonds against strain, and the sample with its bonds coloured by state (the crack pattern).
-Every file is written atomically."""
+"""Figures and tables of a laboratory test: stress–strain curve with breaks by mode and the
+failure marked (biaxial: the deviator q = σ1 − σ3 and, below, the volumetric strain), broken
+bonds against strain, and the sample with its bonds coloured by state (the crack pattern:
+each broken bond drawn where it broke). Every file is written atomically. Lab stresses and
+strains are compression-positive (tension test: tension-positive), as in ``lab``."""
 
 from __future__ import annotations
 
@@ -21,7 +23,7 @@ from ..io import atomic_write, write_png  # noqa: E402
 MODE_COLOURS = {"tension": "tab:red", "compression": "k", "shear": "tab:blue",
                 "moment": "tab:green", "mixed": "tab:purple"}
 STRESS_LABEL = {"uniaxial": "axial stress σ1 [Pa] (compression +)",
-                "biaxial": "axial stress σ1 [Pa] (compression +)",
+                "biaxial": "stress [Pa] (compression +)",
                 "brazilian": "splitting stress 2F/(πDt) [Pa]",
                 "tension": "tensile stress [Pa]"}
 
@@ -40,20 +42,46 @@ def write_csv(path: Path, columns: list[str], rows) -> None:
     atomic_write(path, buf.getvalue().encode())
 
 
-def stress_strain(path: Path, test: str, h: dict[str, np.ndarray]) -> None:
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    ax.plot(h["axial_strain"], h["axial_stress"], "k-", lw=1.5, label="stress")
-    ax.set_xlabel("axial strain [-]")
+def stress_strain(path: Path, test: str, h: dict[str, np.ndarray],
+                  failure: dict | None = None) -> None:
+    """The load against the axial strain, the broken bonds by mode on a second axis, the
+    failure (``monitor``: strength and the first drop) marked; biaxial: σ1, σ3 and q, and
+    the volumetric strain in a panel below."""
+    biaxial = test == "biaxial" and "deviator" in h
+    if biaxial:
+        fig, (ax, axv) = plt.subplots(2, 1, figsize=(6.4, 6.4), sharex=True,
+                                      gridspec_kw={"height_ratios": [3, 2]})
+    else:
+        fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    eps = h["axial_strain"]
+    if biaxial:
+        ax.plot(eps, h["deviator"], "k-", lw=1.5, label="q = σ1 − σ3")
+        ax.plot(eps, h["axial_stress"], color="0.5", lw=1, label="σ1")
+        ax.plot(eps, h["lateral_stress"], color="0.5", lw=1, ls=":", label="σ3")
+    else:
+        ax.plot(eps, h["axial_stress"], "k-", lw=1.5, label="stress")
+    if failure is not None:
+        ax.plot([failure["strain_at_strength"]], [failure["strength"]], "v", color="tab:orange",
+                ms=8, label="strength (peak before failure)")
+        ax.plot([failure["strain"]], [failure["load"]], "x", color="tab:orange", ms=8,
+                mew=2, label="failure (first drop)")
     ax.set_ylabel(STRESS_LABEL[test])
     ax2 = ax.twinx()
     for mode, col in MODE_COLOURS.items():
         key = f"broken_{mode}"
         if key in h and h[key].max() > 0:
-            ax2.plot(h["axial_strain"], h[key], color=col, lw=1, ls="--",
-                     label=f"broken: {mode}")
+            ax2.plot(eps, h[key], color=col, lw=1, ls="--", label=f"broken: {mode}")
     ax2.set_ylabel("broken bonds")
-    fig.legend(loc="upper left", fontsize=8, bbox_to_anchor=(0.12, 0.88))
+    handles = [h for a in (ax, ax2) for h in a.get_legend_handles_labels()[0]]
+    ax2.legend(handles=handles, loc="upper left", fontsize=7, framealpha=0.85)
     ax.set_title(f"{test} test")
+    if biaxial:
+        axv.plot(eps, h["volumetric_strain"], "k-", lw=1.5)
+        axv.axhline(0.0, color="0.7", lw=0.8)
+        axv.set_ylabel("volumetric strain ε_v [-]\n(compression +, dilation −)")
+        axv.set_xlabel("axial strain ε1 [-] (compression +)")
+    else:
+        ax.set_xlabel("axial strain [-]")
     fig.tight_layout()
     _save(fig, path, dpi=110)
 
@@ -73,15 +101,34 @@ def broken_bonds(path: Path, h: dict[str, np.ndarray]) -> None:
 
 
 def sample_picture(path: Path, sim, title: str = "") -> None:
-    """Disks, intact bonds (grey) and broken bonds coloured by failure mode."""
+    """Disks (those moved by the boundary darker: grips, loading arcs), intact bonds (grey)
+    and broken bonds coloured by failure mode. A broken bond
+    is drawn where it broke (its last break in ``sim.breaks``), along its pair's present
+    direction with the length of the touching pair: a disk that flew away after the break
+    does not draw a long line across the sample."""
     p, b = sim.particles, sim.bonds
     fig, ax = plt.subplots(figsize=(5, 7))
+    held = p.dof != 0  # grips, loading arcs: darker
     ax.add_collection(PatchCollection([Circle(c, r) for c, r in zip(p.x, p.radius,
                                                                     strict=True)],
-                                      facecolor="0.92", edgecolor="0.75", linewidth=0.2))
+                                      facecolor=np.where(held, "0.7", "0.92"),
+                                      edgecolor="0.75", linewidth=0.2))
     if len(b):
         seg = np.stack([p.x[b.i], p.x[b.j]], axis=1)
         intact = b.intact
+        log = sim.breaks
+        if len(log["bond"]):
+            where = np.full((len(b), 2), np.nan)
+            _, first = np.unique(log["bond"][::-1], return_index=True)
+            last = len(log["bond"]) - 1 - first  # each bond's last break (re-bonding)
+            where[log["bond"][last]] = np.column_stack([log["x"][last], log["y"][last]])
+            d = p.x[b.j] - p.x[b.i]
+            n = np.hypot(d[:, 0], d[:, 1])
+            half = 0.5 * (p.radius[b.i] + p.radius[b.j])
+            u = d / np.where(n > 0, n, 1.0)[:, None]
+            at = ~intact & np.isfinite(where[:, 0])
+            seg[at, 0] = where[at] - half[at, None] * u[at]
+            seg[at, 1] = where[at] + half[at, None] * u[at]
         ax.add_collection(LineCollection(seg[intact], colors="0.55", linewidths=0.3))
         modes = b.mode
         for mode, col in MODE_COLOURS.items():

@@ -6,10 +6,20 @@ the figures, ``vtk/`` (ParaView: ``sample_particles.pvd``, ``sample_bonds.pvd``,
 ``sample_contacts.pvd``),
 ``checkpoint.npz`` and ``run.log``. Outputs hold simulation quantities only; wall time,
 dates and host go to ``run.log``, so two runs compare bitwise. Every file is written
-atomically. The step loop runs in compiled chunks of ``output.every`` steps; between chunks
-the boundaries are controlled, the state is checked (``bondem.health``), rows recorded, and
-SIGINT/SIGTERM honoured: a final checkpoint is written and ``resume`` finishes the run as if
-it had never stopped. After a ``kill -9`` ``resume`` continues from the last checkpoint
+atomically.
+
+Outputs never change the physics. The step loop runs in compiled chunks between events,
+each on the steps that are multiples of its own period: the boundary control and the
+tracking of the peak, the failure and the end of the test (``loading.control_every``; the
+biaxial consolidation check too), the history rows (``output.every``), the VTK frames
+(``output.vtk_every``) and the checkpoints (``output.checkpoint_every``). A run split into
+several compiled chunks is bitwise the same as one (the engine guarantees it) and what
+feeds back (control, servo, the end) happens on the same steps whatever the output
+settings, so these change only what is written: the trajectory, the peak, the failure and
+the end step are the same. A history row is also written at the last step. After every
+chunk the state is checked (``bondem.health``); at row steps SIGINT/SIGTERM are honoured: a
+final checkpoint is written and ``resume`` finishes the run as if it had never stopped.
+After a ``kill -9`` ``resume`` continues from the last checkpoint
 (removing the temporary file of a write the kill cut short), also when the kill came while
 the final outputs were written (the final checkpoint says so); summary.json is written
 last, so "finished" there means every output is complete. A blow-up (``health``) stops
@@ -30,16 +40,18 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__, health, measure
+from .. import health, measure
+from .._version import __version__
 from ..io import atomic_write, checkpoint, write_json
 from ..io.atomic import remove_stale_temporaries
 from ..validation import BondemInputError
+from . import failure as F
 from . import lab as L
-from . import report
+from . import monitor, report
 from .schema import Scenario, validate
 
 CHECKPOINT = "checkpoint.npz"
-CONSOLIDATION_CHUNKS = 400  # biaxial: give up consolidating after this many periods
+CONSOLIDATION_STEPS = 100_000  # biaxial: give up consolidating after this many steps
 
 
 class RunInterruptedError(RuntimeError):
@@ -70,8 +82,10 @@ def _signals():
 
 def _log(out: Path, **event) -> None:
     """Append one JSON line to run.log (machine facts live here, not in the results)."""
+    from ..parallel import log_fields  # numba's threading layer, the threads available
+
     event = {"date": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "host": platform.node(),
-             "bondem": __version__, **event}
+             "bondem": __version__, **log_fields(), **event}
     path = out / "run.log"
     old = path.read_bytes() if path.exists() else b""
     atomic_write(path, old + (json.dumps(event) + "\n").encode())
@@ -84,22 +98,27 @@ class _Run:
         self.sc, self.out = sc, out
         self.columns: list[str] = []
         self.rows: list[list[float]] = []
-        self.peak = {"stress": -math.inf, "strain": 0.0, "step": 0}
+        self.mon = monitor.new()  # peak, failure: tracked every control period
         self.pvd: list[list] = []
         self.status = "running"
         self.energy0: dict | None = None  # sim.energy() at the start: health's reference
+
+    @property
+    def peak(self) -> dict:
+        return self.mon["peak"]
 
     # -------------------------------------------------------------- checkpoint state
     def extra(self, lab: dict) -> dict:
         return {"lab": json.dumps(lab), "columns": json.dumps(self.columns),
                 "rows": np.array(self.rows, float).reshape(len(self.rows), len(self.columns)),
-                "peak": json.dumps(self.peak), "pvd": json.dumps(self.pvd),
+                "monitor": json.dumps(self.mon), "pvd": json.dumps(self.pvd),
                 "status": self.status, "energy0": json.dumps(self.energy0)}
 
     def restore(self, extra: dict) -> dict:
         self.columns = json.loads(extra["columns"])
         self.rows = [list(r) for r in np.asarray(extra["rows"], float)]
-        self.peak = json.loads(extra["peak"])
+        self.mon = json.loads(extra["monitor"]) if "monitor" in extra else \
+            monitor.from_rows(json.loads(extra["peak"]))
         self.pvd = json.loads(extra["pvd"])
         # "finished": killed while writing the final outputs; the run writes them again
         self.status = "finished" if extra.get("status") == "finished" else "running"
@@ -168,19 +187,23 @@ def run(sc: Scenario, out: str | Path, progress: bool = True, resume: bool = Fal
         state.add_row(_columns_row(sim, sc, lab))
         _save_checkpoint(sim, state, lab)
     step0 = sim.step
-    every = sc.output.every
-    period = sc.loading.control_every  # control periods of one output chunk
-    periods = [period] * (every // period) + ([every % period] if every % period else [])
+    every, ctrl = sc.output.every, sc.loading.control_every
+    vtk_every, ck_every = sc.output.vtk_every, sc.output.checkpoint_every
     est = _estimated_steps(sim, sc, lab)
     bar = _progress(progress, est, sim.step - _loading_start(state))
+    shown = sim.step
     try:
         with _signals() as caught:
             while state.status != "finished":
+                if sim.step % ctrl == 0:  # the boundaries, once per control period
+                    L.control(sim, sc, lab, ctrl)
+                loading = lab["phase"] == "loading"
+                periods = [ctrl, every] + ([vtk_every] if vtk_every and loading else []) \
+                    + ([ck_every] if ck_every else [])
+                target = min((sim.step // k + 1) * k for k in periods)  # the next event
                 good = sim.step
                 try:
-                    for k in periods:  # the boundaries are controlled once per period
-                        L.control(sim, sc, lab, k)
-                        sim.run(k)
+                    sim.run(target - sim.step)
                     health.check(sim, reference=state.energy0)
                 except (FloatingPointError, BondemInputError) as e:
                     # the engine's own, or a state the run made invalid (a disk pushed
@@ -188,34 +211,41 @@ def run(sc: Scenario, out: str | Path, progress: bool = True, resume: bool = Fal
                     err = health.diagnose(sim, e)
                     _blown_up(sim, state, lab, err, good)
                     raise err from (None if err is e else e)
-                done = False
-                if lab["phase"] == "consolidation":
-                    if L.consolidated(sim, sc, lab):
-                        L.start_loading(sim, sc, lab)
-                        state.rows.clear()
-                        state.add_row(_columns_row(sim, sc, lab))
-                    elif sim.step // every > CONSOLIDATION_CHUNKS:
-                        raise BondemInputError(
-                            "biaxial: the confining stress was not reached after "
-                            f"{CONSOLIDATION_CHUNKS * every} steps; lower "
-                            "loading.confining_stress or raise loading.servo_gain")
-                else:
-                    row = _columns_row(sim, sc, lab)
-                    state.add_row(row)
-                    done = _update_peak(state, row, sc)
-                    if bar is not None:
-                        bar.update(every)
-                        bar.set_postfix(strain=f"{row['axial_strain']:.2e}",
-                                        stress=f"{row['axial_stress']:.3g}",
-                                        broken=int(row["broken"]), refresh=False)
-                    if sc.output.vtk_every and sim.step % _round(sc.output.vtk_every,
-                                                                 every) == 0:
+                step = sim.step
+                done = started = False
+                if step % ctrl == 0:
+                    if lab["phase"] == "consolidation":
+                        if L.consolidated(sim, sc, lab):
+                            L.start_loading(sim, sc, lab)
+                            state.rows.clear()
+                            state.add_row(_columns_row(sim, sc, lab))
+                            started = True
+                        elif step >= CONSOLIDATION_STEPS:
+                            raise BondemInputError(
+                                "biaxial: the confining stress was not reached after "
+                                f"{CONSOLIDATION_STEPS} steps; lower "
+                                "loading.confining_stress or raise loading.servo_gain")
+                    else:
+                        m = L.axial(sim, sc, lab)
+                        m.update(L.quasi_static(sim, sc, lab, m["axial_stress"]))
+                        done = monitor.update(state.mon, m, sc, step)
+                if lab["phase"] == "loading" and not started:
+                    if step % every == 0 or done:  # a row at the last step too
+                        row = _columns_row(sim, sc, lab)
+                        state.add_row(row)
+                        if bar is not None:
+                            bar.update(step - shown)
+                            shown = step
+                            bar.set_postfix(strain=f"{row['axial_strain']:.2e}",
+                                            stress=f"{row['axial_stress']:.3g}",
+                                            broken=int(row["broken"]), refresh=False)
+                    if vtk_every and step % vtk_every == 0:
                         _vtk(sim, state)
-                stop = caught or (stop_after is not None and sim.step - step0 >= stop_after)
                 if done:
                     break
-                if stop or (sc.output.checkpoint_every
-                            and sim.step % _round(sc.output.checkpoint_every, every) == 0):
+                stop = step % every == 0 and bool(
+                    caught or (stop_after is not None and step - step0 >= stop_after))
+                if stop or (ck_every and step % ck_every == 0):
                     state.write_tables(sim)
                     _save_checkpoint(sim, state, lab)
                 if stop:
@@ -254,11 +284,6 @@ def resume(out: str | Path, progress: bool = True, stop_after: int | None = None
     return run(sc, out, progress=progress, resume=True, stop_after=stop_after)
 
 
-def _round(period: int, every: int) -> int:
-    """A period in steps, rounded up to whole chunks."""
-    return max(every, -(-period // every) * every)
-
-
 def _loading_start(state: _Run) -> int:
     return int(state.rows[0][0]) if state.rows else 0
 
@@ -275,17 +300,6 @@ def _progress(enabled: bool, total: int, initial: int):
 
     return tqdm(total=total, initial=initial, unit="step", unit_scale=True, file=sys.stderr,
                 dynamic_ncols=True, desc="bondem")
-
-
-def _update_peak(state: _Run, row: dict, sc: Scenario) -> bool:
-    """Track the peak; True once the test is over (max strain, or the post-peak drop)."""
-    s = row["axial_stress"]
-    if s > state.peak["stress"]:
-        state.peak = {"stress": s, "strain": row["axial_strain"], "step": int(row["step"])}
-    drop = sc.loading.stop_drop
-    after_peak = (drop > 0 and state.peak["stress"] > 0 and row["broken"] > 0
-                  and s < (1.0 - drop) * state.peak["stress"])
-    return row["axial_strain"] >= sc.loading.max_strain or after_peak
 
 
 def _save_checkpoint(sim, state: _Run, lab: dict) -> None:
@@ -325,51 +339,97 @@ def _blown_up(sim, state: _Run, lab: dict, err: Exception, good: int) -> None:
 def _summary(sim, state: _Run, lab: dict, message: str | None = None) -> dict:
     sc = state.sc
     h = state.history()
-    loading = {}
-    if len(state.rows) > 2:
-        # ν = -dε_lat/dε_ax with both strains extension-positive; in compression tests the
-        # axial strain is recorded shortening-positive, hence the sign of the lateral one
-        lat = None
-        if sc.test in ("uniaxial", "biaxial"):
-            lat = -h["lateral_strain"]
-        elif sc.test == "tension":
-            lat = h["lateral_strain"]
-        try:
-            ec = measure.elastic_constants(h["axial_strain"], h["axial_stress"], lat)
-        except BondemInputError:  # too few points on the loading branch (a short run)
-            ec = {}
-        loading = {"young_modulus_Pa": ec.get("young"), "poisson_ratio": ec.get("poisson")}
+    mon = state.mon
+    peak = mon["peak"]
+    tracked = math.isfinite(peak["stress"])
+    loading: dict = {}
+    failure = F.describe(sc, lab, mon, sim.breaks, state.status == "finished")
+    c = monitor.series(mon)  # one row per control period: independent of output.every
+    if len(c["step"]) > 2:
+        if sc.test != "brazilian":  # the diametral test has no uniform strain: no modulus
+            # ν = -dε_lat/dε_ax with both strains extension-positive; in compression tests
+            # the axial strain is recorded shortening-positive, hence the sign of the
+            # lateral one
+            lat = -c["lateral_strain"] if sc.test in ("uniaxial", "biaxial") \
+                else c["lateral_strain"]
+            try:
+                ec = measure.elastic_constants(c["axial_strain"], c["axial_stress"], lat)
+            except BondemInputError:  # too few points on the loading branch (a short run)
+                ec = {}
+            loading = {"young_modulus_Pa": ec.get("young"), "poisson_ratio": ec.get("poisson")}
         # the loading branch once the sample carries load (10 % of the peak) up to the peak
-        s = h["axial_stress"]
-        pre = (h["axial_strain"] <= state.peak["strain"]) & (s >= 0.1 * state.peak["stress"])
+        s = c["axial_stress"]
+        pre = (c["step"] <= peak["step"]) & (s >= 0.1 * peak["stress"])
         if pre.any():
             loading["quasi_static"] = {
-                "max_unbalanced_force_ratio": float(h["unbalanced_force_ratio"][pre].max()),
-                "max_inertial_number": float(h["inertial_number"][pre].max())}
+                "max_unbalanced_force_ratio": float(np.nanmax(
+                    c["unbalanced_force_ratio"][pre])) if np.isfinite(
+                        c["unbalanced_force_ratio"][pre]).any() else None,
+                "max_inertial_number": float(c["inertial_number"][pre].max())}
     summary = {
         "status": state.status, "test": sc.test, "message": message,
         "n_particles": lab["n_particles"], "n_bonds": lab["n_bonds"],
         "steps": sim.step, "time_s": sim.time, "dt_s": sim.dt,
-        "peak_stress_Pa": state.peak["stress"] if state.rows else None,
-        "strain_at_peak": state.peak["strain"],
+        "peak_stress_Pa": peak["stress"] if tracked else None,
+        "strain_at_peak": peak["strain"],
         "final_strain": float(h["axial_strain"][-1]) if state.rows else 0.0,
+        **_test_results(sc, mon, failure),
         **loading,
+        "failure": failure,
         "broken_bonds_by_mode": sim.bonds.counts_by_mode(),
         "broken_fraction": sim.bonds.broken_fraction,
         "sample": {"width_m": lab["width0"], "height_m": lab["height0"],
                    "porosity": lab["porosity"], "coordination_initial": lab["coordination"],
                    "compaction_pressure_Pa": lab["compaction_pressure"],
                    "compaction_steps": lab["compaction_steps"]},
+        "conventions": CONVENTIONS[sc.test],
         "settings": sc.model_dump(),
     }
     return write_json(state.out / "summary.json", summary)
 
 
+CONVENTIONS = {
+    "uniaxial": "axial_strain, axial_stress (sigma1): compression-positive; lateral_strain: "
+                "extension-positive; history sxx, syy, sxy (Love-Weber): tension-positive",
+    "biaxial": "axial_strain (eps1), axial_stress (sigma1), lateral_stress (sigma3), "
+               "deviator q = sigma1 - sigma3, volumetric_strain eps_v = 1 - A/A0: "
+               "compression-positive (eps_v < 0: dilation); lateral_strain: "
+               "extension-positive; history sxx, syy, sxy (Love-Weber): tension-positive",
+    "brazilian": "axial_stress: splitting tensile stress 2F/(pi D t) (F the platen force); "
+                 "axial_strain: platen displacement / D, shortening-positive; history sxx, "
+                 "syy, sxy (Love-Weber): tension-positive",
+    "tension": "axial_strain, axial_stress: tension-positive; lateral_strain: "
+               "extension-positive; history sxx, syy, sxy (Love-Weber): tension-positive",
+}
+
+
+def _test_results(sc: Scenario, mon: dict, failure: dict) -> dict:
+    """The results proper to one test: the Brazilian splitting strength (2 F_max/(π D t),
+    F_max the largest platen force before failure) and its validity, the biaxial deviator
+    and volumetric strain."""
+    if sc.test == "brazilian":
+        return {"splitting_tensile_strength_Pa": failure.get("strength_Pa"),
+                "valid": failure["valid"]}
+    if sc.test != "biaxial":
+        return {}
+    top = mon["load_peak"]
+    at = top.get("at", {})
+    comp = mon.get("compaction", {})
+    c = monitor.series(mon)
+    return {"peak_deviator_Pa": top["value"] if math.isfinite(top["value"]) else None,
+            "strain_at_peak_deviator": top["strain"],
+            "lateral_stress_at_peak_deviator_Pa": at.get("lateral_stress"),
+            "volumetric_strain_at_peak_deviator": at.get("volumetric_strain"),
+            "max_volumetric_strain": comp.get("value"),
+            "strain_at_max_volumetric_strain": comp.get("strain"),
+            "final_volumetric_strain": float(c["volumetric_strain"][-1])
+            if len(c["step"]) else None}
+
 
 def _figures(sim, state: _Run, lab: dict) -> None:
     h = state.history()
     out, test = state.out, state.sc.test
-    report.stress_strain(out / "stress_strain.png", test, h)
+    report.stress_strain(out / "stress_strain.png", test, h, failure=state.mon.get("failure"))
     report.broken_bonds(out / "broken_bonds.png", h)
     report.sample_picture(out / "sample.png", sim,
                           f"{test}: {lab['n_particles']} disks, {lab['n_bonds']} bonds, "

@@ -180,20 +180,30 @@ class Loading(_Section):
     confining_stress: float = Field(1e5, ge=0, description="biaxial: lateral stress [Pa]")
     servo_gain: float = Field(0.5, gt=0, le=1, description="biaxial: fraction of the stress "
                               "error corrected per control period [-]")
-    platen_friction: float = Field(0.0, ge=0, description="platen / wall friction μ [-]")
+    platen_friction: float = Field(0.0, ge=0, description="platen / wall friction μ "
+                                   "(uniaxial, biaxial) [-]")
     local_damping: float = Field(0.1, ge=0, lt=1, description="Cundall damping α [-]")
     safety: float = Field(0.2, gt=0, le=1, description="dt / critical time step [-]")
     grip_layers: float = Field(2.0, gt=0, description="tension: grip depth in max diameters")
     control_every: int = Field(125, ge=1, description="period of the boundary control "
-                               "(platen ramp, servo) [steps]")
+                               "(platen ramp, servo) and of the peak and failure tracking, "
+                               "on the steps that are its multiples; independent of "
+                               "[output] [steps]")
+    failure_drop: float = Field(0.2, gt=0, lt=1, description="failure: the first drop of "
+                                "the load (biaxial: of q) by this fraction of its maximum "
+                                "so far [-]")
+    arc_angle: float = Field(10.0, ge=1, le=30, description="brazilian: half-angle α of "
+                             "the flattened loading arcs (ISRM: 2α ≈ 20°) [degrees]")
 
 
 class Output(_Section):
     """[output]: what is written, and how often (in steps)."""
 
-    every: int = Field(250, ge=1, description="history row period [steps]")
+    every: int = Field(250, ge=1, description="history row period [steps] (rows on its "
+                       "multiples; never changes the physics)")
     vtk_every: int = Field(2000, ge=0, description="VTK frame period [steps] (0: off)")
-    checkpoint_every: int = Field(10_000, ge=0, description="checkpoint period [steps]")
+    checkpoint_every: int = Field(10_000, ge=0, description="checkpoint period [steps] "
+                                  "(0: off)")
     plots: bool = True
 
 

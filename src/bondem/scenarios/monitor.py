@@ -1,0 +1,92 @@
+"""The peak, the failure and the end of a laboratory test, tracked once per control period.
+
+Every ``loading.control_every`` steps (the steps that are multiples of it, the same steps on
+which the boundaries are controlled) the runner hands ``update`` the boundary measures of
+``lab.axial``: the extrema and the failure come from these, never from the sampled history
+rows, so they do not depend on ``output.every`` (nor on checkpoints or VTK frames).
+
+* ``peak``: the largest ``axial_stress`` (σ1, the splitting stress, the tensile stress)
+  with its strain and step.
+* ``load_peak``: the largest load measure so far: q = σ1 − σ3 in the biaxial test, the axial
+  stress otherwise (the Brazilian splitting stress is proportional to the platen force),
+  with every measure at that step (``at``: σ3 and ε_v at the peak of q).
+* ``compaction`` (biaxial): the largest volumetric strain ε_v (compression-positive), from
+  which the sample dilates.
+* ``failure``: the first control period at which the load measure is at or below
+  (1 − ``loading.failure_drop``) × its maximum so far, with at least one bond broken (a
+  drop without a break is a vibration, not a failure); None while there is none. It holds
+  the step, the strain, the load then, and the maximum before it (the strength).
+* the end: the axial strain reached ``loading.max_strain``, or the axial stress fell below
+  (1 − ``loading.stop_drop``) × ``peak`` after a bond broke (as before).
+
+``series`` keeps one row per control period (step, strains, stress, the quasi-static
+measures): the summary's modulus and quasi-static maxima are computed from it, not from
+the history rows. The state is a plain dict (JSON in checkpoints): a resumed run goes on
+where it stopped.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .schema import Scenario
+
+
+def new() -> dict:
+    """The tracking state before the first control period of the loading."""
+    return {"peak": {"stress": -math.inf, "strain": 0.0, "step": 0},
+            "load_peak": {"value": -math.inf, "strain": 0.0, "step": 0},
+            "failure": None, "series": {"columns": list(SERIES), "rows": []}}
+
+
+SERIES = ("step", "axial_strain", "axial_stress", "lateral_strain", "lateral_stress",
+          "deviator", "volumetric_strain", "unbalanced_force_ratio", "inertial_number")
+
+
+def series(mon: dict) -> dict:
+    """The per-control-period series as arrays by column."""
+    cols = mon["series"]["columns"]
+    a = np.array(mon["series"]["rows"], float).reshape(-1, len(cols))
+    return {c: a[:, k] for k, c in enumerate(cols)}
+
+
+def load_key(sc: Scenario) -> str:
+    """The measure whose drop defines failure."""
+    return "deviator" if sc.test == "biaxial" else "axial_stress"
+
+
+def update(mon: dict, m: dict, sc: Scenario, step: int) -> bool:
+    """Track one control period's measures ``m`` (``lab.axial``) at ``step``; True once the
+    test is over."""
+    s, strain, broken = m["axial_stress"], m["axial_strain"], m["broken"]
+    if s > mon["peak"]["stress"]:
+        mon["peak"] = {"stress": s, "strain": strain, "step": int(step)}
+    f = m[load_key(sc)]
+    top = mon["load_peak"]
+    if f > top["value"]:
+        mon["load_peak"] = top = {"value": f, "strain": strain, "step": int(step),
+                                  "at": {k: float(v) for k, v in m.items()}}
+    if "volumetric_strain" in m and m["volumetric_strain"] > mon.get(
+            "compaction", {}).get("value", -math.inf):
+        mon["compaction"] = {"value": m["volumetric_strain"], "strain": strain,
+                             "step": int(step)}
+    if (mon["failure"] is None and broken > 0 and top["value"] > 0
+            and f <= (1.0 - sc.loading.failure_drop) * top["value"]):
+        mon["failure"] = {"step": int(step), "strain": strain, "load": f,
+                          "strength": top["value"], "strain_at_strength": top["strain"],
+                          "step_at_strength": top["step"], "broken": int(broken)}
+    mon["series"]["rows"].append([float(step)] + [float(m.get(c, math.nan))
+                                                  for c in SERIES[1:]])
+    drop = sc.loading.stop_drop
+    peak = mon["peak"]["stress"]
+    after_peak = drop > 0 and peak > 0 and broken > 0 and s < (1.0 - drop) * peak
+    return strain >= sc.loading.max_strain or after_peak
+
+
+def from_rows(peak: dict) -> dict:
+    """The tracking state of a checkpoint written before it existed (its row-based peak)."""
+    mon = new()
+    mon["peak"] = dict(peak)
+    return mon
