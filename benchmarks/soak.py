@@ -232,7 +232,8 @@ def _mark(r: dict) -> str:
 def _soak_line(r: dict) -> str:
     if not r["blocks"]:
         why = r["killed"] or r.get("error")
-        return f"{r['config']:10s} {r['sample']:6s} no block finished ({why})"
+        return (f"{r['config']:10s} {r['sample']:6s} layer={r['layer']} no block finished "
+                f"({why}; peak RSS {r['peak_rss_mb']:.0f} MB)")
     b = r["blocks"]
     s = (f"{r['config']:10s} {r['sample']:6s} layer={r['layer']:9s} "
          f"{len(b)} blocks  ns/ps first {b[0]['ns_ps']:8.1f} last {b[-1]['ns_ps']:8.1f} "

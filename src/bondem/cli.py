@@ -5,17 +5,29 @@
     bondem demo [--out DIR]                                    the flagship (defaults)
     bondem check SCENARIO.toml [--set ...]                     validate only
     bondem envelope --criterion paraboloid --out DIR           bonded-pair failure envelope
+    bondem info                                                versions, threading layer,
+                                                               threads, cache directory
+    bondem sweep CAMPAIGN.toml --out DIR [--cluster slurm ...]  a campaign of cases on Dask
+                                                               (exit 4: some cases did not
+                                                               finish; the table says why)
 
 Exit codes: 0 done, 2 bad input (the message names the key, value and what is allowed),
 3 the run blew up (the last good checkpoint and the outputs so far are kept), 128 + signal
 number when SIGINT/SIGTERM interrupted it (a checkpoint was written: ``bondem resume DIR``).
+
+The command leaves through ``os._exit`` once its outputs are written and stdout/stderr are
+flushed: the process ends when its work is done, whatever the threading layer does at
+interpreter shutdown (TBB can spin there for ever, numba issue #10556). ``main(argv)`` called
+with a list (from Python, tests) returns the exit code instead.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+import traceback
 from pathlib import Path
 
 from .validation import BondemInputError
@@ -55,7 +67,53 @@ def _parser() -> argparse.ArgumentParser:
     from .scenarios.bonded_pair import add_arguments
 
     add_arguments(e)
+    i = sub.add_parser("info", help="versions, numba's threading layer, threads and cache "
+                       "directory")
+    i.add_argument("--json", action="store_true", help="one JSON object")
+    w = sub.add_parser("sweep", help="a campaign: many cases of a scenario on Dask (local "
+                       "processes, a scheduler, SLURM/PBS), one results table")
+    from .campaign.cli import add_arguments as sweep_arguments
+
+    sweep_arguments(w)
     return ap
+
+
+def info() -> dict:
+    """What ``bondem info`` prints: the facts of this installation and this process."""
+    import platform
+
+    import numba
+    import numpy
+
+    from . import __version__, engine, parallel
+
+    try:
+        cache = str(engine.first_half._cache._cache_path)
+    except AttributeError:  # numba's internals moved
+        cache = numba.config.CACHE_DIR or "(numba's default: __pycache__ beside the sources)"
+    d = {"bondem": __version__, "python": platform.python_version(),
+         "numba": numba.__version__, "numpy": numpy.__version__, **parallel.info(),
+         "threads_now": parallel.default_threads(1 << 30, 0), "cache_dir": cache}
+    return d
+
+
+def _print_info(as_json: bool) -> None:
+    d = info()
+    if as_json:
+        print(json.dumps(d, indent=1))
+        return
+    omp = " ".join(f"{k}={v}" for k, v in d["omp_settings"].items())
+    quota = "none" if d["cpu_quota"] is None else f"{d['cpu_quota']:g} CPUs"
+    print(f"bondem {d['bondem']}  python {d['python']}  numba {d['numba']}  "
+          f"numpy {d['numpy']}")
+    print(f"threading layer: {d['threading_layer']} (chosen by {d['layer_chosen_by']})"
+          + (f"  {omp}" if omp else ""))
+    print(f"threads: {d['available_cpus']} available (affinity {d['affinity_cpus']}, cgroup "
+          f"quota {quota}; numba's pool {d['numba_threads']}); a large run would use "
+          f"{d['threads_now']} now (cores busy with other processes are left out)")
+    print(f"numba cache: {d['cache_dir']}")
+    print("change the layer with BONDEM_THREADING_LAYER=omp|workqueue|tbb|default (or "
+          "NUMBA_THREADING_LAYER)")
 
 
 def _summary_line(s: dict) -> str:
@@ -65,7 +123,39 @@ def _summary_line(s: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line. With ``argv`` None (the ``bondem`` script, ``python -m bondem.cli``)
+    the process ends here through ``os._exit`` with the exit code, after stdout and stderr
+    are flushed; with a list the code is returned."""
+    if argv is not None:
+        return _main(argv)
+    code = 1
+    try:
+        code = _main(None)
+    except SystemExit as e:  # argparse: --help, bad arguments
+        code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
+        if not isinstance(e.code, int | None):
+            print(e.code, file=sys.stderr)
+    except BaseException:  # a bug: the traceback, then out
+        traceback.print_exc()
+        code = 1
+    _exit(code)
+    return code  # not reached
+
+
+def _exit(code: int) -> None:
+    for f in (sys.stdout, sys.stderr):
+        try:
+            f.flush()
+        except (OSError, ValueError):  # closed, or a broken pipe
+            pass
+    os._exit(code)
+
+
+def _main(argv: list[str] | None) -> int:
     a = _parser().parse_args(argv)
+    if a.cmd == "info":
+        _print_info(a.json)
+        return 0
     from .health import BlowUpError
     from .scenarios import runner, schema
 
@@ -79,6 +169,10 @@ def main(argv: list[str] | None = None) -> int:
 
             cli_envelope(a)  # prints one line per path
             return 0
+        if a.cmd == "sweep":
+            from .campaign.cli import cli_sweep
+
+            return cli_sweep(a)  # 0 all cases finished, 4 some did not
         progress = not a.no_progress
         if a.cmd == "resume":
             s = runner.resume(a.out, progress=progress, stop_after=a.stop_after)

@@ -7,10 +7,11 @@ as a run goes on and leaks memory, and the process can spin in ``tbb::finalize``
 (numba issue #10556). ``configure`` (called by ``import bondem``) therefore chooses, from the
 measurements of ``benchmarks/soak.py``:
 
-* ``omp`` (GNU OpenMP) with a short spin (``GOMP_SPINCOUNT``, see ``OMP_SETTINGS``): a thread
-  that finished its share spins briefly for the next parallel region, then sleeps. libgomp's
-  default spin (300 000 iterations) is what makes OpenMP fast on a quiet machine and what
-  makes it collapse when another process shares the cores;
+* ``omp`` (GNU OpenMP) with a short spin (``GOMP_SPINCOUNT=300``, see ``OMP_SETTINGS``): a
+  thread that finished its share spins briefly for the next parallel region, then sleeps.
+  libgomp's default spin (300 000 iterations) is what makes OpenMP fast on a quiet machine
+  and what makes it collapse when another process shares the cores; passive waiting (no
+  spin) is robust but 15-20 % slower on a quiet machine;
 * ``workqueue`` (numba's own pool) where OpenMP does not load, or where libgomp was loaded
   before bondem with its default waiting (it reads its settings once, when it loads);
 * never ``tbb`` unless asked for.
@@ -46,11 +47,14 @@ import warnings
 ENV = "BONDEM_THREADING_LAYER"
 LAYERS = ("omp", "workqueue", "tbb", "default")
 PREFERRED = ("omp", "workqueue")  # bondem's order: never tbb by itself
-# OpenMP's waiting, read by libgomp when it loads (bondem sets them only when neither is in
-# the environment). A thread that finished its share of a parallel region spins this many
-# iterations (tens of microseconds: the gaps between the regions of a step) before it sleeps
-# on a futex; libgomp's default is 300 000 (milliseconds), and OMP_WAIT_POLICY=passive is 0
-OMP_SETTINGS = {"GOMP_SPINCOUNT": "1000"}
+# OpenMP's waiting, read by libgomp when it loads (bondem sets it only when neither variable
+# is in the environment). A thread that finished its share of a parallel region spins this
+# many iterations (a few microseconds: the gaps between the regions of a step) before it
+# sleeps on a futex; libgomp's default is 300 000 (milliseconds), OMP_WAIT_POLICY=passive 0.
+# Measured (benchmarks/soak.py, demo sample, 2 cores): on a quiet machine 300 and 1000 are
+# within 3 % of the default spin and passive 15-20 % slower; a 2-thread run beside a CPU hog
+# keeps 0.8 of the 1-thread speed at 300, 0.5 at 1000, 0.2-0.35 at the default
+OMP_SETTINGS = {"GOMP_SPINCOUNT": "300"}
 OMP_ENV = ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT")
 # the busy cores of other processes are measured over at least this interval [s]; a run
 # called sooner keeps the previous decision
@@ -260,17 +264,24 @@ def configure() -> dict:
     omp_set: dict[str, str] = {}
     if _launched():  # numba's threads were started before bondem was imported
         chosen, source = numba.threading_layer(), "numba (started before bondem)"
+        if chosen == "tbb" and layer != "tbb":
+            warnings.warn("numba's threads were started under TBB before bondem was "
+                          "imported (slow, leaking launches; a hang at exit): import bondem "
+                          "first, or set NUMBA_THREADING_LAYER=omp", RuntimeWarning,
+                          stacklevel=3)
     else:
         gomp_before = _gomp_loaded()
         tuned = any(k in os.environ for k in OMP_ENV)
-        if layer in (None, "default"):
+        if layer is None:
             # libgomp already loaded with its default waiting: OpenMP would collapse under
             # load, take workqueue
             candidates = list(PREFERRED) if (tuned or not gomp_before) else ["workqueue"]
-        else:
-            candidates = [layer]
+        elif layer == "default":  # numba's own choice
+            candidates = []
+        else:  # the request, else bondem's choice (never numba's: it would take TBB)
+            candidates = [layer] + [c for c in PREFERRED if c != layer]
         chosen = None
-        for cand in candidates if layer != "default" else []:
+        for cand in candidates:
             if cand == "omp" and not gomp_before and not tuned:
                 omp_set = dict(OMP_SETTINGS)
                 os.environ.update(omp_set)
@@ -281,9 +292,10 @@ def configure() -> dict:
                 chosen = cand
                 break
             omp_set = {}
-        if chosen is None and layer not in (None, "default"):
+        if layer not in (None, "default") and chosen != layer:
             warnings.warn(f"{source}={layer!r}: that threading layer does not load here; "
-                          "numba chooses one", RuntimeWarning, stacklevel=2)
+                          f"bondem takes {chosen}", RuntimeWarning, stacklevel=3)
+            source = f"bondem ({source}={layer} does not load)"
         numba.config.THREADING_LAYER = chosen or "default"
         from numba.np.ufunc import parallel as P
 
@@ -313,4 +325,4 @@ def info() -> dict:
 
 def log_fields() -> dict:
     """What run.log records of the set-up with every event."""
-    return {"threading_layer": _state.get("layer"), "threads": _state.get("cpus")}
+    return {"threading_layer": _state.get("layer"), "cpus_available": _state.get("cpus")}

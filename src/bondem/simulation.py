@@ -43,8 +43,9 @@ class Simulation(StateChecks, RunContext):
     gravity [m/s²]; thickness t [m] of the disks (mass ρ π R² t); dt [s] (default:
     ``safety`` × the critical step, recomputed when particles change); skin [m] of the
     Verlet list (default: a quarter of the smallest radius); local_damping α [-] of
-    Cundall's non-viscous damping (0 = off); threads: numba threads (default: all, or one
-    below 2000 particles; the trajectory is the same for any number).
+    Cundall's non-viscous damping (0 = off); threads: numba threads (default: one below 2000
+    particles, else the CPUs this process may use less those other processes keep busy, see
+    ``bondem.parallel``; the trajectory is the same for any number).
     """
 
     def __init__(self, contact: ContactModel, gravity=(0.0, 0.0), thickness: float = 1.0,

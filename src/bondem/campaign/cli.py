@@ -1,0 +1,112 @@
+"""``bondem sweep CAMPAIGN.toml --out DIR``: the command line of campaigns.
+
+Exit codes: 0 every case finished; 2 bad input (the campaign file, an option); 4 the
+campaign ran but some cases did not finish (failed, blown up, or locked by another process:
+the table says which and why); 128 + signal after SIGINT/SIGTERM (the cases that were
+running resume from their checkpoints when the same command runs again).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+from pathlib import Path
+
+from .cluster import KINDS, Options
+
+EXIT_INCOMPLETE = 4
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("campaign", type=Path, help="the campaign file (TOML)")
+    p.add_argument("--out", type=Path, required=True, help="the campaign's output folder")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="change a scenario key of every case (after the file's [set])")
+    g = p.add_argument_group("workers")
+    g.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="worker processes (local: default CPUs // threads; slurm/pbs: "
+                   "default one job's)")
+    g.add_argument("--threads-per-worker", type=int, default=1, metavar="N",
+                   help="numba threads per worker (default 1)")
+    g.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run on an existing Dask scheduler, e.g. tcp://host:8786")
+    g.add_argument("--cluster", choices=KINDS, default="local",
+                   help="local (a LocalCluster, default), slurm or pbs (dask-jobqueue)")
+    g.add_argument("--dashboard", default=":8787", metavar="ADDRESS",
+                   help="the Dask dashboard's address (default :8787; none: no dashboard)")
+    j = p.add_argument_group("slurm / pbs jobs")
+    j.add_argument("--queue", default=None, help="partition (SLURM) or queue (PBS)")
+    j.add_argument("--account", default=None, help="account to charge")
+    j.add_argument("--walltime", default="01:00:00", help="per job (default 01:00:00)")
+    j.add_argument("--memory", default=None, help="per job (default 2GB per worker)")
+    j.add_argument("--processes-per-job", type=int, default=1, metavar="N",
+                   help="worker processes per job (default 1)")
+    j.add_argument("--job-extra", action="append", default=[], metavar="DIRECTIVE",
+                   help="an extra #SBATCH / #PBS directive, e.g. --job-extra=--qos=long")
+    j.add_argument("--prologue", action="append", default=[], metavar="LINE",
+                   help="a shell line run before the worker starts, e.g. 'module load gcc'")
+    j.add_argument("--interface", default=None, help="network interface, e.g. ib0")
+    j.add_argument("--print-job", action="store_true",
+                   help="print the job script and exit (submits nothing)")
+    r = p.add_argument_group("run")
+    r.add_argument("--retry-failed", action="store_true",
+                   help="run failed and blown-up cases again (from their start)")
+    r.add_argument("--dry-run", action="store_true",
+                   help="list the cases and their status; run nothing")
+    r.add_argument("--no-warmup", action="store_true",
+                   help="do not compile once per host before the cases fan out")
+    r.add_argument("--no-progress", action="store_true",
+                   help="one line per case instead of the progress bar")
+
+
+def options(a: argparse.Namespace) -> Options:
+    opts = Options(cluster=a.cluster, scheduler=a.scheduler, workers=a.workers,
+                   threads=a.threads_per_worker,
+                   dashboard=None if a.dashboard.lower() in ("", "none", "off") else a.dashboard,
+                   queue=a.queue,
+                   account=a.account, walltime=a.walltime, memory=a.memory,
+                   processes=a.processes_per_job, job_extra=list(a.job_extra),
+                   prologue=list(a.prologue), interface=a.interface)
+    opts.check()
+    return opts
+
+
+class _Terminated(KeyboardInterrupt):
+    signum = signal.SIGTERM
+
+
+def cli_sweep(a: argparse.Namespace) -> int:
+    """Run ``bondem sweep``; returns the exit code (BondemInputError propagates: exit 2)."""
+    from . import case as C
+    from . import cluster, run, spec
+
+    opts = options(a)
+    if a.print_job:
+        print(cluster.job_script(opts, a.out))
+        return 0
+    camp = spec.load(a.campaign, a.set)
+    if a.dry_run:
+        for c in camp.cases:
+            status = (C.read_record(a.out / c.folder) or {}).get("status", "pending")
+            print(json.dumps({"case": c.index, "key": c.key[:spec.KEY_CHARS],
+                              "status": status, "values": c.values, "seed": c.seed,
+                              **({"error": c.error} if c.error else {})}))
+        return 0
+
+    def terminate(signum, frame):
+        raise _Terminated()
+
+    old = signal.signal(signal.SIGTERM, terminate)
+    try:
+        outcome = run.sweep(camp, a.out, opts, retry_failed=a.retry_failed,
+                            progress=not a.no_progress, warmup=not a.no_warmup)
+    except KeyboardInterrupt as e:
+        signum = getattr(e, "signum", signal.SIGINT)
+        print(f"bondem sweep: interrupted; the table holds the cases finished so far, and "
+              f"the same command goes on from there ({a.out})", file=sys.stderr)
+        return 128 + int(signum)
+    finally:
+        signal.signal(signal.SIGTERM, old)
+    return 0 if outcome.complete else EXIT_INCOMPLETE
