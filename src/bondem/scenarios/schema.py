@@ -212,7 +212,8 @@ class Scenario(_Section):
 
     test: Literal["uniaxial", "tension", "brazilian", "biaxial"] = "uniaxial"
     seed: int = Field(1, ge=0, description="seed of the packing and the strength scatter")
-    threads: int | None = Field(None, ge=1, description="numba threads (default: see bondem.parallel)")
+    threads: int | None = Field(None, ge=1,
+                                description="numba threads (default: see bondem.parallel)")
     sample: Sample = Field(default_factory=Sample)
     contact: Contact = Field(default_factory=Contact)
     bond: Bond = Field(default_factory=Bond)
