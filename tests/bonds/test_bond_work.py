@@ -194,5 +194,7 @@ def test_damped_pair_books_what_its_dashpots_dissipate():
     sim.run(20000)
     e = sim.energy()
     assert e["dissipated_bond_damping"] > 0.5 * total0  # most of it is gone by now
-    # same order as the undamped error at this dt (dt = 0.2 × critical ≈ T_min/15: ~1e-2)
-    assert abs(e["balance"] - e0["balance"]) <= 2e-2 * total0
+    # the dissipation is booked from the half-step rates, the dashpot works on them too: the
+    # books differ at O(dt²) over the decay (measured 1.6e-4 of E0 at dt = 0.2 × critical;
+    # 1e-3 leaves a factor 6)
+    assert abs(e["balance"] - e0["balance"]) <= 1e-3 * total0

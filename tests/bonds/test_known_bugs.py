@@ -176,12 +176,15 @@ def test_repeated_break_and_rebond_keeps_energy_closed_and_table_bounded():
         assert sim.bonds.intact[0]  # re-formed, at the first step the disks touched
         assert len(sim.bonds) == 1 and len(sim.breaks["step"]) == cycle + 1
     e = sim.energy()
-    through = 30 * 0.5 * FN**2 / KN  # what the prescribed particle put in and got back
-    assert e["released_bond_breaks"] == pytest.approx(through, rel=0.05)
+    # each break releases ½ k_n δn², δn between f_n^c/k_n and one step's opening more (the
+    # pair is apart: the contact takes nothing over)
+    low = 30 * 0.5 * FN**2 / KN
+    high = 30 * 0.5 * KN * (FN / KN + V * sim.dt) ** 2
+    assert low <= e["released_bond_breaks"] <= high
     # kinematic driving: the driver's work is the trapezoid of its reaction over each step,
     # which misses half a step's work of the failure force at each break (the force drops
     # to 0 within the step): ½ (f_n^c + k_n v dt) v dt per cycle, measured 2.2e-7 J of the
-    # 2e-6 J that goes through; the books are otherwise closed
+    # 2e-6 J that goes through each cycle; the books are otherwise closed
     per_break = 0.5 * (FN + KN * V * sim.dt) * V * sim.dt
     assert abs(e["balance"] - e0) <= 30 * per_break * 1.05
 
