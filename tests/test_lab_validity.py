@@ -124,7 +124,9 @@ def test_biaxial_reports_the_deviator_and_the_volumetric_strain(tmp_path):
     assert np.allclose(h["volumetric_strain"], e1 + e3 - e1 * e3, rtol=0, atol=1e-12)
     assert h["volumetric_strain"][0] == 0.0 and h["axial_stress"][0] > 0  # σ3 at the start
     assert s["peak_deviator_Pa"] >= h["deviator"].max() > 3 * abs(h["deviator"][0])
-    assert np.isclose(s["lateral_stress_at_peak_deviator_Pa"], 2e4, rtol=0.15)
+    # the lateral servo holds σ3 near its target while the deviator peaks (measured 0.75 %
+    # off on this small sample; 2 % is the servo's stated band with margin)
+    assert np.isclose(s["lateral_stress_at_peak_deviator_Pa"], 2e4, rtol=0.02)
     assert s["max_volumetric_strain"] >= h["volumetric_strain"].max()
     assert s["final_volumetric_strain"] == h["volumetric_strain"][-1]
     assert "compression-positive" in s["conventions"] and "tension-positive" in s[
