@@ -45,11 +45,12 @@ def _spring_energies(law, c, ov, r_eff, ft, mr, dmax):
 
 @njit(cache=True)
 def elastic_energy(x, radius, mat, start, partner, hist, idx, law, coef, wall_p, wall_n,
-                   wall_mat, wall_hist):
+                   wall_mat, wall_hist, pshift, img):
     """(normal, tangential, rolling) elastic energy [J] of pair and wall contacts.
 
     The list is in the last run's internal order; ``idx[a]`` is the current row of its
-    particle a.
+    particle a. In a periodic cell (``img`` not empty) the partner acts from its image
+    x_j + img[pshift[k]].
     """
     en = et = er = 0.0
     n = idx.shape[0]
@@ -61,6 +62,9 @@ def elastic_energy(x, radius, mat, start, partner, hist, idx, law, coef, wall_p,
             j = idx[partner[k]]
             dx = x[i, 0] - x[j, 0]
             dy = x[i, 1] - x[j, 1]
+            if img.shape[0]:
+                dx -= img[pshift[k], 0]
+                dy -= img[pshift[k], 1]
             rs = radius[i] + radius[j]
             ov = contact_reach(radius[i], radius[j], hist[k, H_BOND]) - math.sqrt(dx * dx + dy * dy)
             if ov <= 0.0:
@@ -91,7 +95,7 @@ def elastic_energy(x, radius, mat, start, partner, hist, idx, law, coef, wall_p,
 
 
 @njit(cache=True)
-def _touching(x, radius, start, partner, hist, idx, pid):
+def _touching(x, radius, start, partner, hist, idx, pid, pshift, img):
     n = idx.shape[0]
     cnt = 0
     for a in range(n):
@@ -99,6 +103,9 @@ def _touching(x, radius, start, partner, hist, idx, pid):
             i, j = idx[a], idx[partner[k]]
             dx = x[i, 0] - x[j, 0]
             dy = x[i, 1] - x[j, 1]
+            if img.shape[0]:
+                dx -= img[pshift[k], 0]
+                dy -= img[pshift[k], 1]
             off = hist[k, H_BOND]
             if off >= 0.0 and math.sqrt(dx * dx + dy * dy) < contact_reach(radius[i], radius[j],
                                                                             off):
@@ -111,6 +118,9 @@ def _touching(x, radius, start, partner, hist, idx, pid):
             i, j = idx[a], idx[partner[k]]
             dx = x[i, 0] - x[j, 0]
             dy = x[i, 1] - x[j, 1]
+            if img.shape[0]:
+                dx -= img[pshift[k], 0]
+                dy -= img[pshift[k], 1]
             off = hist[k, H_BOND]
             ov = contact_reach(radius[i], radius[j], off) - math.sqrt(dx * dx + dy * dy)
             if ov > 0.0 and off >= 0.0:
@@ -124,9 +134,9 @@ def _touching(x, radius, start, partner, hist, idx, pid):
     return out_ij, out_f
 
 
-def contact_table(p, start, partner, hist, internal_pid) -> dict[str, np.ndarray]:
+def contact_table(p, start, partner, hist, internal_pid, pshift, img) -> dict[str, np.ndarray]:
     """Touching non-bonded pairs; see ``Simulation.contacts``."""
-    ij, f = _touching(p.x, p.radius, start, partner, hist, internal_pid, p.id)
+    ij, f = _touching(p.x, p.radius, start, partner, hist, internal_pid, p.id, pshift, img)
     return {"i": ij[:, 0], "j": ij[:, 1], "overlap": f[:, 0], "ft": f[:, 1], "moment": f[:, 2],
             "dmax": f[:, 3]}
 
@@ -155,7 +165,8 @@ def energy_terms(sim: Simulation) -> dict[str, float]:
         wp, wn, wm = sim._wall_arrays()
         en, et, er = elastic_energy(p.x, p.radius, p.material, sim._start, sim._partner,
                                     sim._hist, sim._internal_pid, sim.contact.law,
-                                    sim._coefficients(), wp, wn, wm, sim._wall_hist)
+                                    sim._coefficients(), wp, wn, wm, sim._wall_hist,
+                                    sim._pshift, sim._cell_images())
     e = sim._energy
     out = {
         "kinetic_translational": ke_t,
@@ -185,5 +196,8 @@ def energy_terms(sim: Simulation) -> dict[str, float]:
                          + out["dissipated_bond_damping"] + out["dissipated_bond_damage"]
                          + out["dissipated_bond_plastic"] + out["released_bond_breaks"])
     out["work"] = out["work_gravity"] + out["work_external"]
+    if sim._cellv.shape[0]:  # the periodic cell's boundary (bondem.cell)
+        out["work_cell"] = float(e[engine.W_CELL])
+        out["work"] += out["work_cell"]
     out["balance"] = out["kinetic"] + out["elastic"] + out["dissipated"] - out["work"]
     return out

@@ -88,17 +88,24 @@ def spatial_order(x, radius, pid, skin, cell_start):
     """
     n = x.shape[0]
     x0, y0, cs, nx, ny = cell_grid(x, radius, skin)
-    ncell = nx * ny
     tw = tile_width(nx)
     inv_cs = 1.0 / cs
     cell = np.empty(n, np.int64)
-    cell_start[: ncell + 1] = 0
     for i in range(n):
         cx = min(int((x[i, 0] - x0) * inv_cs), nx - 1)
         cy = min(int((x[i, 1] - y0) * inv_cs), ny - 1)
-        c = cell_index(cx, cy, nx, ny, tw)
-        cell[i] = c
-        cell_start[c + 1] += 1
+        cell[i] = cell_index(cx, cy, nx, ny, tw)
+    return sort_by_cell(cell, nx * ny, pid, cell_start), nx, ny
+
+
+@njit(cache=True)
+def sort_by_cell(cell, ncell, pid, cell_start):
+    """The order (order[new] = current index) of particles in cells ``cell`` (tile order
+    indices, < ncell), by id inside a cell; fills ``cell_start`` with the cells' CSR."""
+    n = cell.shape[0]
+    cell_start[: ncell + 1] = 0
+    for i in range(n):
+        cell_start[cell[i] + 1] += 1
     for c in range(ncell):
         cell_start[c + 1] += cell_start[c]
     fill = cell_start[:ncell].copy()
@@ -116,7 +123,7 @@ def spatial_order(x, radius, pid, skin, cell_start):
                 order[r + 1] = order[r]
                 r -= 1
             order[r + 1] = i
-    return order, nx, ny
+    return order
 
 
 def cell_capacity(n: int) -> int:
@@ -207,24 +214,40 @@ def remap_history(old_of_new, start_old, partner_old, hist_old, hist_flip, start
             ob = old_of_new[partner[k]]
             if ob < 0:
                 continue
-            if oa < ob:
-                lo, hi, flip = oa, ob, False
+            # the pair sits in the row of the lower old index, or (across a periodic
+            # boundary) of the higher: a pair stored the other way round is flipped
+            lo, hi = (oa, ob) if oa < ob else (ob, oa)
+            q = _find(start_old, partner_old, lo, hi)
+            if q >= 0:
+                flip = lo != oa
             else:
-                lo, hi, flip = ob, oa, True
-            for q in range(start_old[lo], start_old[lo + 1]):
-                if partner_old[q] == hi:
-                    for h in range(nh):
-                        hist[k, h] = hist_old[q, h] * (hist_flip[h] if flip else 1.0)
-                    break
+                q = _find(start_old, partner_old, hi, lo)
+                flip = hi != oa
+            if q >= 0:
+                for h in range(nh):
+                    hist[k, h] = hist_old[q, h] * (hist_flip[h] if flip else 1.0)
+
+
+@njit(cache=True, inline="always")
+def _find(start, partner, a, b):
+    """Row of the list holding partner b of owner a, -1 if none."""
+    for q in range(start[a], start[a + 1]):
+        if partner[q] == b:
+            return q
+    return -1
 
 
 @njit(cache=True)
-def make_strips(start, cell_start, nx, ny, strips):
+def make_strips(start, cell_start, nx, ny, strips, periodic):
     """Split owners into at most NSTRIPS_MAX x-strips of whole tiles, balanced by pair count.
-    Writes particle bounds into ``strips`` and returns the number of strips."""
+    Writes particle bounds into ``strips`` and returns the number of strips. ``periodic``:
+    the last tile's partners are in the first: an even number of strips (or one) keeps the
+    first and the last strips out of the same phase."""
     tw = tile_width(nx)
     ntile = (nx + tw - 1) // tw
     ns = min(NSTRIPS_MAX, ntile)
+    if periodic and ns > 1 and ns % 2 == 1:
+        ns -= 1
     total = start[start.shape[0] - 1]
     t = 0
     strips[0] = 0

@@ -34,7 +34,7 @@ PAIRS_PER_PARTICLE = 4.0  # initial list capacity; the list grows on overflow
 RUN_CONSTANT = ("ext_force", "radius", "mass", "inertia", "ext_torque", "material", "dof", "id")
 DERIVED = ("_kept_ids", "_kept_internal", "_critical_dt_key",
            "_critical_dt_value")  # caches of the run entry, not saved (see _reset_derived)
-SCRATCH = ("_scratch_arrays", "_bhot", "_bij")  # remade at each run entry, not saved
+SCRATCH = ("_scratch_arrays", "_bhot", "_bij", "_img")  # remade at each run entry, not saved
 # below this many particles a run uses one thread unless ``threads`` is given: a parallel
 # region costs more than it saves there, and much more on a loaded machine (a thread waits
 # for a core); trajectories do not depend on the thread count
@@ -65,6 +65,8 @@ class RunContext:
         self._start2 = np.zeros(n + 1, np.int64)
         self._partner = np.zeros(cap, np.int64)
         self._partner2 = np.zeros(cap, np.int64)
+        self._pshift = np.zeros(cap, np.int8)  # image codes of the pairs (periodic cell)
+        self._pshift2 = np.zeros(cap, np.int8)
         self._hist = np.zeros((cap, nh))
         self._hist2 = np.zeros((cap, nh))
         self._pos_of_id = np.full(n, -1, np.int64)
@@ -78,9 +80,9 @@ class RunContext:
 
     def _grow(self, needed: int) -> None:
         cap = max(suggested_capacity(self.particles.n, needed), self._partner.shape[0])
-        for name in ("_partner", "_partner2"):
-            a = np.zeros(cap, np.int64)
+        for name in ("_partner", "_partner2", "_pshift", "_pshift2"):
             old = getattr(self, name)
+            a = np.zeros(cap, old.dtype)
             a[: old.shape[0]] = old
             setattr(self, name, a)
         for name in ("_hist", "_hist2"):
@@ -232,7 +234,8 @@ class RunContext:
         self._cos_sin = np.zeros((2, n if len(self.bonds) else 0))
         nb = (n + engine.BLOCK - 1) // engine.BLOCK
         nw = len(self.walls)
-        return (np.zeros((64, 4)), np.zeros((max(nb, 1), engine.NEBLOCK)),
+        self._img = np.zeros((9, 2))  # the periodic cell's image shifts h s
+        return (np.zeros((64, 8)), np.zeros((max(nb, 1), engine.NEBLOCK)),
                 np.zeros((max(nb, 1), nw, 3)), np.zeros(engine.chunk_shape(n, nw)),
                 np.zeros(n, np.int64))
 
@@ -248,20 +251,39 @@ class RunContext:
                 self._hist,
                 self._start2, self._partner2, self._hist2, self._pos_of_id, self._hist_flip,
                 self._cell_start, self._strips, self._info, self.bonds.int, self.bonds.ref,
-                self._bij):
-            self._grow(int(self._info[engine.I_NEEDED]))
+                self._bij, self._cellv, self._pshift, self._pshift2, self._img):
+            self._grow_or_refuse()
         wv = self._wall_velocities(self.time, 0.0, 1)[0]
-        engine.KERNELS[self.contact.law].probe_forces(
+        self._kernels().probe_forces(
             p.x, p.v, p.theta, p.omega, p.force, p.torque, p.radius, p.mass, p.inertia, p.material,
             p.dof, p.ext_force, p.ext_torque, self._wall_hist, self._start, self._partner,
             self._hist, self._strips, self._info, self._coefficients(),
             self._wall_p, self._wall_n, wv, self._wall_mat, self._wall_force, self.gravity,
             estrip, eblock, wblock, self._pos_of_id, *self._bond_args(), self._cos_sin, wchunk,
-            wtouch, self.step, failure)
+            wtouch, self.step, failure, self._cellv, self._img, self._pshift)
         self._list_valid = True
         if self._blog_info[0]:  # (a probe with failure): logged at this step and time
             self._step_time[self.step] = self.time
             self._flush_breaks()
+
+    def _kernels(self):
+        law = self.contact.law
+        return engine.PERIODIC_KERNELS[law] if self._cellv.shape[0] else engine.KERNELS[law]
+
+    def _grow_or_refuse(self) -> None:
+        """After a failed rebuild: grow the list, or (info[I_NEEDED] = -1) refuse a periodic
+        cell grown too narrow for the search."""
+        needed = int(self._info[engine.I_NEEDED])
+        if needed < 0:
+            from .cell import CV_H, widths
+
+            h = self._cellv[CV_H:CV_H + 4].reshape(2, 2)
+            raise BondemInputError(
+                f"periodic cell: widths {widths(h)[0]:.6g} x {widths(h)[1]:.6g} m at step "
+                f"{self.step}: the cell must stay at least 3 x (2 r_max + skin) = "
+                f"{3 * (2 * float(self.particles.radius.max()) + self.skin):.6g} m wide "
+                "across each pair of sides (more particles, or a smaller compression)")
+        self._grow(needed)
 
     def _bond_args(self):
         b = self.bonds
@@ -308,7 +330,8 @@ class RunContext:
         b = self.bonds
         self._bhot = np.empty((len(b), bond_kernel.NHOT))
         self._bij = np.empty((len(b), bond_kernel.NBIJ), np.int64)
-        bond_kernel.hot_table(b.int, b.ref, b.par, self._pos_of_id, self._bhot, self._bij)
+        bond_kernel.hot_table(b.int, b.ref, b.par, self._pos_of_id, self._bhot, self._bij,
+                              self.particles.x, self._cellv)
         self._scratch_arrays = self._scratch()
         if not clean or failure:
             self._rebuild_and_probe(self._scratch_arrays, failure)
@@ -320,9 +343,10 @@ class RunContext:
         # time from a fixed origin, not accumulated per call: split runs stay bitwise equal
         if dt != self._dt_last:
             self._t_base, self._s_base, self._dt_last = self.time, self.step, dt
+        self._prepare_cell_step(dt)
         done, mid = 0, False
         while done < k:
-            n_done, status = engine.KERNELS[self.contact.law].run_steps(
+            n_done, status = self._kernels().run_steps(
                 k - done, mid, dt, p.x, p.v, p.theta, p.omega, p.force, p.torque, p.radius,
                 p.mass, p.inertia, p.material, p.id, p.dof, p.ext_force, p.ext_torque,
                 self._xbuild, self._wall_hist, self.skin, self._start, self._partner,
@@ -331,7 +355,8 @@ class RunContext:
                 self._coefficients(), self._wall_p, self._wall_n,
                 wall_vt[done:], self._wall_mat, self._wall_force, self.gravity,
                 self.local_damping, self._energy, estrip, eblock, wblock, *self._bond_args(),
-                self.step + done, self._cos_sin, wchunk, wtouch)
+                self.step + done, self._cos_sin, wchunk, wtouch, self._cellv, self._img,
+                self._pshift, self._pshift2)
             done += n_done
             if status == engine.BLOWUP:
                 k = done
@@ -339,7 +364,7 @@ class RunContext:
                 break
             mid = status == engine.OVERFLOW
             if mid:
-                self._grow(int(self._info[engine.I_NEEDED]))
+                self._grow_or_refuse()
             if self._blog_info[0]:
                 for s_ in np.unique(self._blog[: self._blog_info[0], BL.L_STEP]):
                     self._step_time[int(s_)] = self._t_base + (int(s_) - self._s_base) * dt

@@ -20,6 +20,7 @@ from .integrator import DEFAULT_SAFETY, bond_critical_time_step, critical_time_s
 from .io import checkpoint
 from .materials import Material
 from .neighbors import pairs_within
+from .periodic import PeriodicMixin
 from .run_context import DERIVED, MAX_CHUNK, SCRATCH, RunContext
 from .state import FIX_ROT, FIX_X, FIX_Y, Particles
 from .state_checks import StateChecks, disk_masses
@@ -36,7 +37,7 @@ from .validation import (
 from .walls import Line
 
 
-class Simulation(StateChecks, RunContext):
+class Simulation(StateChecks, RunContext, PeriodicMixin):
     """A 2D DEM simulation of disks.
 
     contact: the non-bonded contact model (``bondem.contact.Linear`` or ``Hertz``);
@@ -88,6 +89,7 @@ class Simulation(StateChecks, RunContext):
         self._blog = np.zeros((64, BL.NLOG))
         self._blog_info = np.zeros(1, np.int64)
         self._benergy = np.zeros(BL.NBENERGY)
+        self._cellv = np.zeros(0)  # the periodic cell's state (bondem.cell); none
         self._init_neighbours(0, 64)
 
     # ------------------------------------------------------------------ building
@@ -290,9 +292,10 @@ class Simulation(StateChecks, RunContext):
                     "number >= 0 (binder young × width_ratio too large for float64?)")
         ints, par = model.table(ids, (kn, kt, kr), p.mass[ids], p.inertia[ids])
         new = self.bonds.append(ints, np.zeros((k, BL.NREF)), par)
-        for b in new:  # few calls, at set-up; the kernel does the geometry
+        off = self._image_offsets(ids)
+        for k_, b in enumerate(new):  # few calls, at set-up; the kernel does the geometry
             set_reference(b, self.bonds.int[b, 0], self.bonds.int[b, 1], p.x, p.theta,
-                          p.radius, self.bonds.int, self.bonds.ref)
+                          p.radius, self.bonds.int, self.bonds.ref, off[k_, 0], off[k_, 1])
         self._list_valid = False  # the contact list must learn which pairs are bonded
         return new
 
@@ -304,7 +307,9 @@ class Simulation(StateChecks, RunContext):
         if p.n == 0:
             return self.bond(np.zeros((0, 2), np.int64), model)  # checks the model
         self._validate_state()
-        pairs = pairs_within(p.x, p.radius, gap + 1e-9 * float(p.radius.min()))
+        reach = gap + 1e-9 * float(p.radius.min())
+        pairs = (self._periodic_pairs(reach) if self._cellv.shape[0]
+                 else pairs_within(p.x, p.radius, reach))
         return self.bond(pairs, model)
 
     @property
@@ -471,7 +476,8 @@ class Simulation(StateChecks, RunContext):
         from .energy import contact_table
 
         p = self.particles
-        return contact_table(p, self._start, self._partner, self._hist, self._internal_pid)
+        return contact_table(p, self._start, self._partner, self._hist, self._internal_pid,
+                             self._pshift, self._cell_images())
 
     def energy(self) -> dict[str, float]:
         """Energy terms [J]: kinetic, elastic (from the current contacts), work done on the

@@ -30,6 +30,8 @@ class StateChecks:
         if particles:
             self._validate_particles()
         self._validate_bonds()
+        if self._cellv.shape[0]:
+            self._validate_periodic()
 
     def _validate_particles(self) -> None:
         p = self.particles

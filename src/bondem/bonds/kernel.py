@@ -12,6 +12,7 @@ import math
 
 from numba import njit
 
+from ..cell import CV_L, CV_VIRB, NO_SHIFT, image_code
 from ..contact.normal import elastic_normal_energy
 from ..contact.pair import BONDED, C_KN, H_BOND, contact_reach
 from ..trig import cos_sin_all
@@ -33,6 +34,8 @@ from .inelastic import (
 # the copy is 160 B in two. ``bint`` / ``bref`` / ``bpar`` stay the record (checkpoints, the
 # user's arrays): the copy is rebuilt at each run entry (``hot_table``), its positions at
 # each list rebuild (``mark_bonds``), and the kernel updates both at a break or a re-bond.
+# In a periodic cell J_IMG is the image code of particle 2 (``bondem.cell``): the bond acts
+# between x1 and x2 + h s, the minimum image, set with the positions.
 HOT_REF = 0  # columns HOT_REF + R_*: bref[:, :NREF]
 HOT_PAR = L.NREF  # columns HOT_PAR + P_*: bpar[:, :P_MC + 1], the strengths P_FN..P_MC
 # as their inverses (``inverse_strength``: the brittle criterion multiplies, see
@@ -41,7 +44,8 @@ NHOT = L.NREF + L.P_MC + 1
 J_P1 = 0  # internal position of body 1
 J_P2 = 1
 J_LAW = 2  # -1: broken; else inelastic kind * 16 + criterion kind
-NBIJ = 3
+J_IMG = 3  # image code of body 2 (NO_SHIFT outside a periodic cell)
+NBIJ = 4
 
 
 @njit(cache=True)
@@ -59,12 +63,26 @@ def _hot_row(b, bint, bref, bpar, bhot, bij):
 
 
 @njit(cache=True)
-def hot_table(bint, bref, bpar, pos_of_id, bhot, bij):
+def hot_table(bint, bref, bpar, pos_of_id, bhot, bij, x, cellv):
     """Fill the hot copy of every bond (see NHOT) from the record and ``pos_of_id``."""
     for b in range(bint.shape[0]):
         _hot_row(b, bint, bref, bpar, bhot, bij)
         bij[b, J_P1] = pos_of_id[bint[b, L.I_ID1]]
         bij[b, J_P2] = pos_of_id[bint[b, L.I_ID2]]
+    bond_images(bij, x, cellv)
+
+
+@njit(cache=True)
+def bond_images(bij, x, cellv):
+    """The image code of each bond's second particle: its minimum image (a bond is far
+    shorter than the cell), NO_SHIFT without a periodic cell."""
+    periodic = cellv.shape[0] > 0
+    for b in range(bij.shape[0]):
+        if periodic:
+            i, j = bij[b, J_P1], bij[b, J_P2]
+            bij[b, J_IMG] = image_code(cellv, x[i, 0] - x[j, 0], x[i, 1] - x[j, 1])
+        else:
+            bij[b, J_IMG] = NO_SHIFT
 
 
 @njit(cache=True, inline="always")
@@ -73,14 +91,16 @@ def _rot(c, s, bx, by):
 
 
 @njit(cache=True)
-def set_reference(b, i, j, x, theta, radius, bint, bref):
+def set_reference(b, i, j, x, theta, radius, bint, bref, ox=0.0, oy=0.0):
     """Take the current configuration as the bond's reference (unstressed) state.
 
     The cohesion point is on the line of centres, where the two disks touch (middle of the
     overlap, or of the gap for a bond across an interposed binder); I1 and I2 coincide there.
+    (ox, oy) [m]: the image shift h s of particle j in a periodic cell.
     """
-    dx = x[i, 0] - x[j, 0]
-    dy = x[i, 1] - x[j, 1]
+    xj, yj = x[j, 0] + ox, x[j, 1] + oy
+    dx = x[i, 0] - xj
+    dy = x[i, 1] - yj
     d = math.sqrt(dx * dx + dy * dy)
     nx, ny = dx / d, dy / d
     # point at distance R1 + (d - R1 - R2)/2 from C1 towards C2
@@ -90,7 +110,7 @@ def set_reference(b, i, j, x, theta, radius, bint, bref):
     c1, s1 = math.cos(theta[i]), math.sin(theta[i])
     c2, s2 = math.cos(theta[j]), math.sin(theta[j])
     bref[b, L.R_B1X], bref[b, L.R_B1Y] = _rot(c1, -s1, px - x[i, 0], py - x[i, 1])
-    bref[b, L.R_B2X], bref[b, L.R_B2Y] = _rot(c2, -s2, px - x[j, 0], py - x[j, 1])
+    bref[b, L.R_B2X], bref[b, L.R_B2Y] = _rot(c2, -s2, px - xj, py - yj)
     bref[b, L.R_D0] = d
     bref[b, L.R_TH1] = theta[i]
     bref[b, L.R_TH2] = theta[j]
@@ -117,9 +137,10 @@ def handover_energy(law, c, r1, r2, d0, d):
 
 
 @njit(cache=True)
-def mark_bonds(bint, bref, radius, pos_of_id, start, partner, hist, bij):
-    """After a list rebuild: find each bond's row in the list; flag the intact ones so the
-    contact law skips them; refresh the internal positions of the hot copy."""
+def mark_bonds(bint, bref, radius, pos_of_id, start, partner, hist, bij, x, cellv):
+    """After a list rebuild: find each bond's row in the list (the lower particle's row, or
+    across a periodic boundary the other's); flag the intact ones so the contact law skips
+    them; refresh the internal positions and images of the hot copy."""
     npair = start[pos_of_id.shape[0]] if pos_of_id.shape[0] > 0 else 0
     for k in range(npair):
         hist[k, H_BOND] = 0.0
@@ -134,16 +155,27 @@ def mark_bonds(bint, bref, radius, pos_of_id, start, partner, hist, bij):
             if partner[k] == hi:
                 slot = k
                 break
+        if slot < 0 and cellv.shape[0] > 0:
+            for k in range(start[hi], start[hi + 1]):
+                if partner[k] == lo:
+                    slot = k
+                    break
         bint[b, L.I_SLOT] = slot
         if slot >= 0:
             hist[slot, H_BOND] = BONDED if bint[b, L.I_INTACT] == 1 else broken_offset(
                 radius[i], radius[j], bref[b, L.R_D0])
+    bond_images(bij, x, cellv)
 
 
 @njit(cache=True)
 def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar, bst,
-              hist, dt, step, log, info, benergy, cs, record, law, coef, mat, commit):
+              hist, dt, step, log, info, benergy, cs, record, law, coef, mat, commit, cellv,
+              img):
     """Bond forces of one step, or of a probe (``dt`` = 0: nothing is dissipated).
+
+    ``cellv``, ``img``: the periodic cell (``bondem.cell``; empty without one): particle 2
+    acts from its image x2 + img[code], the relative velocity has the affine part L d
+    (SLLOD), and the bonds' virial Σ f1 ⊗ (x2 + h s - x1) goes to cellv[CV_VIRB:].
 
     ``commit``: apply the irreversible part — failure (break, hand-over, log), damage and
     plastic flow, re-bonding — at this state (every step does; a probe does only when asked,
@@ -160,9 +192,14 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
     after every step chunk and sizes it so that this does not happen). ``cs`` (2, n) is scratch
     for the particles' cos θ and sin θ, computed once per step rather than twice per bond.
     """
+    periodic = cellv.shape[0] > 0
+    if periodic:
+        for c in range(4):
+            cellv[CV_VIRB + c] = 0.0
     if bint.shape[0] == 0:
         return
     cos_sin_all(theta, cs)
+    vxx = vxy = vyx = vyy = 0.0
     # the dashpots' dissipation summed in a register, not in ``benergy`` at every bond (a
     # load-add-store chain through memory)
     e_dashpot = 0.0
@@ -170,12 +207,18 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
         i = bij[b, J_P1]
         j = bij[b, J_P2]
         code = bij[b, J_LAW]
+        ox = oy = 0.0
+        if periodic:
+            ox = img[bij[b, J_IMG], 0]
+            oy = img[bij[b, J_IMG], 1]
+        xj = x[j, 0] + ox
+        yj = x[j, 1] + oy
         if code < 0:  # broken
             if bint[b, L.I_REBOND] == 1 and commit:
-                dx = x[i, 0] - x[j, 0]
-                dy = x[i, 1] - x[j, 1]
+                dx = x[i, 0] - xj
+                dy = x[i, 1] - yj
                 if dx * dx + dy * dy < (radius[i] + radius[j]) ** 2:
-                    set_reference(b, i, j, x, theta, radius, bint, bref)
+                    set_reference(b, i, j, x, theta, radius, bint, bref, ox, oy)
                     _hot_row(b, bint, bref, bpar, bhot, bij)
                     for c in range(bst.shape[1]):
                         bst[b, c] = 0.0
@@ -183,8 +226,8 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
                         hist[bint[b, L.I_SLOT], H_BOND] = BONDED
             continue
         # --- kinematics, eqs. 4-6: n = C2C1 / |C2C1|, t = n rotated by +90°
-        dx = x[i, 0] - x[j, 0]
-        dy = x[i, 1] - x[j, 1]
+        dx = x[i, 0] - xj
+        dy = x[i, 1] - yj
         d = math.sqrt(dx * dx + dy * dy)
         inv_d = 1.0 / d
         nx, ny = dx * inv_d, dy * inv_d
@@ -194,7 +237,7 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
         r1x, r1y = _rot(c1, s1, bhot[b, HOT_REF + L.R_B1X], bhot[b, HOT_REF + L.R_B1Y])  # C1->I1
         r2x, r2y = _rot(c2, s2, bhot[b, HOT_REF + L.R_B2X], bhot[b, HOT_REF + L.R_B2Y])  # C2->I2
         i1x, i1y = x[i, 0] + r1x, x[i, 1] + r1y
-        i2x, i2y = x[j, 0] + r2x, x[j, 1] + r2y
+        i2x, i2y = xj + r2x, yj + r2y
         dn = d - bhot[b, HOT_REF + L.R_D0]
         dtt = (i2x - i1x) * tx + (i2y - i1y) * ty
         th = (theta[i] - bhot[b, HOT_REF + L.R_TH1]) - (theta[j] - bhot[b, HOT_REF + L.R_TH2])
@@ -318,8 +361,12 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
         ct = bhot[b, HOT_PAR + L.P_CT]
         cr = bhot[b, HOT_PAR + L.P_CR]
         if cn != 0.0 or ct != 0.0 or cr != 0.0:  # (bonds without dashpots skip the rates)
+            v2x, v2y = v[j, 0], v[j, 1]
+            if periodic:  # relative velocity v1 - v2 + L d: the affine field's part
+                v2x -= cellv[CV_L] * dx + cellv[CV_L + 1] * dy
+                v2y -= cellv[CV_L + 2] * dx + cellv[CV_L + 3] * dy
             dn_dot, dt_dot, th_dot = conjugate_rates(
-                v[i, 0], v[i, 1], omega[i], v[j, 0], v[j, 1], omega[j], nx, ny, g,
+                v[i, 0], v[i, 1], omega[i], v2x, v2y, omega[j], nx, ny, g,
                 r1x, r1y, r2x, r2y)
             N += cn * dn_dot
             T += ct * dt_dot
@@ -338,4 +385,14 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
         force[j, 1] -= fy
         torque[i] += tau1
         torque[j] += tau2
+        if periodic:  # f1 ⊗ r12, r12 = -d
+            vxx -= fx * dx
+            vxy -= fx * dy
+            vyx -= fy * dx
+            vyy -= fy * dy
     benergy[L.B_DAMP] += e_dashpot
+    if periodic:
+        cellv[CV_VIRB] = vxx
+        cellv[CV_VIRB + 1] = vxy
+        cellv[CV_VIRB + 2] = vyx
+        cellv[CV_VIRB + 3] = vyy

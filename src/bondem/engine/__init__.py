@@ -16,7 +16,8 @@ One concept per module:
 * ``pairs``: the pair contact forces (strips);
 * ``walls``: the wall contacts and their culling by chunks;
 * ``particles``: the particle update (kicks, drift, local damping, loads, prescribed DOFs);
-* ``step``: ``second_half``, ``run_steps``, ``probe_forces``: the kernels of one contact law;
+* ``step``: ``second_half``, ``run_steps``, ``probe_forces``: the kernels of one contact law
+  (and of the periodic cell, ``bondem.cell``: ``PERIODIC_KERNELS``);
 * ``cache``: numba's disk cache under a key that covers every file of this package.
 
 ``KERNELS[law]`` holds the compiled set of each contact law (``pair_forces``,
@@ -52,6 +53,7 @@ from .layout import (
     NENERGY,
     NINFO,
     OVERFLOW,
+    W_CELL,
     W_EXT,
     W_GRAV,
 )
@@ -74,11 +76,13 @@ from .walls import (
 
 # one set of kernels per contact law, compiled on first use
 KERNELS = {law: kernels(law) for law in (LINEAR, HERTZ, LUDING)}
+PERIODIC_KERNELS = {law: kernels(law, True) for law in (LINEAR, HERTZ, LUDING)}
 
 __all__ = ["BLOCK", "BLOWUP", "DONE", "EB_DMAX", "EB_NEXT_EXT", "EB_NEXT_LOCAL", "E_DAMP",
            "E_HYST", "E_LOCAL", "E_ROLL", "E_SLIP", "FIX_ROT", "FIX_X", "FIX_Y", "I_NBUILD",
            "I_NEEDED", "I_NPAIR", "I_NSTRIP", "I_NX", "I_NY", "KERNELS", "LOG_FULL",
-           "MAX_CULL_WALLS", "NEBLOCK", "NENERGY", "NINFO", "OVERFLOW", "WCHUNK", "WC_NCONTACT",
-           "WC_REACH", "WC_XMAX", "WC_XMIN", "WC_YMAX", "WC_YMIN", "W_EXT", "W_GRAV",
+           "MAX_CULL_WALLS", "NEBLOCK", "NENERGY", "NINFO", "OVERFLOW", "PERIODIC_KERNELS",
+           "WCHUNK", "WC_NCONTACT", "WC_REACH", "WC_XMAX", "WC_XMIN", "WC_YMAX", "WC_YMIN",
+           "W_CELL", "W_EXT", "W_GRAV",
            "chunk_bounds", "chunk_shape", "first_half", "is_plain", "kernels", "rebuild",
            "wall_touch"]

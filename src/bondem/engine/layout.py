@@ -17,7 +17,8 @@ E_LOCAL = 3  # dissipated by local (Cundall) damping
 W_GRAV = 4  # work of gravity
 W_EXT = 5  # work of external forces, moving walls and prescribed velocities
 E_HYST = 6  # dissipated by plastic hysteresis of contacts (Luding)
-NENERGY = 7
+W_CELL = 7  # work of the periodic cell's boundary (bondem.cell)
+NENERGY = 8
 
 # integer status words in ``nbr_info``
 I_NPAIR = 0
@@ -40,4 +41,6 @@ BLOWUP = 3  # a displacement is NaN or absurd: stop before the cell grid sees it
 EB_NEXT_LOCAL = 7
 EB_NEXT_EXT = 8
 EB_DMAX = 9
-NEBLOCK = 10
+EB_CELL = 10  # periodic cell: kinetic energy changed by the SLLOD factors of this step
+EB_NEXT_CELL = 11  # ... and by the next step's first half
+NEBLOCK = 12

@@ -1,5 +1,6 @@
 """The pair contact forces: the loop over the Verlet list in strips of cell tiles, even
-strips then odd ones (see the package docstring), one compiled kernel per contact law."""
+strips then odd ones (see the package docstring), one compiled kernel per contact law and
+per kind of domain (walled, or the periodic cell: images and the affine velocity)."""
 
 from __future__ import annotations
 
@@ -7,21 +8,27 @@ import math
 
 from numba import njit, prange
 
+from ..cell import CV_L
 from ..contact.normal import LUDING
 from ..contact.pair import H_BOND, H_DMAX, H_FT, H_MR, contact_force, contact_reach
 from .cache import keyed
 
 
-def make_pair_forces(LAW: int):
-    """``pair_forces`` of the contact law ``LAW``, a constant of the closure."""
+def make_pair_forces(LAW: int, PERIODIC: bool = False):
+    """``pair_forces`` of the contact law ``LAW`` (and of the periodic cell if
+    ``PERIODIC``), constants of the closure: the walled kernel has no image code."""
 
     @njit(cache=True, parallel=True)
     def pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist, strips,
-                    nstrip, coef, dt, estrip):
+                    nstrip, coef, dt, estrip, pshift, img, cellv):
         """Add the pair contact forces into ``force``/``torque`` (strip scheme, see module doc).
 
         Only a law with a memory of the overlap (Luding) has the history column H_DMAX, and
-        only a model with rolling resistance (or Luding's) the column H_MR."""
+        only a model with rolling resistance (or Luding's) the column H_MR.
+
+        PERIODIC: partner j acts from its image x_j + img[pshift[k]], the relative velocity
+        has the affine part L d (``bondem.cell``), and each strip sums its virial
+        Σ f_i ⊗ (x_j + h s - x_i) into estrip[s, 4:8]."""
         luding = LAW == LUDING
         rolling = hist.shape[1] > H_MR
         single = coef.shape[0] == 1  # one material: no lookups of ``mat`` (memory traffic)
@@ -33,6 +40,10 @@ def make_pair_forces(LAW: int):
                 e_slip = 0.0
                 e_roll = 0.0
                 e_hyst = 0.0
+                wxx = wxy = wyx = wyy = 0.0
+                if PERIODIC:
+                    l00, l01 = cellv[CV_L], cellv[CV_L + 1]
+                    l10, l11 = cellv[CV_L + 2], cellv[CV_L + 3]
                 for i in range(strips[s], strips[s + 1]):
                     xi = x[i, 0]
                     yi = x[i, 1]
@@ -52,6 +63,10 @@ def make_pair_forces(LAW: int):
                         j = partner[k]
                         dx = xi - x[j, 0]
                         dy = yi - x[j, 1]
+                        if PERIODIC:
+                            c = pshift[k]
+                            dx -= img[c, 0]
+                            dy -= img[c, 1]
                         rj = radius[j]
                         rs = ri + rj
                         rc = contact_reach(ri, rj, off)
@@ -75,6 +90,9 @@ def make_pair_forces(LAW: int):
                         aj = rj - 0.5 * (rs - d)
                         dvx = vxi - v[j, 0]
                         dvy = vyi - v[j, 1]
+                        if PERIODIC:
+                            dvx += l00 * dx + l01 * dy
+                            dvy += l10 * dx + l11 * dy
                         wj = omega[j]
                         vn = dvx * nx + dvy * ny
                         vt = -dvx * ny + dvy * nx - ai * wi - aj * wj
@@ -101,6 +119,11 @@ def make_pair_forces(LAW: int):
                         force[j, 0] -= fx
                         force[j, 1] -= fy
                         torque[j] -= mr + aj * ft
+                        if PERIODIC:  # f_i ⊗ r_ij, r_ij = -d
+                            wxx -= fx * dx
+                            wxy -= fx * dy
+                            wyx -= fy * dx
+                            wyy -= fy * dy
                     force[i, 0] += fxi
                     force[i, 1] += fyi
                     torque[i] += ti
@@ -108,5 +131,10 @@ def make_pair_forces(LAW: int):
                 estrip[s, 1] = e_slip
                 estrip[s, 2] = e_roll
                 estrip[s, 3] = e_hyst
+                if PERIODIC:
+                    estrip[s, 4] = wxx
+                    estrip[s, 5] = wxy
+                    estrip[s, 6] = wyx
+                    estrip[s, 7] = wyy
 
-    return keyed(pair_forces, LAW)
+    return keyed(pair_forces, LAW, PERIODIC)

@@ -7,8 +7,18 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from ..cell import CV_E, CV_G, CV_L
 from .cache import keyed
-from .layout import BLOCK, EB_DMAX, EB_NEXT_EXT, EB_NEXT_LOCAL, FIX_ROT, FIX_X, FIX_Y
+from .layout import (
+    BLOCK,
+    EB_DMAX,
+    EB_NEXT_CELL,
+    EB_NEXT_EXT,
+    EB_NEXT_LOCAL,
+    FIX_ROT,
+    FIX_X,
+    FIX_Y,
+)
 
 
 @njit(cache=True, inline="always")
@@ -101,6 +111,104 @@ def first_half(x, v, theta, omega, force, torque, mass, inertia, dof, fext, text
         eblock[b, EB_DMAX] = dm
         eblock[b, EB_NEXT_LOCAL] = eloc
         eblock[b, EB_NEXT_EXT] = wext
+    return eblock[:nb, EB_DMAX].max()
+
+
+@njit(cache=True, inline="always")
+def _sllod(vx, vy, m, cellv):
+    """v <- E v, E = exp(-L dt/2) (the exact flow of m dv/dt = -m L v over half a step);
+    returns the new velocity and the kinetic energy it changed [J] (the cell's work)."""
+    ex = cellv[CV_E] * vx + cellv[CV_E + 1] * vy
+    ey = cellv[CV_E + 2] * vx + cellv[CV_E + 3] * vy
+    return ex, ey, 0.5 * m * ((ex - vx) * (ex + vx) + (ey - vy) * (ey + vy))
+
+
+@njit(cache=True, inline="always")
+def _affine_drift(i, x, vx, vy, xbuild, cellv, dt):
+    """x <- x + dt v + dt L x (the SLLOD drift); returns the squared displacement about the
+    affine map since the last rebuild, |x - (I + G) x_build|²."""
+    x0 = x[i, 0]
+    y0 = x[i, 1]
+    xi = x0 + dt * vx + dt * (cellv[CV_L] * x0 + cellv[CV_L + 1] * y0)
+    yi = y0 + dt * vy + dt * (cellv[CV_L + 2] * x0 + cellv[CV_L + 3] * y0)
+    x[i, 0] = xi
+    x[i, 1] = yi
+    bx = xbuild[i, 0]
+    by = xbuild[i, 1]
+    ddx = xi - bx - (cellv[CV_G] * bx + cellv[CV_G + 1] * by)
+    ddy = yi - by - (cellv[CV_G + 2] * bx + cellv[CV_G + 3] * by)
+    return ddx * ddx + ddy * ddy
+
+
+@njit(cache=True, inline="always")
+def periodic_chunk(i0, i1, x, v, theta, omega, force, torque, mass, inertia, xbuild, cellv,
+                   alpha, h, dt, kick, drift, eloc, wcell, eloc_next, wcell_next, disp2):
+    """``particle_chunk`` in the periodic cell (free particles only: no gravity, loads or
+    prescribed DOFs there): the half kicks with the SLLOD factor, the affine drift."""
+    for i in range(i0, i1):
+        fx = force[i, 0]
+        fy = force[i, 1]
+        tq = torque[i]
+        mi = mass[i]
+        vx = v[i, 0]
+        vy = v[i, 1]
+        wi = omega[i]
+        if kick:
+            h_m = h / mi
+            h_i = h / inertia[i]
+            vx, vy, wi, e = _free_kick(vx, vy, wi, fx, fy, tq, h_m, h_i, alpha, h)
+            eloc += e
+            vx, vy, e = _sllod(vx, vy, mi, cellv)
+            wcell += e
+            if drift:
+                vx, vy, wi, e = _free_kick(vx, vy, wi, fx, fy, tq, h_m, h_i, alpha, h)
+                eloc_next += e
+                vx, vy, e = _sllod(vx, vy, mi, cellv)
+                wcell_next += e
+                disp2 = max(disp2, _affine_drift(i, x, vx, vy, xbuild, cellv, dt))
+                theta[i] += dt * wi
+                fx = 0.0
+                fy = 0.0
+                tq = 0.0
+            v[i, 0] = vx
+            v[i, 1] = vy
+            omega[i] = wi
+        force[i, 0] = fx
+        force[i, 1] = fy
+        torque[i] = tq
+    return eloc, wcell, eloc_next, wcell_next, disp2
+
+
+@keyed
+@njit(cache=True, parallel=True)
+def first_half_periodic(x, v, theta, omega, force, torque, mass, inertia, xbuild, cellv,
+                        alpha, dt, eblock):
+    """``first_half`` in the periodic cell (see ``periodic_chunk``)."""
+    n = x.shape[0]
+    nb = (n + BLOCK - 1) // BLOCK
+    h = 0.5 * dt
+    for b in prange(nb):
+        dm = 0.0
+        eloc = 0.0
+        wcell = 0.0
+        for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
+            vx, vy, wi, e = _free_kick(v[i, 0], v[i, 1], omega[i], force[i, 0], force[i, 1],
+                                       torque[i], h / mass[i], h / inertia[i], alpha, h)
+            eloc += e
+            vx, vy, e = _sllod(vx, vy, mass[i], cellv)
+            wcell += e
+            dm = max(dm, _affine_drift(i, x, vx, vy, xbuild, cellv, dt))
+            v[i, 0] = vx
+            v[i, 1] = vy
+            omega[i] = wi
+            theta[i] += dt * wi
+            force[i, 0] = 0.0
+            force[i, 1] = 0.0
+            torque[i] = 0.0
+        eblock[b, EB_DMAX] = dm
+        eblock[b, EB_NEXT_LOCAL] = eloc
+        eblock[b, EB_NEXT_EXT] = 0.0
+        eblock[b, EB_NEXT_CELL] = wcell
     return eblock[:nb, EB_DMAX].max()
 
 

@@ -10,7 +10,9 @@ import numpy as np
 from numba import njit
 
 from ..bonds.kernel import mark_bonds
+from ..cell import cell_images, remap_and_wrap
 from ..neighbors import build_pairs, make_strips, remap_history, spatial_order
+from ..neighbors_periodic import build_pairs_periodic, periodic_order
 from .cache import keyed
 from .layout import I_NBUILD, I_NEEDED, I_NPAIR, I_NSTRIP, I_NX, I_NY
 
@@ -90,8 +92,13 @@ def _permute_touched(wall_hist, wtouch, order):
 def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, dof, fext,
             text, xbuild, wall_hist, wtouch, sparse, in_list_order, skin, start, partner, hist,
             start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips, info, bint, bref,
-            bij):
+            bij, cellv, pshift, pshift2, img):
     """Sort particles into cell order, rebuild the list and carry the history over.
+
+    In a periodic cell (``cellv`` not empty) the cell is first remapped if sheared beyond
+    half a cell and the particles wrapped into it (``cell.remap_and_wrap``); the list then
+    holds the image code of each pair in ``pshift`` (``neighbors_periodic``). A cell
+    narrower than three search reaches returns False with info[I_NEEDED] = -1.
 
     ``sparse``: ``wtouch`` flags every particle whose wall history is not zero (see
     ``wall_touch``); only those rows of ``wall_hist`` are moved, instead of the whole array.
@@ -102,7 +109,16 @@ def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, 
     Returns False on overflow (``info[I_NEEDED]`` then says the capacity to allocate); the
     current list and ``pos_of_id`` are left untouched so the history is not lost.
     """
-    order, nx, ny = spatial_order(x, radius, pid, skin, cell_start)
+    periodic = cellv.shape[0] > 0
+    if periodic:
+        remap_and_wrap(cellv, x)
+        cell_images(cellv, img)
+        order, nx, ny = periodic_order(x, radius, pid, skin, cellv, cell_start)
+        if nx == 0:
+            info[I_NEEDED] = -1
+            return False
+    else:
+        order, nx, ny = spatial_order(x, radius, pid, skin, cell_start)
     # forces and torques are zero here (a step's first half cleared them; a probe clears them
     # after), and ``xbuild`` is set below: none of them is moved
     n = x.shape[0]
@@ -119,7 +135,11 @@ def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, 
         _permute_touched(wall_hist, wtouch, order)
     else:
         _permute2(wall_hist, order)
-    npair = build_pairs(x, radius, skin, cell_start, nx, ny, start2, partner2)
+    if periodic:
+        npair = build_pairs_periodic(x, radius, skin, cell_start, nx, ny, start2, partner2,
+                                     pshift2, img)
+    else:
+        npair = build_pairs(x, radius, skin, cell_start, nx, ny, start2, partner2)
     if npair < 0:
         info[I_NEEDED] = -npair
         return False
@@ -135,12 +155,14 @@ def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, 
     start[: n + 1] = start2[: n + 1]
     partner[:npair] = partner2[:npair]
     hist[:npair] = hist2[:npair]
+    if periodic:
+        pshift[:npair] = pshift2[:npair]
     for a in range(n):
         pos_of_id[pid[a]] = a
-    mark_bonds(bint, bref, radius, pos_of_id, start, partner, hist, bij)
+    mark_bonds(bint, bref, radius, pos_of_id, start, partner, hist, bij, x, cellv)
     xbuild[:] = x
     info[I_NPAIR] = npair
-    info[I_NSTRIP] = make_strips(start[: n + 1], cell_start, nx, ny, strips)
+    info[I_NSTRIP] = make_strips(start[: n + 1], cell_start, nx, ny, strips, periodic)
     info[I_NBUILD] += 1
     info[I_NEEDED] = 0
     info[I_NX] = nx

@@ -10,6 +10,8 @@ from types import SimpleNamespace
 from numba import njit, prange
 
 from ..bonds.kernel import bond_pass
+from ..cell import CV_L, CV_VIRB, CV_VIRC, CV_VIRP, advance_cell, cell_images
+from ..cell import half_skin2 as affine_half_skin2
 from .cache import keyed
 from .layout import (
     BLOCK,
@@ -20,17 +22,20 @@ from .layout import (
     E_LOCAL,
     E_ROLL,
     E_SLIP,
+    EB_CELL,
     EB_DMAX,
+    EB_NEXT_CELL,
     EB_NEXT_EXT,
     EB_NEXT_LOCAL,
     I_NSTRIP,
     LOG_FULL,
     OVERFLOW,
+    W_CELL,
     W_EXT,
     W_GRAV,
 )
 from .pairs import make_pair_forces
-from .particles import first_half, is_plain, particle_chunk
+from .particles import first_half, first_half_periodic, is_plain, particle_chunk, periodic_chunk
 from .rebuild import rebuild
 from .walls import MAX_CULL_WALLS, WCHUNK, chunk_bounds, wall_chunk, wall_touch
 
@@ -47,6 +52,7 @@ def _reduce(energy, estrip, nstrip, eblock, nb, wblock, wall_force, nw):
         energy[E_SLIP] += eblock[b, 4]
         energy[E_ROLL] += eblock[b, 5]
         energy[E_HYST] += eblock[b, 6]
+        energy[W_CELL] += eblock[b, EB_CELL]
     for s in range(nstrip):
         energy[E_DAMP] += estrip[s, 0]
         energy[E_SLIP] += estrip[s, 1]
@@ -63,13 +69,41 @@ def _reduce(energy, estrip, nstrip, eblock, nb, wblock, wall_force, nw):
         wall_force[w, 1] = fyw
 
 
-def make_second_half(LAW: int):
-    """``second_half`` of the contact law ``LAW``, a constant of the closure."""
+@keyed
+@njit(cache=True)
+def _cell_virial(cellv, estrip, nstrip):
+    """The contacts' virial (per-strip sums, fixed order) into CV_VIRC; returns the total
+    with the bonds' (CV_VIRB) as (xx, xy, yx, yy)."""
+    for c in range(4):
+        w = 0.0
+        for s in range(nstrip):
+            w += estrip[s, 4 + c]
+        cellv[CV_VIRC + c] = w
+    return (cellv[CV_VIRC] + cellv[CV_VIRB], cellv[CV_VIRC + 1] + cellv[CV_VIRB + 1],
+            cellv[CV_VIRC + 2] + cellv[CV_VIRB + 2], cellv[CV_VIRC + 3] + cellv[CV_VIRB + 3])
+
+
+@keyed
+@njit(cache=True)
+def _cell_work(cellv, estrip, nstrip, energy, dt):
+    """The work of the affine drift on the static stress over the step that led here:
+    dt (W_prev + W_now)/2 : L (trapezoid, ``bondem.cell``); W_now becomes W_prev."""
+    w = _cell_virial(cellv, estrip, nstrip)
+    work = 0.0
+    for c in range(4):
+        work += 0.5 * (cellv[CV_VIRP + c] + w[c]) * cellv[CV_L + c]
+        cellv[CV_VIRP + c] = w[c]
+    energy[W_CELL] += dt * work
+
+
+def make_second_half(LAW: int, PERIODIC: bool = False):
+    """``second_half`` of the contact law ``LAW`` (of the periodic cell if ``PERIODIC``),
+    constants of the closure."""
 
     @njit(cache=True, parallel=True)
     def second_half(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext,
                     text, xbuild, wall_p, wall_n, wall_v, wall_mat, wall_hist, coef, gravity,
-                    alpha, dt, kick, drift, plain, cull, eblock, wblock, wchunk, wtouch):
+                    alpha, dt, kick, drift, plain, cull, eblock, wblock, wchunk, wtouch, cellv):
         """Wall contacts, gravity, external forces, then v += dt/2 F/m (if ``kick``), then
         (if ``drift``) the first half of the next step, fused in the same pass over the
         particles: the same operations per particle as ``first_half``, one memory pass less.
@@ -93,6 +127,26 @@ def make_second_half(LAW: int):
         h = 0.5 * dt
         cpb = BLOCK // WCHUNK
         nchunk = (n + WCHUNK - 1) // WCHUNK
+        if PERIODIC:  # free particles only, no walls (see particles.periodic_chunk)
+            for b in prange(nb):
+                eloc = eblock[b, EB_NEXT_LOCAL]
+                wcell = eblock[b, EB_NEXT_CELL]
+                eloc_next = 0.0
+                wcell_next = 0.0
+                disp2 = 0.0
+                eloc, wcell, eloc_next, wcell_next, disp2 = periodic_chunk(
+                    b * BLOCK, min(n, (b + 1) * BLOCK), x, v, theta, omega, force, torque, mass,
+                    inertia, xbuild, cellv, alpha, h, dt, kick, drift, eloc, wcell, eloc_next,
+                    wcell_next, disp2)
+                eblock[b, EB_NEXT_LOCAL] = eloc_next
+                eblock[b, EB_NEXT_CELL] = wcell_next
+                eblock[b, EB_NEXT_EXT] = 0.0
+                eblock[b, EB_DMAX] = disp2
+                eblock[b, 0] = eloc
+                for c in range(1, 7):
+                    eblock[b, c] = 0.0
+                eblock[b, EB_CELL] = wcell
+            return
         for b in prange(nb):
             eloc = eblock[b, EB_NEXT_LOCAL]
             wg = 0.0
@@ -130,14 +184,15 @@ def make_second_half(LAW: int):
             eblock[b, 5] = e_roll
             eblock[b, 6] = e_hyst
 
-    return keyed(second_half, LAW)
+    return keyed(second_half, LAW, PERIODIC)
 
 
-def kernels(LAW: int) -> SimpleNamespace:
+def kernels(LAW: int, PERIODIC: bool = False) -> SimpleNamespace:
     """The step kernels of one contact law: ``LAW`` is a constant of the closures, so each law
-    is compiled on its own, without the other laws' branches (and cached separately)."""
-    pair_forces = make_pair_forces(LAW)
-    second_half = make_second_half(LAW)
+    is compiled on its own, without the other laws' branches (and cached separately); so is
+    ``PERIODIC``, the periodic cell's variant (images, affine field, boundary work)."""
+    pair_forces = make_pair_forces(LAW, PERIODIC)
+    second_half = make_second_half(LAW, PERIODIC)
 
     @njit(cache=True)
     def run_steps(nsteps, mid_step, dt, x, v, theta, omega, force, torque, radius, mass, inertia,
@@ -145,8 +200,12 @@ def kernels(LAW: int) -> SimpleNamespace:
                   start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips, info,
                   coef, wall_p, wall_n, wall_vt, wall_mat, wall_force, gravity, alpha,
                   energy, estrip, eblock, wblock, bint, bref, bpar, bst, blog, blog_info,
-                  benergy, bhot, bij, step0, cs, wchunk, wtouch):
+                  benergy, bhot, bij, step0, cs, wchunk, wtouch, cellv, img, pshift, pshift2):
         """Advance ``nsteps`` velocity-Verlet steps; ``wall_vt[k]``: wall velocities of step k.
+
+        PERIODIC: the cell advances with each drift (``cell.advance_cell``), the list's skin
+        is measured about the affine map (``cell.half_skin2``), and the boundary's work is
+        booked after each step's forces (``_cell_work``).
 
         Returns (steps completed, status). On OVERFLOW the current step has drifted but has no
         forces yet; call again with ``mid_step=True`` after growing the list. On LOG_FULL the
@@ -171,6 +230,10 @@ def kernels(LAW: int) -> SimpleNamespace:
             if not (mid_step and k == 0):
                 if fused:
                     dmax2 = eblock[:nb, EB_DMAX].max()
+                elif PERIODIC:
+                    advance_cell(cellv, dt)
+                    dmax2 = first_half_periodic(x, v, theta, omega, force, torque, mass,
+                                                inertia, xbuild, cellv, alpha, dt, eblock)
                 else:
                     dmax2 = first_half(x, v, theta, omega, force, torque, mass, inertia, dof,
                                        fext, text, xbuild, alpha, dt, eblock)
@@ -179,7 +242,10 @@ def kernels(LAW: int) -> SimpleNamespace:
                     wall_p[w, 1] += dt * wall_vt[k, w, 1]
                 if not dmax2 < blowup2:  # NaN compares false
                     return k, BLOWUP
-                need = dmax2 > half_skin2
+                if PERIODIC:
+                    need = dmax2 > affine_half_skin2(cellv, skin, rmax)
+                else:
+                    need = dmax2 > half_skin2
             else:
                 need = True
             if need:
@@ -189,21 +255,28 @@ def kernels(LAW: int) -> SimpleNamespace:
                                dof, fext, text, xbuild, wall_hist, wtouch, cull, in_list_order,
                                skin, start,
                                partner, hist, start2, partner2, hist2, pos_of_id, hist_flip,
-                               cell_start, strips, info, bint, bref, bij):
+                               cell_start, strips, info, bint, bref, bij, cellv, pshift,
+                               pshift2, img):
                     return k, OVERFLOW
                 if cull:
                     chunk_bounds(xbuild, radius, wtouch, nw, skin, wchunk)
+            if PERIODIC:
+                cell_images(cellv, img)
             bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar, bst,
                       hist, dt, step0 + k + 1, blog, blog_info, benergy, cs, k == nsteps - 1,
-                      LAW, coef, mat, True)
+                      LAW, coef, mat, True, cellv, img)
             pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist,
-                        strips, info[I_NSTRIP], coef, dt, estrip)
+                        strips, info[I_NSTRIP], coef, dt, estrip, pshift, img, cellv)
             log_full = blog_info[0] > blog.shape[0] - bint.shape[0]
             fused = k < nsteps - 1 and not log_full
+            if PERIODIC:
+                _cell_work(cellv, estrip, info[I_NSTRIP], energy, dt)
+                if fused:  # the next step's drift is fused into second_half
+                    advance_cell(cellv, dt)
             second_half(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext,
                         text, xbuild, wall_p, wall_n, wall_vt[k], wall_mat, wall_hist, coef,
                         gravity, alpha, dt, True, fused, plain, cull, eblock, wblock, wchunk,
-                        wtouch)
+                        wtouch, cellv)
             _reduce(energy, estrip, info[I_NSTRIP], eblock, nb, wblock, wall_force, nw)
             if log_full:
                 return k + 1, LOG_FULL
@@ -214,23 +287,32 @@ def kernels(LAW: int) -> SimpleNamespace:
                      wall_hist, start, partner, hist, strips, info, coef, wall_p, wall_n,
                      wall_v, wall_mat, wall_force, gravity, estrip, eblock, wblock, pos_of_id,
                      bint, bref, bpar, bst, blog, blog_info, benergy, bhot, bij, cs, wchunk,
-                     wtouch, step, failure):
+                     wtouch, step, failure, cellv, img, pshift):
         """Forces of the current configuration without advancing time or springs; with
-        ``failure``, bonds fail (logged at ``step``), damage and yield at this state."""
+        ``failure``, bonds fail (logged at ``step``), damage and yield at this state.
+        PERIODIC: the virials of this state (the next step's trapezoid starts from them)."""
         n = x.shape[0]
         for i in range(n):
             force[i, 0] = 0.0
             force[i, 1] = 0.0
             torque[i] = 0.0
+        if PERIODIC:
+            cell_images(cellv, img)
         bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar, bst,
-                  hist, 0.0, step, blog, blog_info, benergy, cs, True, LAW, coef, mat, failure)
+                  hist, 0.0, step, blog, blog_info, benergy, cs, True, LAW, coef, mat, failure,
+                  cellv, img)
         pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist, strips,
-                    info[I_NSTRIP], coef, 0.0, estrip)
+                    info[I_NSTRIP], coef, 0.0, estrip, pshift, img, cellv)
+        if PERIODIC:
+            w = _cell_virial(cellv, estrip, info[I_NSTRIP])
+            for c in range(4):
+                cellv[CV_VIRP + c] = w[c]
         eblock[:, EB_NEXT_LOCAL] = 0.0
         eblock[:, EB_NEXT_EXT] = 0.0
+        eblock[:, EB_NEXT_CELL] = 0.0
         second_half(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext,
                     text, x, wall_p, wall_n, wall_v, wall_mat, wall_hist, coef, gravity,
-                    0.0, 0.0, False, False, False, False, eblock, wblock, wchunk, wtouch)
+                    0.0, 0.0, False, False, False, False, eblock, wblock, wchunk, wtouch, cellv)
         nw = wall_p.shape[0]
         for w in range(nw):
             fxw = 0.0
@@ -241,7 +323,7 @@ def kernels(LAW: int) -> SimpleNamespace:
             wall_force[w, 0] = fxw
             wall_force[w, 1] = fyw
 
-    keyed(run_steps, LAW)
-    keyed(probe_forces, LAW)
+    keyed(run_steps, LAW, PERIODIC)
+    keyed(probe_forces, LAW, PERIODIC)
     return SimpleNamespace(pair_forces=pair_forces, second_half=second_half,
                            run_steps=run_steps, probe_forces=probe_forces)

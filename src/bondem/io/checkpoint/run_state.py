@@ -60,9 +60,12 @@ def finish(path: Path, sim: Simulation, doc: dict) -> None:
     (trajectories do not depend on it)."""
     import numba
 
+    from ...periodic import upgrade_state
+
     sim_from_file(sim)
     if doc.get("version") == 1:
         history_columns_from_version_1(sim)
+    upgrade_state(sim)
     fresh = type(sim)(contact=sim.contact).__getstate__()
     missing = sorted(set(fresh) - set(sim.__dict__))
     if missing:
