@@ -14,10 +14,12 @@ parallel.configure()
 
 from . import bonds, contact, generation, io, measure, walls  # noqa: E402
 from ._version import __version__ as __version__  # noqa: E402 (re-exported)
+from .cell_control import StrainRate, Stress  # noqa: E402
 from .materials import Material  # noqa: E402
 from .simulation import Simulation  # noqa: E402
 from .state import FIX_ROT, FIX_X, FIX_Y  # noqa: E402
 from .validation import BondemInputError  # noqa: E402
 
 __all__ = ["FIX_ROT", "FIX_X", "FIX_Y", "BondemInputError", "Material", "Simulation",
+           "StrainRate", "Stress",
            "bonds", "contact", "generation", "io", "measure", "parallel", "walls"]

@@ -332,6 +332,80 @@ def carve_disk(packing: Packing, diameter: float | None = None,
                    stages=packing.stages, steps=packing.steps, info=dict(packing.info))
 
 
+def compact_periodic(r: np.ndarray, aspect: float, contact: ContactModel, density: float,
+                     pressure: float, rng: np.random.Generator, friction: float = 0.0,
+                     thickness: float = 1.0, tolerance: float = 0.01, every: int = 50,
+                     max_steps: int = 2_000_000, local_damping: float = 0.7,
+                     max_rate: float | None = None) -> Packing:
+    """Isotropic compaction of disks of radii ``r`` [m] in a periodic cell (no walls) to
+    ``pressure`` [Pa]: random placement at a solid fraction of 0.40 in a rectangular cell
+    of width/height ``aspect``, then the cell's stress servo shrinks it (σ_xx = σ_yy =
+    -pressure, ``Simulation.cell.control``; rate cap ``max_rate`` [1/s], default the
+    quasi-static limit of the target) until both stresses are within ``tolerance`` of the
+    target and the unbalanced-force ratio is below 1e-2. ``friction`` applies during
+    compaction only. The packing's box is the final cell (0, Lx, 0, Ly), its centres
+    wrapped into it; ``info["periodic"]`` is True."""
+    from .cell_control import Stress
+    from .measure import coordination_number, unbalanced_force_ratio
+    from .measure import porosity as porosity_of
+    from .simulation import Simulation
+
+    aspect = positive("aspect", aspect)
+    pressure = positive("pressure", pressure)
+    tolerance = in_range("tolerance", tolerance, 1e-6, 0.5)
+    max_steps = integer("max_steps", max_steps, 1)
+    if not isinstance(contact, ContactModel):
+        raise BondemInputError(f"contact={contact!r}: expected a bondem contact model")
+    area = float(np.sum(np.pi * r**2)) / INITIAL_FRACTION
+    width = math.sqrt(area * aspect)
+    height = area / width
+    x = place_random(r, (0.0, width, 0.0, height), rng)
+    model = copy.copy(contact)
+    model.friction = positive("friction", friction, allow_zero=True)
+    sim = Simulation(contact=model, thickness=thickness, local_damping=local_damping)
+    sim.add_particles(x=x, radius=r, density=density)
+    cell = sim.set_cell([[width, 0.0], [0.0, height]])
+    target = Stress(-pressure, max_rate=max_rate)
+    cell.control(xx=target, yy=target, every=every)
+    converged = False
+    while sim.step < max_steps:
+        sim.run(20 * every)
+        s = cell.stress()["total"]
+        err = max(abs(s[0, 0] / -pressure - 1.0), abs(s[1, 1] / -pressure - 1.0))
+        if err < tolerance and unbalanced_force_ratio(sim) < 1e-2:
+            converged = True
+            break
+    if not converged:
+        raise BondemInputError(f"compact_periodic: no equilibrium at {pressure:.4g} Pa after "
+                               f"{sim.step} steps; raise max_steps or check the stiffness")
+    h = cell.h
+    pw = -0.5 * float(np.trace(cell.stress()["total"]))
+    return Packing(x=cell.wrap(sim.particles.x), radius=r.copy(),
+                   box=(0.0, float(h[0, 0]), 0.0, float(h[1, 1])), pressure=pw,
+                   porosity=porosity_of(sim), coordination=coordination_number(sim)["mean"],
+                   stages=sim.step // every, steps=sim.step, info={"periodic": True})
+
+
+def dense_cell(width: float, height: float, distribution: str, rng: np.random.Generator,
+               contact: ContactModel | None = None, density: float = 2500.0,
+               pressure: float = 1e5, friction: float = 0.0, thickness: float = 1.0,
+               **size) -> Packing:
+    """A dense periodic packing of about ``width`` × ``height`` [m] compacted to
+    ``pressure`` [Pa] (``compact_periodic``; the number of disks follows from a packing
+    fraction of 0.82, the final cell from the compaction); ``size``: the parameters of
+    ``radii``."""
+    width, height = positive("width", width), positive("height", height)
+    if contact is None:
+        contact = Linear(kn=1e8, damping_ratio=0.3)
+    n = int(round(PACKING_FRACTION_GUESS * width * height / mean_disk_area(distribution, **size)))
+    if n < 2:
+        raise BondemInputError(f"width × height = {width * height:.3g} m²: fewer than two disks "
+                               "of this size distribution fit")
+    r = radii(n, distribution, rng, **size)
+    return compact_periodic(r, width / height, contact, density, pressure, rng,
+                            friction=friction, thickness=thickness)
+
+
 def weibull_factors(n: int, modulus: float, rng: np.random.Generator) -> np.ndarray:
     """Strength factors of mean 1 following a Weibull law of ``modulus`` m: w / Γ(1 + 1/m)."""
     m = positive("weibull_modulus", modulus)
@@ -352,5 +426,5 @@ def bond_packing(sim, model, gap: float = 0.0, weibull_modulus: float | None = N
     return new
 
 
-__all__ = ["Packing", "bond_packing", "carve_disk", "compact", "dense_rectangle",
-           "place_random", "radii", "weibull_factors"]
+__all__ = ["Packing", "bond_packing", "carve_disk", "compact", "compact_periodic",
+           "dense_cell", "dense_rectangle", "place_random", "radii", "weibull_factors"]

@@ -55,11 +55,15 @@ def _add_pair(sig, force, i, j, dx, dy, fx, fy):
 
 @njit(cache=True)
 def _interaction_kernel(x, v, theta, omega, radius, mass, mat, start, partner, hist, idx, law,
-                        coef, wall_p, wall_n, wall_v, wall_mat, wall_hist, bint, bref, bst):
+                        coef, wall_p, wall_n, wall_v, wall_mat, wall_hist, bint, bref, bst,
+                        pshift, img, lgrad, bond_off):
     """Every interaction of the current state, summed.
 
     Arrays are in id order; the list is in the last run's internal order and ``idx[a]`` is
-    the row of its particle a (as in ``energy.elastic_energy``). Returns
+    the row of its particle a (as in ``energy.elastic_energy``). In a periodic cell the
+    partner of pair k acts from x_j + img[pshift[k]] (``img`` empty: no cell), bond b's
+    particle 2 from x_2 + bond_off[b], and relative velocities have the affine part
+    ``lgrad`` (L, row-major) times the branch (``bondem.cell``). Returns
 
     * ``sig`` (2, 2): Σ_p Σ_c (x_c - x_p)_a f_b [N m], f the force on p at contact point x_c;
     * ``force`` (n, 2) [N], ``torque`` (n,) [N m]: the interactions' share of each particle's
@@ -87,6 +91,9 @@ def _interaction_kernel(x, v, theta, omega, radius, mass, mat, start, partner, h
             j = idx[partner[k]]
             dx = x[i, 0] - x[j, 0]
             dy = x[i, 1] - x[j, 1]
+            if img.shape[0]:
+                dx -= img[pshift[k], 0]
+                dy -= img[pshift[k], 1]
             rs = radius[i] + radius[j]
             rc = contact_reach(radius[i], radius[j], off)
             d2 = dx * dx + dy * dy
@@ -98,8 +105,8 @@ def _interaction_kernel(x, v, theta, omega, radius, mass, mat, start, partner, h
             ov = rc - d
             ai = radius[i] - 0.5 * (rs - d)
             aj = radius[j] - 0.5 * (rs - d)
-            dvx = v[i, 0] - v[j, 0]
-            dvy = v[i, 1] - v[j, 1]
+            dvx = v[i, 0] - v[j, 0] + lgrad[0] * dx + lgrad[1] * dy
+            dvy = v[i, 1] - v[j, 1] + lgrad[2] * dx + lgrad[3] * dy
             vn = dvx * nx + dvy * ny
             vt = -dvx * ny + dvy * nx - ai * omega[i] - aj * omega[j]
             mi = mass[i]
@@ -124,8 +131,8 @@ def _interaction_kernel(x, v, theta, omega, radius, mass, mat, start, partner, h
             continue
         i = bint[b, BL.I_ID1]
         j = bint[b, BL.I_ID2]
-        dx = x[i, 0] - x[j, 0]
-        dy = x[i, 1] - x[j, 1]
+        dx = x[i, 0] - x[j, 0] - bond_off[b, 0]
+        dy = x[i, 1] - x[j, 1] - bond_off[b, 1]
         d = math.sqrt(dx * dx + dy * dy)
         nx = dx / d
         ny = dy / d
@@ -214,10 +221,13 @@ def _interactions(sim: Simulation) -> SimpleNamespace:
     for w, wall in enumerate(sim.walls):  # a few walls; their velocity may be f(t)
         wv[w] = wall.velocities(np.array([sim.time]))[0]
     b = sim.bonds
+    lgrad = np.zeros(4) if sim.cell is None else sim.cell.velocity_gradient.ravel()
+    bond_off = sim._image_offsets(b.int[:, :2])
     sig, force, torque, z, counts, fmag = _interaction_kernel(
         p.x, p.v, p.theta, p.omega, p.radius, p.mass, p.material, sim._start, sim._partner,
         sim._hist, sim._internal_pid, sim.contact.law, sim._coefficients(), wp, wn, wv, wm,
-        sim._wall_hist, b.int, b.ref, b.state)
+        sim._wall_hist, b.int, b.ref, b.state, sim._pshift, sim._cell_images(), lgrad,
+        bond_off)
     return SimpleNamespace(sig=sig, force=force, torque=torque, z=z,
                            contacts=int(counts[0]), bonds=int(counts[1]),
                            walls=int(counts[2]), fmag=float(fmag))
@@ -250,7 +260,8 @@ def stress(sim: Simulation, area: float | None = None) -> np.ndarray:
     Inertial terms of moving particles are not included.
 
     area: A [m²], the 2D area of the sample (e.g. between the walls) when known; default,
-    the bounding box of the disks, (max(x + r) - min(x - r)) (max(y + r) - min(y - r)).
+    the bounding box of the disks, (max(x + r) - min(x - r)) (max(y + r) - min(y - r)), or
+    the area of the periodic cell (``sim.cell.stress()`` also gives this one per kind).
     The volume is A t with t = ``sim.thickness``.
 
     Forces: tangential, bond and rolling values as the last evaluation stored them; normal
@@ -259,7 +270,9 @@ def stress(sim: Simulation, area: float | None = None) -> np.ndarray:
     of c dt/2 |dv/dt| per contact, nil in quasi-static states.
     """
     it = _interactions(sim)
-    if area is None:
+    if area is None and sim.cell is not None:
+        area = sim.cell.area
+    elif area is None:
         x0, x1, y0, y1 = _bounding_box(sim)
         area = (x1 - x0) * (y1 - y0)
     area = positive("area", area)
@@ -348,10 +361,13 @@ def porosity(sim: Simulation, box: tuple[float, float, float, float] | None = No
 
     each disk's area clipped exactly to the rectangle (``disk_area_in_box``). Overlaps
     between disks are counted twice (as in every DEM porosity). Default box: the bounding
-    box of the disks (x ± r). The thickness cancels out.
+    box of the disks (x ± r); in a periodic cell, the cell itself (1 - Σ π r² / area: the
+    disks' images fill it exactly). The thickness cancels out.
     """
-    b = _bounding_box(sim) if box is None else _check_box(box)
     p = sim.particles
+    if box is None and sim.cell is not None:
+        return 1.0 - float(np.sum(np.pi * p.radius**2)) / sim.cell.area
+    b = _bounding_box(sim) if box is None else _check_box(box)
     solid = float(np.sum(disk_area_in_box(p.x, p.radius, b)))
     return 1.0 - solid / ((b[1] - b[0]) * (b[3] - b[2]))
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import cell as C
+from .cell_control import CellControl, inertial_number
 from .validation import BondemInputError, finite_array
 
 
@@ -97,6 +98,24 @@ class PeriodicCell:
         out["static"] = out["contacts"] + out["bonds"]
         out["total"] = out["static"] + out["kinetic"]
         return out
+
+    def control(self, xx=None, yy=None, xy=None, every: int = 100) -> None:
+        """Control each component of the cell: a rate [1/s] (or ``bondem.StrainRate``) of
+        L_xx, L_yy or the shear rate L_xy, or a ``bondem.Stress`` target [Pa] of σ_xx,
+        σ_yy, σ_xy (tension-positive) reached by a servo every ``every`` steps; an omitted
+        component is held at rate 0 (``bondem.cell_control``)."""
+        ctl = CellControl(every, xx=xx, yy=yy, xy=xy)
+        ctl.apply_rates(self._v)
+        self._sim._cell_control = ctl
+
+    @property
+    def controller(self) -> CellControl | None:
+        """The controller set by ``control`` (None: L as set by hand)."""
+        return self._sim._cell_control
+
+    def inertial_number(self) -> float:
+        """Inertial number of the current strain rates (``cell_control.inertial_number``)."""
+        return inertial_number(self._sim)
 
     def deform(self, f) -> None:
         """Apply the homogeneous deformation ``f`` (2x2, det > 0) at once to the cell and
@@ -212,6 +231,16 @@ class PeriodicMixin:
         pairs, _ = periodic_pairs_within(xw, p.radius, gap, self._cellv)
         return pairs
 
+    def _steps_before_control(self, k: int) -> int:
+        """``k`` cut at the controller's next instant (runs stop there for it)."""
+        ctl = self._cell_control
+        return k if ctl is None else min(k, ctl.steps_to_next(self.step))
+
+    def _control_cell(self) -> None:
+        ctl = self._cell_control
+        if ctl is not None and self.step % ctl.every == 0:
+            ctl.update(self)
+
     def _prepare_cell_step(self, dt: float) -> None:
         if self._cellv.shape[0]:
             C.set_step(self._cellv, dt)
@@ -225,6 +254,7 @@ def upgrade_state(sim) -> None:
     d = sim.__dict__
     if "_cellv" not in d:
         sim._cellv = np.zeros(0)
+        sim._cell_control = None
         cap = sim._partner.shape[0]
         sim._pshift = np.zeros(cap, np.int8)
         sim._pshift2 = np.zeros(cap, np.int8)

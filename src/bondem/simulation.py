@@ -90,6 +90,7 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
         self._blog_info = np.zeros(1, np.int64)
         self._benergy = np.zeros(BL.NBENERGY)
         self._cellv = np.zeros(0)  # the periodic cell's state (bondem.cell); none
+        self._cell_control = None
         self._init_neighbours(0, 64)
 
     # ------------------------------------------------------------------ building
@@ -221,9 +222,9 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
             if not pair:
                 raise BondemInputError(f"velocity={velocity!r:.80}: expected (vx, vy) [m/s], "
                                        "each a number or None (free)")
-            vel = [None if c is None else finite_value(f"velocity[{k}]", c)
+            vel = [None if c is None else finite(f"velocity[{k}]", c)
                    for k, c in enumerate(velocity)]
-        w = None if omega is None else finite_value("omega", omega)
+        w = None if omega is None else finite("omega", omega)
         if vel is not None:  # all checked before anything is changed
             for c, bit in ((0, FIX_X), (1, FIX_Y)):
                 if vel[c] is not None:
@@ -372,7 +373,8 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
         try:
             done_total = 0
             while True:
-                k_target = min(steps - done_total, every or MAX_CHUNK, MAX_CHUNK)
+                k_target = self._steps_before_control(
+                    min(steps - done_total, every or MAX_CHUNK, MAX_CHUNK))
                 self._blown_up = False
                 try:
                     # _checked_dt validated chunk one (and computed its fingerprint)
@@ -388,6 +390,7 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
                         f"step {self.step}: a particle jumped more than two radii in one step: "
                         f"the run blew up (dt {dt:.3g} s vs critical "
                         f"{self.critical_dt():.3g} s; check stiffness and overlaps)")
+                self._control_cell()
                 if callback is not None and (done_total % every == 0 or done_total == steps) \
                         and k_target > 0:
                     callback(self)
@@ -487,11 +490,6 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
         from .energy import energy_terms
 
         return energy_terms(self)
-
-
-def finite_value(name: str, value) -> float:
-    """``value`` as a float; any sign allowed; NaN, Inf and non-numbers refused."""
-    return finite(name, value)
 
 
 checkpoint.register("Simulation", Simulation)  # checkpoints hold it (bondem.io.checkpoint)
