@@ -99,12 +99,14 @@ class PeriodicCell:
         out["total"] = out["static"] + out["kinetic"]
         return out
 
-    def control(self, xx=None, yy=None, xy=None, every: int = 100) -> None:
+    def control(self, xx=None, yy=None, xy=None, every: int = 20, **others) -> None:
         """Control each component of the cell: a rate [1/s] (or ``bondem.StrainRate``) of
         L_xx, L_yy or the shear rate L_xy, or a ``bondem.Stress`` target [Pa] of σ_xx,
         σ_yy, σ_xy (tension-positive) reached by a servo every ``every`` steps; an omitted
-        component is held at rate 0 (``bondem.cell_control``)."""
-        ctl = CellControl(every, xx=xx, yy=yy, xy=xy)
+        component is held at rate 0 (``bondem.cell_control``). Each control instant costs
+        a pass over the contacts and a return to Python: ``every`` = 10-20 keeps a stress
+        within 1 % through the events of a 400-disk sample; larger samples fluctuate less."""
+        ctl = CellControl(every, xx=xx, yy=yy, xy=xy, **others)
         ctl.apply_rates(self._v)
         self._sim._cell_control = ctl
 
