@@ -134,6 +134,31 @@ class PeriodicCell:
         self._sim._list_valid = False
         self._sim._check_cell_width()
 
+    def images(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(centres wrapped into the cell [m], rows, positions [m] of the images of the disks
+        that cross a side of the cell): what a picture of the cell needs to show an unbroken
+        sample (a disk overlapping the cell shifted by h s, s in {-1, 0, 1}² less (0, 0))."""
+        p = self._sim.particles
+        x = self.wrap(p.x)
+        h = self.h
+        hinv = np.linalg.inv(h)
+        u = x @ hinv.T
+        margin = p.radius[:, None] * np.linalg.norm(hinv, axis=1)[None, :]
+        rows, pos = [np.zeros(0, np.int64)], [np.zeros((0, 2))]
+        for sx in (-1, 0, 1):
+            for sy in (-1, 0, 1):
+                if sx or sy:
+                    us = u + (sx, sy)
+                    hit = np.all((us + margin > 0.0) & (us - margin < 1.0), axis=1)
+                    rows.append(np.flatnonzero(hit))
+                    pos.append(x[hit] + h @ np.array([sx, sy], float))
+        return x, np.concatenate(rows), np.concatenate(pos)
+
+    def outline(self) -> np.ndarray:
+        """The cell's corners (4, 2) [m], counter-clockwise from the origin."""
+        h = self.h
+        return np.array([[0.0, 0.0], h[:, 0], h[:, 0] + h[:, 1], h[:, 1]])
+
     def wrap(self, x) -> np.ndarray:
         """Positions (k, 2) [m] brought into the cell (a copy)."""
         return C.wrap(self._v, x)

@@ -31,6 +31,12 @@
   not drawn); cell data ``i``, ``j``, ``overlap`` [m] (normal overlap, > 0), ``ft`` [N]
   (tangential force), ``moment`` [N m] (rolling moment), ``dmax`` [m] (Luding's memory).
 
+In a periodic cell (``sim.cell``) the particles are written wrapped into the cell, followed
+by the images of those that cross its sides (point data ``image`` = 1, the real ones 0;
+``id`` is the particle's), so that ParaView shows an unbroken sample; bond and contact lines
+run from particle i to the nearest image of j (the points after the particles' are those
+image ends); and ``cell_{index:06d}.vtu`` holds the cell's outline (four line cells).
+
 Arrays are written with their own dtype (float64, int64), so they read back exactly. A frame
 with no bond or no contact still has its bonds / contacts file, with zero cells (VTK and
 ParaView read it; meshio 5.3's reader fails on zero-cell files).
@@ -87,13 +93,26 @@ def _write_vtu(path: Path, mesh: meshio.Mesh) -> Path:
 def particle_mesh(sim) -> meshio.Mesh:
     """The particles as vertex cells with their point data (see the module docstring)."""
     p = sim.particles
-    n = p.n
     point_data = {"id": p.id, "radius": p.radius, "velocity": _xyz(p.v), "omega": p.omega,
                   "theta": p.theta, "force": _xyz(p.force), "torque": p.torque, "mass": p.mass,
                   "material": p.material, "dof": p.dof}
+    x = p.x
+    if sim.cell is not None:
+        x, rows, pos = sim.cell.images()
+        point_data = {k: np.concatenate([v, v[rows]]) for k, v in point_data.items()}
+        point_data["image"] = np.r_[np.zeros(p.n, np.uint8), np.ones(len(rows), np.uint8)]
+        x = np.concatenate([x, pos])
+    n = x.shape[0]
     cells = [("vertex", np.arange(n, dtype=np.int64).reshape(n, 1))]
-    return meshio.Mesh(_xyz(p.x), cells, point_data={k: np.ascontiguousarray(v)
-                                                     for k, v in point_data.items()})
+    return meshio.Mesh(_xyz(x), cells, point_data={k: np.ascontiguousarray(v)
+                                                   for k, v in point_data.items()})
+
+
+def cell_mesh(sim) -> meshio.Mesh:
+    """The periodic cell's outline: its four corners, four line cells."""
+    corners = sim.cell.outline()
+    lines = np.array([[0, 1], [1, 2], [2, 3], [3, 0]], np.int64)
+    return meshio.Mesh(_xyz(corners), [("line", lines)])
 
 
 def _rows_of(sim) -> np.ndarray:
@@ -106,8 +125,14 @@ def _rows_of(sim) -> np.ndarray:
 
 def _line_mesh(sim, i: np.ndarray, j: np.ndarray, cell_data: dict) -> meshio.Mesh:
     rows = _rows_of(sim)
+    x = sim.particles.x
     lines = np.column_stack([rows[i], rows[j]]).astype(np.int64).reshape(-1, 2)
-    return meshio.Mesh(_xyz(sim.particles.x), [("line", lines)],
+    if sim.cell is not None:  # to the nearest image of j, an extra point per line
+        x = sim.cell.wrap(x)
+        ends = x[rows[i]] - sim.cell.minimum_image(x[rows[i]] - x[rows[j]]).reshape(-1, 2)
+        lines[:, 1] = x.shape[0] + np.arange(lines.shape[0])
+        x = np.concatenate([x, ends])
+    return meshio.Mesh(_xyz(x), [("line", lines)],
                        cell_data={k: [np.ascontiguousarray(v)] for k, v in cell_data.items()})
 
 
@@ -136,6 +161,8 @@ def write_frame(sim, folder: str | os.PathLike, index: int) -> list[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     meshes = {"particles": particle_mesh(sim), "bonds": bond_mesh(sim),
               "contacts": contact_mesh(sim)}
+    if sim.cell is not None:
+        meshes["cell"] = cell_mesh(sim)
     return [_write_vtu(folder / f"{kind}_{int(index):06d}.vtu", mesh)
             for kind, mesh in meshes.items()]
 
@@ -224,5 +251,5 @@ class PvdSeries:
         return series
 
 
-__all__ = ["KINDS", "MODE_CODES", "PvdSeries", "bond_mesh", "contact_mesh", "particle_mesh",
-           "write_frame"]
+__all__ = ["KINDS", "MODE_CODES", "PvdSeries", "bond_mesh", "cell_mesh", "contact_mesh",
+           "particle_mesh", "write_frame"]

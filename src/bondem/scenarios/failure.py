@@ -31,7 +31,9 @@ import numpy as np
 from .schema import Scenario
 
 LOAD_NAME = {"uniaxial": "the axial stress σ1", "biaxial": "the deviator q = σ1 − σ3",
-             "brazilian": "the platen force", "tension": "the tensile stress"}
+             "brazilian": "the platen force", "tension": "the tensile stress",
+             "periodic_biaxial": "the deviator q = σ1 − σ3",
+             "simple_shear": "the shear stress τ"}
 
 
 def describe(sc: Scenario, lab: dict, mon: dict, breaks: dict, finished: bool) -> dict:
@@ -45,7 +47,9 @@ def describe(sc: Scenario, lab: dict, mon: dict, breaks: dict, finished: bool) -
         state = "by the end of the run" if finished else "so far"
         out["kind"] = (f"none: {LOAD_NAME[sc.test]} did not drop by {drop:.0%} of its "
                        f"maximum {state}" + (" (hardening or a plateau: ductile)"
-                                             if sc.test in ("uniaxial", "biaxial") else ""))
+                                             if sc.test in ("uniaxial", "biaxial",
+                                                            "periodic_biaxial",
+                                                            "simple_shear") else ""))
         out["valid"] = None
         return out
     keep = breaks["step"] <= f["step"]

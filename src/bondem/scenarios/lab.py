@@ -28,7 +28,8 @@ confining stress (as in PFC and YADE), the wall velocity of each control period 
 contacts (k_n each for a linear law, 1.5 f/δ for Hertz) in series with the sample (modulus
 ≈ k_n / t of the bonds), plus an integral term so the servo does not lag behind a sample
 that dilates. The history records the lateral stress: the user sees how close to σ3 it
-stayed.
+stayed. The tests in a periodic cell (``periodic_biaxial``, ``simple_shear``) are in
+``cell_lab``: each function here hands them over.
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ from ..materials import Material
 from ..simulation import Simulation
 from ..validation import BondemInputError
 from ..walls import Line
+from . import cell_lab
 from .schema import Scenario
 
 DEFAULT_DAMPING_RATIO = 0.1  # contacts of a scenario that sets neither ζ nor e
@@ -54,6 +56,7 @@ CONSOLIDATION_TOLERANCE = 0.02  # biaxial: |σ/σ3 - 1| below which loading star
 # in series) cannot make the loop oscillate
 SERVO_INTEGRAL = 0.2
 CAP_DEPTH = 1.0  # Brazilian: depth of the loading arcs below the flat [largest diameters]
+ENERGY_KEYS = ("kinetic", "elastic", "dissipated", "work", "balance")  # history columns
 
 
 def contact_model(sc: Scenario):
@@ -90,6 +93,8 @@ def bond_model(sc: Scenario) -> B.BondModel:
 def build(sc: Scenario) -> tuple[Simulation, dict]:
     """Prepare the compacted, bonded sample and the test's boundaries. Returns the simulation
     and the test state (plain numbers, stored in checkpoints)."""
+    if sc.test in cell_lab.TESTS:
+        return cell_lab.build(sc, contact_model(sc), bond_model(sc))
     if sc.test == "biaxial" and sc.loading.confining_stress <= 0:
         raise BondemInputError("loading.confining_stress=0: the biaxial test needs a "
                                "confining stress > 0 (use test='uniaxial' without one)")
@@ -191,6 +196,8 @@ def platen_velocity(sc: Scenario, lab: dict, t_mid: float) -> float:
 
 def control(sim: Simulation, sc: Scenario, lab: dict, steps: int) -> None:
     """Set the boundary velocities for the next ``steps`` steps."""
+    if sc.test in cell_lab.TESTS:
+        return cell_lab.control(sim, sc, lab, steps)
     dt = sim.dt
     t_mid = lab["t_load"] + 0.5 * steps * dt
     if lab["phase"] == "consolidation":
@@ -286,6 +293,8 @@ def axial(sim: Simulation, sc: Scenario, lab: dict) -> dict[str, float]:
     rows and in the per-control-period tracking of the peak and failure: ``axial_strain``,
     ``axial_stress``, ``lateral_strain``, ``broken``; biaxial also ``lateral_stress`` σ3,
     ``deviator`` q = σ1 − σ3, ``volumetric_strain`` ε_v (see the module docstring)."""
+    if sc.test in cell_lab.TESTS:
+        return cell_lab.axial(sim, sc, lab)
     width, height = _dimensions(sim, lab)
     t = sim.thickness
     m = {}
@@ -316,6 +325,8 @@ def axial(sim: Simulation, sc: Scenario, lab: dict) -> dict[str, float]:
 
 def record(sim: Simulation, sc: Scenario, lab: dict) -> dict[str, float]:
     """One row of the history: time, strains, stresses, breaks by mode, quasi-static checks."""
+    if sc.test in cell_lab.TESTS:
+        return cell_lab.record(sim, sc, lab, ENERGY_KEYS)
     width, height = _dimensions(sim, lab)
     row = {"step": float(sim.step), "time": sim.time}
     m = axial(sim, sc, lab)
@@ -342,7 +353,7 @@ def record(sim: Simulation, sc: Scenario, lab: dict) -> dict[str, float]:
     else:
         row["porosity"] = measure.porosity(sim)  # the disks' bounding box
     e = sim.energy()
-    for key in ("kinetic", "elastic", "dissipated", "work", "balance"):
+    for key in ENERGY_KEYS:
         row[f"energy_{key}"] = e[key]
     row.update(quasi_static(sim, sc, lab, row["axial_stress"]))
     return row
@@ -350,6 +361,8 @@ def record(sim: Simulation, sc: Scenario, lab: dict) -> dict[str, float]:
 
 def quasi_static(sim: Simulation, sc: Scenario, lab: dict, stress: float) -> dict:
     """The unbalanced force ratio and the inertial number (at the pressure of ``stress``)."""
+    if sc.test in cell_lab.TESTS:
+        return cell_lab.quasi_static(sim, sc, lab, stress)
     pressure = max(abs(stress), sc.loading.confining_stress
                    if sc.test == "biaxial" else 0.0, 1.0)
     return {"unbalanced_force_ratio": float(measure.unbalanced_force_ratio(sim)),
@@ -359,6 +372,8 @@ def quasi_static(sim: Simulation, sc: Scenario, lab: dict, stress: float) -> dic
 
 def consolidated(sim: Simulation, sc: Scenario, lab: dict) -> bool:
     """Biaxial: is the isotropic confining stress reached on the lateral walls and platen?"""
+    if sc.test in cell_lab.TESTS:
+        return cell_lab.consolidated(sim, sc, lab)
     width, height = _dimensions(sim, lab)
     t = sim.thickness
     target = sc.loading.confining_stress
@@ -369,6 +384,8 @@ def consolidated(sim: Simulation, sc: Scenario, lab: dict) -> bool:
 
 def start_loading(sim: Simulation, sc: Scenario, lab: dict) -> None:
     """Reference dimensions at the start of axial loading."""
+    if sc.test in cell_lab.TESTS:
+        return cell_lab.start_loading(sim, sc, lab)
     width, height = _dimensions(sim, lab)
     lab["phase"] = "loading"
     lab["height0"], lab["width0"] = height, width

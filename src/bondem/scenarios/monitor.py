@@ -42,7 +42,8 @@ def new() -> dict:
 
 
 SERIES = ("step", "axial_strain", "axial_stress", "lateral_strain", "lateral_stress",
-          "deviator", "volumetric_strain", "unbalanced_force_ratio", "inertial_number")
+          "deviator", "volumetric_strain", "unbalanced_force_ratio", "inertial_number",
+          "normal_stress", "stress_ratio")
 
 
 def series(mon: dict) -> dict:
@@ -54,7 +55,7 @@ def series(mon: dict) -> dict:
 
 def load_key(sc: Scenario) -> str:
     """The measure whose drop defines failure."""
-    return "deviator" if sc.test == "biaxial" else "axial_stress"
+    return "deviator" if sc.test in ("biaxial", "periodic_biaxial") else "axial_stress"
 
 
 def update(mon: dict, m: dict, sc: Scenario, step: int) -> bool:

@@ -350,13 +350,18 @@ def _summary(sim, state: _Run, lab: dict, message: str | None = None) -> dict:
             # ν = -dε_lat/dε_ax with both strains extension-positive; in compression tests
             # the axial strain is recorded shortening-positive, hence the sign of the
             # lateral one
-            lat = -c["lateral_strain"] if sc.test in ("uniaxial", "biaxial") \
+            lat = -c["lateral_strain"] if sc.test in ("uniaxial", "biaxial",
+                                                      "periodic_biaxial") \
                 else c["lateral_strain"]
             try:
                 ec = measure.elastic_constants(c["axial_strain"], c["axial_stress"], lat)
             except BondemInputError:  # too few points on the loading branch (a short run)
                 ec = {}
-            loading = {"young_modulus_Pa": ec.get("young"), "poisson_ratio": ec.get("poisson")}
+            if sc.test == "simple_shear":  # the slope of τ(γ): the shear modulus
+                loading = {"shear_modulus_Pa": ec.get("young")}
+            else:
+                loading = {"young_modulus_Pa": ec.get("young"),
+                           "poisson_ratio": ec.get("poisson")}
         # the loading branch once the sample carries load (10 % of the peak) up to the peak
         s = c["axial_stress"]
         pre = (c["step"] <= peak["step"]) & (s >= 0.1 * peak["stress"])
@@ -400,6 +405,19 @@ CONVENTIONS = {
                  "syy, sxy (Love-Weber): tension-positive",
     "tension": "axial_strain, axial_stress: tension-positive; lateral_strain: "
                "extension-positive; history sxx, syy, sxy (Love-Weber): tension-positive",
+    "periodic_biaxial": "periodic cell, no walls: axial_strain (eps1 = -eps_yy), "
+                        "axial_stress (sigma1 = -sigma_yy), lateral_stress (sigma3 = "
+                        "-sigma_xx, servo-held), deviator q, volumetric_strain eps_v = 1 - "
+                        "A/A0 of the cell: compression-positive; lateral_strain eps_xx: "
+                        "extension-positive; strains from the start of loading; history "
+                        "sxx, syy, sxy (Love-Weber of the cell, kinetic part included and "
+                        "also apart): tension-positive",
+    "simple_shear": "periodic cell, no walls: axial_strain is the shear strain gamma, "
+                    "axial_stress the shear stress tau = sigma_xy (symmetric part), "
+                    "normal_stress sigma_n = -sigma_yy (servo-held), stress_ratio tau / "
+                    "sigma_n, volumetric_strain eps_v = 1 - A/A0 (compression-positive), "
+                    "eps_xx = 0; strains from the start of loading; history sxx, syy, sxy: "
+                    "tension-positive",
 }
 
 
@@ -410,7 +428,9 @@ def _test_results(sc: Scenario, mon: dict, failure: dict) -> dict:
     if sc.test == "brazilian":
         return {"splitting_tensile_strength_Pa": failure.get("strength_Pa"),
                 "valid": failure["valid"]}
-    if sc.test != "biaxial":
+    if sc.test == "simple_shear":
+        return _shear_results(mon)
+    if sc.test not in ("biaxial", "periodic_biaxial"):
         return {}
     top = mon["load_peak"]
     at = top.get("at", {})
@@ -424,6 +444,33 @@ def _test_results(sc: Scenario, mon: dict, failure: dict) -> dict:
             "strain_at_max_volumetric_strain": comp.get("strain"),
             "final_volumetric_strain": float(c["volumetric_strain"][-1])
             if len(c["step"]) else None}
+
+
+RESIDUAL_SPAN = 0.1  # simple shear: the residual strength is τ over the last 10 % of γ
+
+
+def _shear_results(mon: dict) -> dict:
+    """Simple shear: the peak shear strength τ_p (largest τ) with its strain and stress
+    ratio, and the residual strength: the mean τ (and τ/σ_n) over the last RESIDUAL_SPAN of
+    the shear strain reached (null before γ passes twice the strain at the peak: no
+    residual state yet)."""
+    c = monitor.series(mon)
+    top = mon["load_peak"]
+    at = top.get("at", {})
+    out = {"peak_shear_strength_Pa": top["value"] if math.isfinite(top["value"]) else None,
+           "shear_strain_at_peak": top["strain"],
+           "stress_ratio_at_peak": at.get("stress_ratio"),
+           "normal_stress_at_peak_Pa": at.get("normal_stress"),
+           "residual_shear_strength_Pa": None, "residual_stress_ratio": None,
+           "final_volumetric_strain": float(c["volumetric_strain"][-1])
+           if len(c["step"]) else None}
+    if len(c["step"]) and "stress_ratio" in c:
+        g = c["axial_strain"]
+        if g[-1] >= 2.0 * top["strain"] and g[-1] > 0:
+            tail = g >= (1.0 - RESIDUAL_SPAN) * g[-1]
+            out["residual_shear_strength_Pa"] = float(c["axial_stress"][tail].mean())
+            out["residual_stress_ratio"] = float(np.nanmean(c["stress_ratio"][tail]))
+    return out
 
 
 def _figures(sim, state: _Run, lab: dict) -> None:

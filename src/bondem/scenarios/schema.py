@@ -171,13 +171,16 @@ class Bond(_Section):
 class Loading(_Section):
     """[loading]: the laboratory test and its control."""
 
-    strain_rate: float = Field(0.25, gt=0, description="platen strain rate [1/s]")
+    strain_rate: float = Field(0.25, gt=0, description="platen strain rate (periodic: the "
+                               "cell's; simple_shear: the shear rate γ̇) [1/s]")
     max_strain: float = Field(0.02, gt=0, lt=0.5, description="stop at this axial strain [-]")
     stop_drop: float = Field(0.5, ge=0, le=1, description="stop once the stress fell by this "
                              "fraction of the peak after it (0: run to max_strain) [-]")
     ramp_strain: float = Field(2e-4, ge=0, description="strain over which the platen "
                                "velocity ramps up from 0 (avoids a shock) [-]")
-    confining_stress: float = Field(1e5, ge=0, description="biaxial: lateral stress [Pa]")
+    confining_stress: float = Field(1e5, ge=0, description="biaxial, periodic_biaxial: "
+                                    "lateral stress σ3; simple_shear: normal stress σ_n "
+                                    "[Pa]")
     servo_gain: float = Field(0.5, gt=0, le=1, description="biaxial: fraction of the stress "
                               "error corrected per control period [-]")
     platen_friction: float = Field(0.0, ge=0, description="platen / wall friction μ "
@@ -192,6 +195,8 @@ class Loading(_Section):
     failure_drop: float = Field(0.2, gt=0, lt=1, description="failure: the first drop of "
                                 "the load (biaxial: of q) by this fraction of its maximum "
                                 "so far [-]")
+    cell_control_every: int = Field(10, ge=1, description="periodic_biaxial, simple_shear: "
+                                    "period of the cell's stress servo [steps]")
     arc_angle: float = Field(10.0, ge=1, le=30, description="brazilian: half-angle α of "
                              "the flattened loading arcs (ISRM: 2α ≈ 20°) [degrees]")
 
@@ -210,7 +215,8 @@ class Output(_Section):
 class Scenario(_Section):
     """A whole scenario file."""
 
-    test: Literal["uniaxial", "tension", "brazilian", "biaxial"] = "uniaxial"
+    test: Literal["uniaxial", "tension", "brazilian", "biaxial", "periodic_biaxial",
+                  "simple_shear"] = "uniaxial"
     seed: int = Field(1, ge=0, description="seed of the packing and the strength scatter")
     threads: int | None = Field(None, ge=1,
                                 description="numba threads (default: see bondem.parallel)")
