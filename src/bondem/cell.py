@@ -12,9 +12,12 @@ particles' velocities ``v`` are fluctuations about the affine field L x:
 
 so a pair (i, j) sees the relative velocity v_i - v_j + L (x_i - x_j - h s) and the
 fluctuating momentum obeys dP/dt = -L P (the forces sum to zero). Discretised in velocity
-Verlet with the exact flow of the -L v term in each half kick, v <- E (v + dt/2 F/m) with
-E = exp(-L dt/2), and the affine drift x <- x + dt v + dt L x with h <- h + dt L h (a
-particle at rest stays at its fractional coordinates). The work of the cell boundary is
+Verlet with the exact flow of the -L v term once per step, between the first half kick and
+the drift, v <- E (v + dt/2 F/m) with E = exp(-L dt) (a first-order split of that term,
+whose error, dt² |L| |F|/m per step, is nil at quasi-static rates; one factor per step, not
+one per half kick, as the particle update is a fifth of a step's cost), and the affine
+drift x <- x + dt v + dt L x with h <- h + dt L h (a particle at rest stays at its
+fractional coordinates). The work of the cell boundary is
 booked as the kinetic energy the E factors change (exactly) plus the affine drift's work on
 the static stress, dt (W_n + W_{n+1})/2 : L (trapezoid), W = Σ f_i ⊗ (x_j + h s - x_i) the
 virial of the pair and bond forces: d(E_kin + U)/dt + dissipation = V (σ_static + σ_kin):L.
@@ -39,14 +42,17 @@ from numba import njit
 CV_H = 0  # h: columns are the cell vectors [m]
 CV_HBI = 4  # inverse of h at the last neighbour-list rebuild [1/m]
 CV_L = 8  # velocity gradient L [1/s]
-CV_E = 12  # exp(-L dt/2): the SLLOD factor of a half kick (set per chunk)
+CV_E = 12  # exp(-L dt): the SLLOD factor of a step (set per chunk)
 CV_F = 16  # deformation gradient since the cell was set (unaffected by remaps) [-]
 CV_G = 20  # h hb^-1 - I: the affine map since the last rebuild, less the identity [-]
 CV_VIRC = 24  # virial Σ f ⊗ r of the contacts at the last force evaluation [N m]
 CV_VIRB = 28  # the same of the bonds [N m]
 CV_VIRP = 32  # the total at the evaluation before (the trapezoid of the boundary work)
 CV_NREMAP = 36  # Lees–Edwards remaps so far
-NCV = 40
+CV_S = 37  # E^T E - I (xx, xy, yy): the kinetic energy E changes is m vᵀ S v / 2 (per chunk)
+CV_A = 40  # dt L: the affine drift of a step (per chunk) [-]
+CV_AFFINE = 44  # 1 if L != 0 (per chunk): a cell at rest skips the affine terms
+NCV = 45
 NO_SHIFT = 4  # the image code of s = (0, 0)
 
 
@@ -86,8 +92,19 @@ def expm2(m: np.ndarray) -> np.ndarray:
 
 
 def set_step(cellv: np.ndarray, dt: float) -> None:
-    """The SLLOD factor E = exp(-L dt/2) of the run's step ``dt`` [s]."""
-    cellv[CV_E:CV_E + 4] = expm2(-0.5 * dt * matrix(cellv, CV_L)).ravel()
+    """The SLLOD factor E = exp(-L dt) of the run's step ``dt`` [s], E^T E - I and dt L."""
+    lg = matrix(cellv, CV_L)
+    e = expm2(-dt * lg)
+    cellv[CV_E:CV_E + 4] = e.ravel()
+    s = e.T @ e - np.eye(2)
+    cellv[CV_S:CV_S + 3] = (s[0, 0], s[0, 1], s[1, 1])
+    cellv[CV_A:CV_A + 4] = (dt * lg).ravel()
+    set_affine(cellv)
+
+
+def set_affine(cellv: np.ndarray) -> None:
+    """CV_AFFINE from L (a run's entry and a force probe set it)."""
+    cellv[CV_AFFINE] = float(np.any(cellv[CV_L:CV_L + 4] != 0.0))
 
 
 @njit(cache=True)

@@ -268,9 +268,13 @@ class PeriodicMixin:
         if ctl is not None and self.step % ctl.every == 0:
             ctl.update(self)
 
-    def _prepare_cell_step(self, dt: float) -> None:
+    def _prepare_cell_step(self, dt: float | None = None) -> None:
+        """The cell's per-chunk factors for a run at ``dt`` (None: a force probe)."""
         if self._cellv.shape[0]:
-            C.set_step(self._cellv, dt)
+            if dt is None:
+                C.set_affine(self._cellv)
+            else:
+                C.set_step(self._cellv, dt)
 
 
 def upgrade_state(sim) -> None:

@@ -254,6 +254,7 @@ class RunContext:
                 self._bij, self._cellv, self._pshift, self._pshift2, self._img):
             self._grow_or_refuse()
         wv = self._wall_velocities(self.time, 0.0, 1)[0]
+        self._prepare_cell_step()
         self._kernels().probe_forces(
             p.x, p.v, p.theta, p.omega, p.force, p.torque, p.radius, p.mass, p.inertia, p.material,
             p.dof, p.ext_force, p.ext_torque, self._wall_hist, self._start, self._partner,

@@ -8,7 +8,7 @@ import math
 
 from numba import njit, prange
 
-from ..cell import CV_L
+from ..cell import CV_AFFINE, CV_L
 from ..contact.normal import LUDING
 from ..contact.pair import H_BOND, H_DMAX, H_FT, H_MR, contact_force, contact_reach
 from .cache import keyed
@@ -41,9 +41,11 @@ def make_pair_forces(LAW: int, PERIODIC: bool = False):
                 e_roll = 0.0
                 e_hyst = 0.0
                 wxx = wxy = wyx = wyy = 0.0
+                affine = False
                 if PERIODIC:
                     l00, l01 = cellv[CV_L], cellv[CV_L + 1]
                     l10, l11 = cellv[CV_L + 2], cellv[CV_L + 3]
+                    affine = cellv[CV_AFFINE] != 0.0  # (a cell at rest: no L d terms)
                 for i in range(strips[s], strips[s + 1]):
                     xi = x[i, 0]
                     yi = x[i, 1]
@@ -90,7 +92,7 @@ def make_pair_forces(LAW: int, PERIODIC: bool = False):
                         aj = rj - 0.5 * (rs - d)
                         dvx = vxi - v[j, 0]
                         dvy = vyi - v[j, 1]
-                        if PERIODIC:
+                        if PERIODIC and affine:
                             dvx += l00 * dx + l01 * dy
                             dvy += l10 * dx + l11 * dy
                         wj = omega[j]

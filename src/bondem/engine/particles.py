@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from ..cell import CV_E, CV_G, CV_L
+from ..cell import CV_A, CV_AFFINE, CV_E, CV_G, CV_S
 from .cache import keyed
 from .layout import (
     BLOCK,
@@ -116,21 +116,24 @@ def first_half(x, v, theta, omega, force, torque, mass, inertia, dof, fext, text
 
 @njit(cache=True, inline="always")
 def _sllod(vx, vy, m, cellv):
-    """v <- E v, E = exp(-L dt/2) (the exact flow of m dv/dt = -m L v over half a step);
-    returns the new velocity and the kinetic energy it changed [J] (the cell's work)."""
+    """v <- E v, E = exp(-L dt) (the exact flow of m dv/dt = -m L v over a step, applied
+    once per step, between the first half kick and the drift); returns the new velocity
+    and the kinetic energy it changed [J] (the cell's work)."""
     ex = cellv[CV_E] * vx + cellv[CV_E + 1] * vy
     ey = cellv[CV_E + 2] * vx + cellv[CV_E + 3] * vy
-    return ex, ey, 0.5 * m * ((ex - vx) * (ex + vx) + (ey - vy) * (ey + vy))
+    # |E v|² - |v|² = vᵀ (EᵀE - I) v: no cancellation of two nearly equal squares
+    q = cellv[CV_S] * vx * vx + 2.0 * cellv[CV_S + 1] * vx * vy + cellv[CV_S + 2] * vy * vy
+    return ex, ey, 0.5 * m * q
 
 
 @njit(cache=True, inline="always")
 def _affine_drift(i, x, vx, vy, xbuild, cellv, dt):
-    """x <- x + dt v + dt L x (the SLLOD drift); returns the squared displacement about the
-    affine map since the last rebuild, |x - (I + G) x_build|²."""
+    """x <- x + dt v + dt L x (the SLLOD drift; dt L is CV_A); returns the squared
+    displacement about the affine map since the last rebuild, |x - (I + G) x_build|²."""
     x0 = x[i, 0]
     y0 = x[i, 1]
-    xi = x0 + dt * vx + dt * (cellv[CV_L] * x0 + cellv[CV_L + 1] * y0)
-    yi = y0 + dt * vy + dt * (cellv[CV_L + 2] * x0 + cellv[CV_L + 3] * y0)
+    xi = x0 + dt * vx + (cellv[CV_A] * x0 + cellv[CV_A + 1] * y0)
+    yi = y0 + dt * vy + (cellv[CV_A + 2] * x0 + cellv[CV_A + 3] * y0)
     x[i, 0] = xi
     x[i, 1] = yi
     bx = xbuild[i, 0]
@@ -142,9 +145,11 @@ def _affine_drift(i, x, vx, vy, xbuild, cellv, dt):
 
 @njit(cache=True, inline="always")
 def periodic_chunk(i0, i1, x, v, theta, omega, force, torque, mass, inertia, xbuild, cellv,
-                   alpha, h, dt, kick, drift, eloc, wcell, eloc_next, wcell_next, disp2):
+                   alpha, h, dt, kick, drift, eloc, eloc_next, wcell_next, disp2):
     """``particle_chunk`` in the periodic cell (free particles only: no gravity, loads or
-    prescribed DOFs there): the half kicks with the SLLOD factor, the affine drift."""
+    prescribed DOFs there): the half kicks, the SLLOD factor, the affine drift (a cell at
+    rest, L = 0, skips the last two: E = I, no drift, G = 0 to round-off)."""
+    affine = cellv[CV_AFFINE] != 0.0
     for i in range(i0, i1):
         fx = force[i, 0]
         fy = force[i, 1]
@@ -157,15 +162,24 @@ def periodic_chunk(i0, i1, x, v, theta, omega, force, torque, mass, inertia, xbu
             h_m = h / mi
             h_i = h / inertia[i]
             vx, vy, wi, e = _free_kick(vx, vy, wi, fx, fy, tq, h_m, h_i, alpha, h)
-            eloc += e
-            vx, vy, e = _sllod(vx, vy, mi, cellv)
-            wcell += e
+            if alpha != 0.0:  # (no chain of additions of zeros)
+                eloc += e
             if drift:
                 vx, vy, wi, e = _free_kick(vx, vy, wi, fx, fy, tq, h_m, h_i, alpha, h)
-                eloc_next += e
-                vx, vy, e = _sllod(vx, vy, mi, cellv)
-                wcell_next += e
-                disp2 = max(disp2, _affine_drift(i, x, vx, vy, xbuild, cellv, dt))
+                if alpha != 0.0:
+                    eloc_next += e
+                if affine:
+                    vx, vy, e = _sllod(vx, vy, mi, cellv)
+                    wcell_next += e
+                    disp2 = max(disp2, _affine_drift(i, x, vx, vy, xbuild, cellv, dt))
+                else:
+                    xi = x[i, 0] + dt * vx
+                    yi = x[i, 1] + dt * vy
+                    x[i, 0] = xi
+                    x[i, 1] = yi
+                    ddx = xi - xbuild[i, 0]
+                    ddy = yi - xbuild[i, 1]
+                    disp2 = max(disp2, ddx * ddx + ddy * ddy)
                 theta[i] += dt * wi
                 fx = 0.0
                 fy = 0.0
@@ -176,7 +190,7 @@ def periodic_chunk(i0, i1, x, v, theta, omega, force, torque, mass, inertia, xbu
         force[i, 0] = fx
         force[i, 1] = fy
         torque[i] = tq
-    return eloc, wcell, eloc_next, wcell_next, disp2
+    return eloc, eloc_next, wcell_next, disp2
 
 
 @keyed

@@ -134,9 +134,9 @@ def make_second_half(LAW: int, PERIODIC: bool = False):
                 eloc_next = 0.0
                 wcell_next = 0.0
                 disp2 = 0.0
-                eloc, wcell, eloc_next, wcell_next, disp2 = periodic_chunk(
+                eloc, eloc_next, wcell_next, disp2 = periodic_chunk(
                     b * BLOCK, min(n, (b + 1) * BLOCK), x, v, theta, omega, force, torque, mass,
-                    inertia, xbuild, cellv, alpha, h, dt, kick, drift, eloc, wcell, eloc_next,
+                    inertia, xbuild, cellv, alpha, h, dt, kick, drift, eloc, eloc_next,
                     wcell_next, disp2)
                 eblock[b, EB_NEXT_LOCAL] = eloc_next
                 eblock[b, EB_NEXT_CELL] = wcell_next
