@@ -175,7 +175,7 @@ class CellControl:
             return
         p = sim.particles
         vol = sim.cell.area * sim.thickness
-        tau = self.every * sim.dt
+        tau = self.every * sim._dt_last  # the run's step (sim.dt would recompute it)
         img = sim._cell_images()
         b = sim.bonds
         ids = b.int[:, :2]  # = rows of the id-ordered arrays

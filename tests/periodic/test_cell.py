@@ -280,3 +280,29 @@ def test_periodic_cell_input_is_checked():
     sim.fix([0])
     with pytest.raises(BondemInputError, match="prescribed DOFs"):
         sim.run(1)
+
+
+def test_a_bond_across_the_boundary_re_forms_as_inside():
+    """A ``rebond`` pair broken in tension and pushed back into contact re-forms at once,
+    across the corner as in the middle, with the same forces after."""
+    model = bonds.BondModel(bonds.LinearElastic(KN, KT, KR), bonds.TensionOnly(1.0),
+                            rebond=True)
+    e = np.array([math.cos(math.pi / 6), math.sin(math.pi / 6)])
+    sims = []
+    for at in ((SIDE - 0.4 * R, SIDE - 0.3 * R), (0.5 * SIDE, 0.5 * SIDE)):
+        sim = _sim(np.array([at, np.asarray(at) + 2 * R * e]) % SIDE)
+        sim.bond([[0, 1]], model)
+        sim.particles.x[1] += 5e-6 * e  # 5 N > 1 N: breaks
+        sim.compute_forces(failure=True)
+        assert not sim.bonds.intact[0]
+        sim.particles.x[1] -= 6e-6 * e  # overlapping again: re-bonds, unstressed
+        sim.compute_forces(failure=True)
+        assert sim.bonds.intact[0]
+        sim.particles.x[1] += 0.5e-6 * e  # a small pull on the new reference
+        sim.compute_forces()
+        sims.append(sim)
+    a, b = (s.particles for s in sims)
+    tol_f = 64 * EPS_POS * max(KN, 2e6)
+    assert np.abs(a.force).max() > 1e3 * tol_f
+    np.testing.assert_allclose(a.force, b.force, rtol=0, atol=tol_f)
+    np.testing.assert_allclose(a.torque, b.torque, rtol=0, atol=tol_f * 2 * R)
