@@ -34,7 +34,6 @@ from . import cell as C
 from .bonds import layout as BL
 from .contact.normal import HERTZ
 from .contact.pair import C_KN, C_KT, H_BOND, contact_reach
-from .io import checkpoint
 from .validation import BondemInputError, finite, integer, positive
 
 QUASI_STATIC = 1e-3  # inertial number below which a granular flow is quasi-static
@@ -218,7 +217,3 @@ def inertial_number(sim) -> float:
     rho = float(np.mean(p.mass / (math.pi * p.radius**2 * sim.thickness)))
     return rate * 2.0 * float(np.mean(p.radius)) * math.sqrt(rho / pressure)
 
-
-for _name, _cls in (("cell.StrainRate", StrainRate), ("cell.Stress", Stress),
-                    ("cell.CellControl", CellControl)):
-    checkpoint.register(_name, _cls)

@@ -10,6 +10,8 @@
     bondem sweep CAMPAIGN.toml --out DIR [--cluster slurm ...]  a campaign of cases on Dask
                                                                (exit 4: some cases did not
                                                                finish; the table says why)
+    bondem strength STRENGTH.toml --out DIR [...]              c and φ with intervals from
+                                                               tests at several confinements
 
 Exit codes: 0 done, 2 bad input (the message names the key, value and what is allowed),
 3 the run blew up (the last good checkpoint and the outputs so far are kept), 128 + signal
@@ -75,6 +77,10 @@ def _parser() -> argparse.ArgumentParser:
     from .campaign.cli import add_arguments as sweep_arguments
 
     sweep_arguments(w)
+    st = sub.add_parser("strength", help="Mohr-Coulomb c and phi with intervals: a campaign "
+                        "of tests at several confining pressures and seeds (the sweep's "
+                        "options)")
+    sweep_arguments(st)
     return ap
 
 
@@ -173,6 +179,10 @@ def _main(argv: list[str] | None) -> int:
             from .campaign.cli import cli_sweep
 
             return cli_sweep(a)  # 0 all cases finished, 4 some did not
+        if a.cmd == "strength":
+            from .campaign.cli import cli_strength
+
+            return cli_strength(a)
         progress = not a.no_progress
         if a.cmd == "resume":
             s = runner.resume(a.out, progress=progress, stop_after=a.stop_after)

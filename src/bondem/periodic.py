@@ -275,20 +275,3 @@ class PeriodicMixin:
                 C.set_affine(self._cellv)
             else:
                 C.set_step(self._cellv, dt)
-
-
-def upgrade_state(sim) -> None:
-    """Attributes a checkpoint written before the periodic cell lacks: no cell, no image
-    codes, the cell's energy term 0."""
-    from . import engine
-
-    d = sim.__dict__
-    if "_cellv" not in d:
-        sim._cellv = np.zeros(0)
-        sim._cell_control = None
-        cap = sim._partner.shape[0]
-        sim._pshift = np.zeros(cap, np.int8)
-        sim._pshift2 = np.zeros(cap, np.int8)
-    e = sim._energy
-    if e.shape[0] < engine.NENERGY:
-        sim._energy = np.concatenate([e, np.zeros(engine.NENERGY - e.shape[0])])

@@ -77,8 +77,31 @@ class _Terminated(KeyboardInterrupt):
     signum = signal.SIGTERM
 
 
-def cli_sweep(a: argparse.Namespace) -> int:
-    """Run ``bondem sweep``; returns the exit code (BondemInputError propagates: exit 2)."""
+def cli_strength(a: argparse.Namespace) -> int:
+    """Run ``bondem strength`` (``strength_campaign``): the sweep, then ``strength.json`` and
+    its figures; prints the peak c and φ of each confined test."""
+    from . import strength_campaign as S
+
+    code = cli_sweep(a, S.load)
+    if code not in (0, EXIT_INCOMPLETE):
+        return code
+    if a.dry_run or a.print_job:
+        return code
+    result = S.report(S.load(a.campaign, a.set), a.out)
+    for test, block in result["tests"].items():
+        for state, b in block.items():
+            if isinstance(b, dict) and "fit" in b:
+                f = b["fit"]["s1s3"]
+                print(f"{test} {state}: c = {f['c_Pa']:.4g} Pa {f.get('c_interval_Pa')}, "
+                      f"phi = {f['phi_deg']:.3g} deg {f.get('phi_interval_deg')}, "
+                      f"R2 = {f['r2']:.3f}")
+    print(f"strength written to {a.out / 'strength.json'} (and strength_*.png)")
+    return code
+
+
+def cli_sweep(a: argparse.Namespace, loader=None) -> int:
+    """Run ``bondem sweep``; returns the exit code (BondemInputError propagates: exit 2).
+    ``loader``: what reads the file into a campaign (default ``spec.load``)."""
     from . import case as C
     from . import cluster, run, spec
 
@@ -86,7 +109,7 @@ def cli_sweep(a: argparse.Namespace) -> int:
     if a.print_job:
         print(cluster.job_script(opts, a.out))
         return 0
-    camp = spec.load(a.campaign, a.set)
+    camp = (loader or spec.load)(a.campaign, a.set)
     if a.dry_run:
         for c in camp.cases:
             status = (C.read_record(a.out / c.folder) or {}).get("status", "pending")

@@ -16,8 +16,9 @@ peak. Records (compression-positive like ``lab``): periodic_biaxial as biaxial (
 σ1 = -σ_yy, ``lateral_stress`` σ3 = -σ_xx, ``deviator`` q, ``volumetric_strain``
 ε_v = 1 - A/A0 of the cell area); simple_shear: ``axial_strain`` is the shear strain γ and
 ``axial_stress`` the shear stress τ = σ_xy (symmetric part), with ``normal_stress``
-σ_n = -σ_yy, ``stress_ratio`` τ/σ_n and ``volumetric_strain``. Strains are measured from
-the start of loading (small-strain, from the cell's deformation gradient).
+σ_n = -σ_yy, ``lateral_stress`` -σ_xx, ``stress_ratio`` τ/σ_n and ``volumetric_strain``.
+Strains are measured from the start of loading (small-strain, from the cell's deformation
+gradient).
 """
 
 from __future__ import annotations
@@ -131,6 +132,7 @@ def axial(sim: Simulation, sc: Scenario, lab: dict) -> dict[str, float]:
         m["axial_strain"] = 2.0 * float(e[0, 1])  # γ
         m["axial_stress"] = 0.5 * float(s[0, 1] + s[1, 0])  # τ
         m["normal_stress"] = -float(s[1, 1])
+        m["lateral_stress"] = -float(s[0, 0])  # σ_xx: with σ_n and τ, the principal stresses
         m["stress_ratio"] = m["axial_stress"] / m["normal_stress"] \
             if m["normal_stress"] > 0 else math.nan
         m["lateral_strain"] = float(e[1, 1])

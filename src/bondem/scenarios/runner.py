@@ -48,6 +48,7 @@ from ..validation import BondemInputError
 from . import failure as F
 from . import lab as L
 from . import monitor, report
+from .results import CONVENTIONS, test_results
 from .schema import Scenario, validate
 
 CHECKPOINT = "checkpoint.npz"
@@ -378,12 +379,13 @@ def _summary(sim, state: _Run, lab: dict, message: str | None = None) -> dict:
         "peak_stress_Pa": peak["stress"] if tracked else None,
         "strain_at_peak": peak["strain"],
         "final_strain": float(h["axial_strain"][-1]) if state.rows else 0.0,
-        **_test_results(sc, mon, failure),
+        **test_results(sc, mon, failure),
         **loading,
         "failure": failure,
         "broken_bonds_by_mode": sim.bonds.counts_by_mode(),
         "broken_fraction": sim.bonds.broken_fraction,
         "sample": {"width_m": lab["width0"], "height_m": lab["height0"],
+                   "mean_diameter_m": lab["mean_diameter"],
                    "porosity": lab["porosity"], "coordination_initial": lab["coordination"],
                    "compaction_pressure_Pa": lab["compaction_pressure"],
                    "compaction_steps": lab["compaction_steps"]},
@@ -391,86 +393,6 @@ def _summary(sim, state: _Run, lab: dict, message: str | None = None) -> dict:
         "settings": sc.model_dump(),
     }
     return write_json(state.out / "summary.json", summary)
-
-
-CONVENTIONS = {
-    "uniaxial": "axial_strain, axial_stress (sigma1): compression-positive; lateral_strain: "
-                "extension-positive; history sxx, syy, sxy (Love-Weber): tension-positive",
-    "biaxial": "axial_strain (eps1), axial_stress (sigma1), lateral_stress (sigma3), "
-               "deviator q = sigma1 - sigma3, volumetric_strain eps_v = 1 - A/A0: "
-               "compression-positive (eps_v < 0: dilation); lateral_strain: "
-               "extension-positive; history sxx, syy, sxy (Love-Weber): tension-positive",
-    "brazilian": "axial_stress: splitting tensile stress 2F/(pi D t) (F the platen force); "
-                 "axial_strain: platen displacement / D, shortening-positive; history sxx, "
-                 "syy, sxy (Love-Weber): tension-positive",
-    "tension": "axial_strain, axial_stress: tension-positive; lateral_strain: "
-               "extension-positive; history sxx, syy, sxy (Love-Weber): tension-positive",
-    "periodic_biaxial": "periodic cell, no walls: axial_strain (eps1 = -eps_yy), "
-                        "axial_stress (sigma1 = -sigma_yy), lateral_stress (sigma3 = "
-                        "-sigma_xx, servo-held), deviator q, volumetric_strain eps_v = 1 - "
-                        "A/A0 of the cell: compression-positive; lateral_strain eps_xx: "
-                        "extension-positive; strains from the start of loading; history "
-                        "sxx, syy, sxy (Love-Weber of the cell, kinetic part included and "
-                        "also apart): tension-positive",
-    "simple_shear": "periodic cell, no walls: axial_strain is the shear strain gamma, "
-                    "axial_stress the shear stress tau = sigma_xy (symmetric part), "
-                    "normal_stress sigma_n = -sigma_yy (servo-held), stress_ratio tau / "
-                    "sigma_n, volumetric_strain eps_v = 1 - A/A0 (compression-positive), "
-                    "eps_xx = 0; strains from the start of loading; history sxx, syy, sxy: "
-                    "tension-positive",
-}
-
-
-def _test_results(sc: Scenario, mon: dict, failure: dict) -> dict:
-    """The results proper to one test: the Brazilian splitting strength (2 F_max/(π D t),
-    F_max the largest platen force before failure) and its validity, the biaxial deviator
-    and volumetric strain."""
-    if sc.test == "brazilian":
-        return {"splitting_tensile_strength_Pa": failure.get("strength_Pa"),
-                "valid": failure["valid"]}
-    if sc.test == "simple_shear":
-        return _shear_results(mon)
-    if sc.test not in ("biaxial", "periodic_biaxial"):
-        return {}
-    top = mon["load_peak"]
-    at = top.get("at", {})
-    comp = mon.get("compaction", {})
-    c = monitor.series(mon)
-    return {"peak_deviator_Pa": top["value"] if math.isfinite(top["value"]) else None,
-            "strain_at_peak_deviator": top["strain"],
-            "lateral_stress_at_peak_deviator_Pa": at.get("lateral_stress"),
-            "volumetric_strain_at_peak_deviator": at.get("volumetric_strain"),
-            "max_volumetric_strain": comp.get("value"),
-            "strain_at_max_volumetric_strain": comp.get("strain"),
-            "final_volumetric_strain": float(c["volumetric_strain"][-1])
-            if len(c["step"]) else None}
-
-
-RESIDUAL_SPAN = 0.1  # simple shear: the residual strength is τ over the last 10 % of γ
-
-
-def _shear_results(mon: dict) -> dict:
-    """Simple shear: the peak shear strength τ_p (largest τ) with its strain and stress
-    ratio, and the residual strength: the mean τ (and τ/σ_n) over the last RESIDUAL_SPAN of
-    the shear strain reached (null before γ passes twice the strain at the peak: no
-    residual state yet)."""
-    c = monitor.series(mon)
-    top = mon["load_peak"]
-    at = top.get("at", {})
-    out = {"peak_shear_strength_Pa": top["value"] if math.isfinite(top["value"]) else None,
-           "shear_strain_at_peak": top["strain"],
-           "stress_ratio_at_peak": at.get("stress_ratio"),
-           "normal_stress_at_peak_Pa": at.get("normal_stress"),
-           "residual_shear_strength_Pa": None, "residual_stress_ratio": None,
-           "final_volumetric_strain": float(c["volumetric_strain"][-1])
-           if len(c["step"]) else None}
-    if len(c["step"]) and "stress_ratio" in c:
-        g = c["axial_strain"]
-        if g[-1] >= 2.0 * top["strain"] and g[-1] > 0:
-            tail = g >= (1.0 - RESIDUAL_SPAN) * g[-1]
-            out["residual_shear_strength_Pa"] = float(c["axial_stress"][tail].mean())
-            out["residual_stress_ratio"] = float(np.nanmean(c["stress_ratio"][tail]))
-    return out
 
 
 def _figures(sim, state: _Run, lab: dict) -> None:

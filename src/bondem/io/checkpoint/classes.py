@@ -9,6 +9,7 @@ import dataclasses
 from ...bonds.criteria import Elliptic, Paraboloid, TensionOnly, Thresholds, Unbreakable
 from ...bonds.model import BondModel, Damage, LinearElastic, Plasticity
 from ...bonds.store import Bonds
+from ...cell_control import CellControl, StrainRate, Stress
 from ...contact.model import Hertz, Linear, Luding
 from ...materials import Material
 from ...state import Particles
@@ -41,7 +42,9 @@ for _name, _cls in (("Particles", Particles), ("Bonds", Bonds), ("Material", Mat
                     ("bonds.LinearElastic", LinearElastic), ("bonds.Damage", Damage),
                     ("bonds.Plasticity", Plasticity), ("bonds.TensionOnly", TensionOnly),
                     ("bonds.Thresholds", Thresholds), ("bonds.Elliptic", Elliptic),
-                    ("bonds.Paraboloid", Paraboloid), ("bonds.Unbreakable", Unbreakable)):
+                    ("bonds.Paraboloid", Paraboloid), ("bonds.Unbreakable", Unbreakable),
+                    ("cell.StrainRate", StrainRate), ("cell.Stress", Stress),
+                    ("cell.CellControl", CellControl)):
     register(_name, _cls)
 
 

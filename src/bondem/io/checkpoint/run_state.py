@@ -54,13 +54,27 @@ def history_columns_from_version_1(sim: Simulation) -> None:
             setattr(sim, name, np.ascontiguousarray(a[..., cols]))
 
 
+def upgrade_state(sim: Simulation) -> None:
+    """Attributes a checkpoint written before the periodic cell lacks: no cell, no image
+    codes, no controller, the cell's energy term 0."""
+    from ... import engine
+
+    if "_cellv" not in sim.__dict__:
+        sim._cellv = np.zeros(0)
+        sim._cell_control = None
+        cap = sim._partner.shape[0]
+        sim._pshift = np.zeros(cap, np.int8)
+        sim._pshift2 = np.zeros(cap, np.int8)
+    e = sim._energy
+    if e.shape[0] < engine.NENERGY:
+        sim._energy = np.concatenate([e, np.zeros(engine.NENERGY - e.shape[0])])
+
+
 def finish(path: Path, sim: Simulation, doc: dict) -> None:
     """Re-bind the coefficient cache; check no attribute of this bondem's Simulation is
     missing (a checkpoint of another bondem version); fit the thread count to this machine
     (trajectories do not depend on it)."""
     import numba
-
-    from ...periodic import upgrade_state
 
     sim_from_file(sim)
     if doc.get("version") == 1:

@@ -1,0 +1,124 @@
+"""The figures of ``bondem strength``: Mohr circles with the envelope, q–p with the fit, and
+every stress–strain curve overlaid, coloured by confinement (one set per confined test)."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..io import write_png  # noqa: E402
+from . import strength  # noqa: E402
+
+
+def _save(fig, path: Path) -> None:
+    write_png(path, fig, dpi=110)
+    plt.close(fig)
+
+
+def _history(path: Path) -> dict[str, np.ndarray] | None:
+    try:
+        rows = list(csv.DictReader(path.open()))
+    except OSError:
+        return None
+    if not rows:
+        return None
+    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+
+def figures(rows: list[dict], result: dict, out: Path) -> list[Path]:
+    made = []
+    for test, block in result["tests"].items():
+        if "peak" in block:
+            made.append(_mohr(test, block, out / f"strength_{test}_mohr.png"))
+            made.append(_qp(test, block, out / f"strength_{test}_qp.png"))
+        made.append(_curves(test, rows, out, out / f"strength_{test}_curves.png"))
+    return made
+
+
+def _mohr(test: str, block: dict, path: Path) -> Path:
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    pts = block["peak"]["points"]
+    conf = sorted({p["confining_stress_Pa"] for p in pts})
+    cmap = plt.get_cmap("viridis", max(len(conf), 2))
+    th = np.linspace(0.0, math.pi, 90)
+    for p in pts:
+        c, r = 0.5 * (p["sigma1_Pa"] + p["sigma3_Pa"]), 0.5 * (p["sigma1_Pa"] - p["sigma3_Pa"])
+        ax.plot(c + r * np.cos(th), r * np.sin(th), lw=0.8,
+                color=cmap(conf.index(p["confining_stress_Pa"])))
+    f = block["peak"]["fit"]["s1s3"]
+    smax = max(p["sigma1_Pa"] for p in pts)
+    sn = np.linspace(0.0, smax, 50)
+    tan = math.tan(math.radians(f["phi_deg"]))
+    ci = f.get("c_interval_Pa")
+    label = (f"peak: c = {f['c_Pa']:.3g} Pa, φ = {f['phi_deg']:.1f}°"
+             + (f" (c 95 %: {ci[0]:.3g}–{ci[1]:.3g})" if ci else ""))
+    ax.plot(sn, f["c_Pa"] + sn * tan, "k-", lw=1.5, label=label)
+    if "residual" in block:
+        g = block["residual"]["fit"]["s1s3"]
+        ax.plot(sn, g["c_Pa"] + sn * math.tan(math.radians(g["phi_deg"])), "k--", lw=1,
+                label=f"residual: c = {g['c_Pa']:.3g} Pa, φ = {g['phi_deg']:.1f}°")
+    ax.set_xlabel("normal stress σ [Pa] (compression +)")
+    ax.set_ylabel("shear stress τ [Pa]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_ylim(bottom=0.0)
+    ax.legend(fontsize=7)
+    ax.set_title(f"{test}: Mohr circles at the peak, Mohr–Coulomb envelope", fontsize=9)
+    fig.tight_layout()
+    _save(fig, path)
+    return path
+
+
+def _qp(test: str, block: dict, path: Path) -> Path:
+    fig, ax = plt.subplots(figsize=(6.0, 4.2))
+    for state, mark in (("peak", "o"), ("residual", "s")):
+        if state not in block:
+            continue
+        pts = block[state]["points"]
+        p = np.array([0.5 * (x["sigma1_Pa"] + x["sigma3_Pa"]) for x in pts])
+        q = np.array([x["sigma1_Pa"] - x["sigma3_Pa"] for x in pts])
+        f = block[state]["fit"]["st"]
+        line = np.linspace(0.0, p.max() * 1.05, 20)
+        ax.plot(p, q, mark, ms=4, mfc="none", label=f"{state}")
+        ax.plot(line, 2.0 * (f["slope"] * line + f["intercept_Pa"]), "-", lw=1,
+                label=f"{state} fit: R² = {f['r2']:.3f}")
+    ax.set_xlabel("p = (σ1 + σ3)/2 [Pa]")
+    ax.set_ylabel("q = σ1 − σ3 [Pa]")
+    ax.legend(fontsize=7)
+    ax.set_title(f"{test}: q–p", fontsize=9)
+    fig.tight_layout()
+    _save(fig, path)
+    return path
+
+
+def _curves(test: str, rows: list[dict], out: Path, path: Path) -> Path:
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    mine = [r for r in rows if r["test"] == test]
+    conf = sorted({r["confining_stress_Pa"] for r in mine})
+    cmap = plt.get_cmap("viridis", max(len(conf), 2))
+    key = "axial_stress" if test == "simple_shear" else "deviator"
+    for r in mine:
+        h = _history(out / "cases" / r["case"] / "history.csv")
+        if h is None or key not in h:
+            continue
+        k = conf.index(r["confining_stress_Pa"])
+        ax.plot(h["axial_strain"], h[key], lw=0.8, color=cmap(k),
+                label=f"{conf[k]:.3g} Pa" if r is next(x for x in mine
+                                                       if x["confining_stress_Pa"] == conf[k])
+                else None)
+    ax.set_xlabel("shear strain γ [-]" if test == "simple_shear" else "axial strain ε1 [-]")
+    ax.set_ylabel("τ [Pa]" if test == "simple_shear" else "q = σ1 − σ3 [Pa]")
+    ax.legend(fontsize=7, title="confinement", title_fontsize=7)
+    ax.set_title(f"{test}: every curve, coloured by confinement", fontsize=9)
+    fig.tight_layout()
+    _save(fig, path)
+    return path
+
+
+__all__ = ["figures", "strength"]
