@@ -54,8 +54,10 @@ def test_a_tiny_strength_campaign_fits_c_and_phi_and_reruns_nothing(tmp_path, ca
         assert p["sigma1_Pa"] > p["sigma3_Pa"]
         assert p["P_star"] > 0
     fit = peak["fit"]["s1s3"]
-    # two confinements, two seeds: a line through the points, finite, with an interval
-    assert fit["phi_deg"] == pytest.approx(peak["fit"]["st"]["phi_deg"], rel=1e-6)
+    # two confinements, two seeds: a line through scattered points in each plane (the two
+    # least-squares lines differ off the envelope: their exactness is test_strength.py's)
+    for plane in ("s1s3", "st"):
+        assert 0.0 < peak["fit"][plane]["phi_deg"] < 90.0
     lo, hi = fit["c_interval_Pa"]
     assert lo <= fit["c_Pa"] <= hi
     assert s["unconfined"]["ucs"]["n"] == 2
