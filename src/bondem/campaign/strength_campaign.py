@@ -125,15 +125,19 @@ def collect(camp: spec.Campaign, out: str | Path) -> list[dict]:
 
 
 def _points(rows: list[dict], test: str, state: str):
-    """(σ1, σ3, seeds, confinements) at ``state`` ("peak", "residual") of one test."""
+    """(σ1, σ3, seeds, confinements, P*) at ``state`` ("peak", "residual") of one test;
+    P* with each case's own mean diameter (NaN where its summary has none)."""
     key = ("principal_stresses_at_peak_Pa" if state == "peak"
            else "residual_principal_stresses_Pa")
-    pts = [(r["summary"][key], r["seed"], r["confining_stress_Pa"]) for r in rows
-           if r["test"] == test and r["summary"].get(key)]
-    if not pts:
+    mine = [r for r in rows if r["test"] == test and r["summary"].get(key)]
+    if not mine:
         return None
-    s = np.array([p[0] for p in pts], float)
-    return s[:, 0], s[:, 1], np.array([p[1] for p in pts]), np.array([p[2] for p in pts])
+    s = np.array([r["summary"][key] for r in mine], float)
+    conf = np.array([r["confining_stress_Pa"] for r in mine])
+    pstar = np.array([strength.reduced_pressure(r["mean_diameter_m"], r["thickness_m"],
+                                                r["confining_stress_Pa"], r["bond_strength_N"])
+                      if r["mean_diameter_m"] else math.nan for r in mine], float)
+    return s[:, 0], s[:, 1], np.array([r["seed"] for r in mine]), conf, pstar
 
 
 def _bend(s1, s3, conf, pstar) -> dict:
@@ -150,8 +154,6 @@ def _bend(s1, s3, conf, pstar) -> dict:
                        "phi_deg": fit["s1s3"]["phi_deg"], "c_Pa": fit["s1s3"]["c_Pa"]})
     straight_from = None
     for k in range(len(levels) - 1):
-        if len(levels) - k < 2:
-            break
         ref = strength.fit(m1[k:], m3[k:])["s1s3"]["phi_deg"]
         if all(abs(sc["phi_deg"] / ref - 1.0) <= BEND_TOLERANCE for sc in secant[k:]):
             straight_from = float(ps[k])
@@ -172,11 +174,7 @@ def analyse(rows: list[dict], resamples: int = 2000) -> dict:
             pts = _points(rows, test, state)
             if pts is None or len(np.unique(pts[3])) < 2:
                 continue
-            s1, s3, seeds, conf = pts
-            r = [x for x in rows if x["test"] == test][0]
-            d = r["mean_diameter_m"] or math.nan
-            pstar = strength.reduced_pressure(d, r["thickness_m"], conf, r["bond_strength_N"]) \
-                if math.isfinite(d) else np.full(conf.shape, math.nan)
+            s1, s3, seeds, conf, pstar = pts
             fit = strength.fit(s1, s3, seeds=seeds, resamples=resamples, rng=rng)
             block[state] = {"fit": fit, "bend": _bend(s1, s3, conf, pstar),
                             "points": [{"sigma1_Pa": float(a), "sigma3_Pa": float(b),
