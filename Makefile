@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(PY) -m bondem.cli demo --out results/demo
+	$(PY) -m bondem.cli demo --out results/demo --force
 
 test: $(STAMP)
 	$(PY) -m ruff check src tests benchmarks examples

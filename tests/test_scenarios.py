@@ -172,3 +172,52 @@ def test_resumed_run_is_bitwise_identical_to_an_uninterrupted_one(tmp_path):
         assert a[k].dtype == b[k].dtype and a[k].tobytes() == b[k].tobytes(), k
     with pytest.raises(BondemInputError, match="has finished"):
         runner.resume(cut, progress=False)
+
+
+# ---------------------------------------------------------------- output folders, keys
+def test_out_folders_refuse_an_earlier_run_unless_forced_and_unwritable_ones(tmp_path, capsys):
+    """A non-empty --out is refused (exit 2, one line, no traceback) unless --force, which
+    clears only an earlier run's outputs; a file in the way, or a folder under a file, is
+    bad input too (exit 2). The checks come before any computation (a bad scenario is
+    refused before --force clears anything)."""
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "history.csv").write_text("old")
+    (out / "vtk").mkdir()
+    (out / "notes.txt").write_text("mine")
+    assert cli(["run", str(SCENARIOS / "uniaxial.toml"), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "not empty" in err and "--force" in err and "Traceback" not in err
+    assert (out / "history.csv").exists()
+    assert cli(["run", str(SCENARIOS / "uniaxial.toml"), "--out", str(out), "--force",
+                "--set", "bond.fn_c=-5"]) == 2
+    assert (out / "history.csv").exists()  # the scenario was refused first
+    runner.prepare_out(out, force=True)  # what --force does before a valid run
+    assert not (out / "history.csv").exists() and not (out / "vtk").exists()
+    assert (out / "notes.txt").read_text() == "mine"
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    capsys.readouterr()
+    for bad in (blocker, blocker / "sub"):
+        assert cli(["run", str(SCENARIOS / "uniaxial.toml"), "--out", str(bad)]) == 2
+        err = capsys.readouterr().err
+        assert str(bad) in err and "Traceback" not in err and len(err.splitlines()) == 1
+
+
+def test_keys_lists_every_scenario_key_with_its_unit(capsys):
+    from bondem.scenarios import keys
+
+    rows = keys.rows()
+    names = {r["key"] for r in rows}
+    assert {"test", "seed", "loading.strain_rate", "bond.fn_c", "sample.width"} <= names
+    by = {r["key"]: r for r in rows}
+    assert by["loading.strain_rate"]["default"] == schema.Scenario().loading.strain_rate
+    assert by["loading.strain_rate"]["range"] == "> 0" and "[1/s]" in by[
+        "loading.strain_rate"]["description"]
+    assert cli(["keys", "loading"]) == 0
+    out = capsys.readouterr().out
+    assert "loading.confining_stress" in out and "bond.fn_c" not in out
+    assert cli(["keys", "nope"]) == 2
+    with pytest.raises(SystemExit) as e:
+        cli(["--version"])
+    assert e.value.code == 0 and "bondem " in capsys.readouterr().out

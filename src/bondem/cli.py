@@ -4,6 +4,9 @@
     bondem resume DIR                                          finish an interrupted run
     bondem demo [--out DIR]                                    the flagship (defaults)
     bondem check SCENARIO.toml [--set ...]                     validate only
+    bondem keys [SECTION]                                      every scenario key: type,
+                                                               default, range, unit
+    bondem --version
     bondem envelope --criterion paraboloid --out DIR           bonded-pair failure envelope
     bondem info                                                versions, threading layer,
                                                                threads, cache directory
@@ -13,9 +16,12 @@
     bondem strength STRENGTH.toml --out DIR [...]              c and φ with intervals from
                                                                tests at several confinements
 
-Exit codes: 0 done, 2 bad input (the message names the key, value and what is allowed),
-3 the run blew up (the last good checkpoint and the outputs so far are kept), 128 + signal
-number when SIGINT/SIGTERM interrupted it (a checkpoint was written: ``bondem resume DIR``).
+Exit codes: 0 done, 2 bad input (the message names the key, value and what is allowed; an
+``--out`` that holds an earlier run without ``--force``, or that cannot be created or
+written), 3 the run blew up (the last good checkpoint and the outputs so far are kept), 5 an
+I/O error during the run (disk full...: the files written so far, each written atomically,
+and the last good checkpoint are kept), 128 + signal number when SIGINT/SIGTERM interrupted
+it (a checkpoint was written: ``bondem resume DIR``).
 
 The command leaves through ``os._exit`` once its outputs are written and stdout/stderr are
 flushed: the process ends when its work is done, whatever the threading layer does at
@@ -36,11 +42,15 @@ from .validation import BondemInputError
 
 EXIT_INPUT = 2
 EXIT_BLOWUP = 3
+EXIT_IO = 5
 
 
 def _parser() -> argparse.ArgumentParser:
+    from ._version import __version__
+
     ap = argparse.ArgumentParser(prog="bondem", description="2D DEM for cohesive granular "
                                  "media: glued samples, bonds, failure")
+    ap.add_argument("--version", action="version", version=f"bondem {__version__}")
     sub = ap.add_subparsers(dest="cmd", required=True)
 
     def common(p, scenario: bool = True):
@@ -51,16 +61,24 @@ def _parser() -> argparse.ArgumentParser:
         p.add_argument("--stop-after", type=int, default=None, metavar="STEPS",
                        help="stop (with a checkpoint) after this many steps")
 
+    force_help = ("clear the outputs of an earlier run in --out first (without it a "
+                  "non-empty --out is refused)")
     r = sub.add_parser("run", help="run a scenario file into an output folder")
     r.add_argument("scenario", type=Path)
     r.add_argument("--out", type=Path, required=True)
+    r.add_argument("--force", action="store_true", help=force_help)
     common(r)
     s = sub.add_parser("resume", help="continue an interrupted run from its checkpoint")
     s.add_argument("out", type=Path)
     common(s, scenario=False)
     d = sub.add_parser("demo", help="the flagship: a glued sample in uniaxial compression")
     d.add_argument("--out", type=Path, default=Path("results/demo"))
+    d.add_argument("--force", action="store_true", help=force_help)
     common(d)
+    k = sub.add_parser("keys", help="every scenario key with its type, default, range and "
+                       "unit")
+    k.add_argument("section", nargs="?", default=None,
+                   help="top, sample, contact, bond, loading or output (default: all)")
     c = sub.add_parser("check", help="validate a scenario file without running it")
     c.add_argument("scenario", type=Path)
     c.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
@@ -162,6 +180,15 @@ def _main(argv: list[str] | None) -> int:
     if a.cmd == "info":
         _print_info(a.json)
         return 0
+    if a.cmd == "keys":
+        from .scenarios.keys import text
+
+        try:
+            print(text(a.section))
+        except BondemInputError as e:
+            print(f"bondem: error: {e}", file=sys.stderr)
+            return EXIT_INPUT
+        return 0
     from .health import BlowUpError
     from .scenarios import runner, schema
 
@@ -190,10 +217,15 @@ def _main(argv: list[str] | None) -> int:
         else:
             sc = schema.load(a.scenario if a.cmd == "run" else None, a.set)
             out = a.out
+            runner.prepare_out(out, a.force)
             s = runner.run(sc, out, progress=progress, stop_after=a.stop_after)
     except BondemInputError as e:
         print(f"bondem: error: {e}", file=sys.stderr)
         return EXIT_INPUT
+    except OSError as e:  # disk full, a folder removed under the run...
+        print(f"bondem: I/O error: {e}; the files written so far and the last good "
+              "checkpoint are kept", file=sys.stderr)
+        return EXIT_IO
     except (BlowUpError, FloatingPointError) as e:
         print(f"bondem: the run blew up: {e}\nthe last good checkpoint and the outputs so far "
               "are kept", file=sys.stderr)
