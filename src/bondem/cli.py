@@ -141,9 +141,13 @@ def _print_info(as_json: bool) -> None:
 
 
 def _summary_line(s: dict) -> str:
+    """The summary's headline numbers: those this test reports (the Brazilian test has no
+    modulus, simple shear a shear modulus and shear strengths)."""
     keys = ("status", "test", "n_particles", "n_bonds", "steps", "peak_stress_Pa",
-            "strain_at_peak", "young_modulus_Pa", "broken_bonds_by_mode")
-    return json.dumps({k: s.get(k) for k in keys}, indent=1)
+            "strain_at_peak", "young_modulus_Pa", "shear_modulus_Pa",
+            "splitting_tensile_strength_Pa", "peak_deviator_Pa", "peak_shear_strength_Pa",
+            "residual_shear_strength_Pa", "broken_bonds_by_mode")
+    return json.dumps({k: s[k] for k in keys if s.get(k) is not None}, indent=1)
 
 
 def main(argv: list[str] | None = None) -> int:

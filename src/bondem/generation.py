@@ -301,15 +301,20 @@ def dense_rectangle(width: float, height: float, distribution: str, rng: np.rand
     parameters of ``radii``.
     The number of disks follows from a packing fraction of 0.82."""
     width, height = positive("width", width), positive("height", height)
-    if contact is None:
-        contact = Linear(kn=1e8, damping_ratio=0.3)
+    contact = contact or Linear(kn=1e8, damping_ratio=0.3)
+    r = radii(_disk_count(width, height, distribution, size), distribution, rng, **size)
+    return compact(r, (0.0, width, 0.0, height), contact, density, pressure, rng,
+                   friction=friction, thickness=thickness, porosity=porosity)
+
+
+def _disk_count(width: float, height: float, distribution: str, size: dict) -> int:
+    """Disks of the size distribution that fill width × height at a packing fraction of
+    PACKING_FRACTION_GUESS (at least 2)."""
     n = int(round(PACKING_FRACTION_GUESS * width * height / mean_disk_area(distribution, **size)))
     if n < 2:
         raise BondemInputError(f"width × height = {width * height:.3g} m²: fewer than two disks "
                                "of this size distribution fit")
-    r = radii(n, distribution, rng, **size)
-    return compact(r, (0.0, width, 0.0, height), contact, density, pressure, rng,
-                   friction=friction, thickness=thickness, porosity=porosity)
+    return n
 
 
 def carve_disk(packing: Packing, diameter: float | None = None,
@@ -395,13 +400,8 @@ def dense_cell(width: float, height: float, distribution: str, rng: np.random.Ge
     fraction of 0.82, the final cell from the compaction); ``size``: the parameters of
     ``radii``."""
     width, height = positive("width", width), positive("height", height)
-    if contact is None:
-        contact = Linear(kn=1e8, damping_ratio=0.3)
-    n = int(round(PACKING_FRACTION_GUESS * width * height / mean_disk_area(distribution, **size)))
-    if n < 2:
-        raise BondemInputError(f"width × height = {width * height:.3g} m²: fewer than two disks "
-                               "of this size distribution fit")
-    r = radii(n, distribution, rng, **size)
+    contact = contact or Linear(kn=1e8, damping_ratio=0.3)
+    r = radii(_disk_count(width, height, distribution, size), distribution, rng, **size)
     return compact_periodic(r, width / height, contact, density, pressure, rng,
                             friction=friction, thickness=thickness)
 

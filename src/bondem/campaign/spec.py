@@ -91,18 +91,25 @@ class Campaign:
     duplicates: int = 0  # cases that resolved to the scenario of an earlier case
 
 
+def read_toml(path: str | Path, what: str = "campaign") -> dict:
+    """The parsed TOML file ``path``; a missing or unreadable file, or bad TOML, is a
+    ``BondemInputError`` naming the ``what`` file."""
+    path = Path(path)
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise BondemInputError(f"{path}: no such {what} file") from None
+    except tomllib.TOMLDecodeError as e:
+        raise BondemInputError(f"{path}: not valid TOML ({e})") from None
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        raise BondemInputError(f"{path}: cannot read the {what} file ({e})") from None
+
+
 def load(path: str | Path, overrides: list[str] | None = None) -> Campaign:
     """Read a campaign file and expand it; ``overrides`` (``key=value`` strings, as
     ``--set``) change the base of every case after the file's ``[set]``."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise BondemInputError(f"{path}: no such campaign file") from None
-    except tomllib.TOMLDecodeError as e:
-        raise BondemInputError(f"{path}: not valid TOML ({e})") from None
-    except (OSError, UnicodeDecodeError, ValueError) as e:
-        raise BondemInputError(f"{path}: cannot read the campaign file ({e})") from None
+    data = read_toml(path)
     return expand(data, source=str(path), root=path.parent, name=path.stem,
                   overrides=overrides)
 

@@ -30,7 +30,6 @@ Brazilian (valid tests only) strengths and UCS, and UCS/BTS.
 from __future__ import annotations
 
 import math
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -50,13 +49,8 @@ BEND_TOLERANCE = 0.1  # relative: a secant friction angle this close to the fit'
 def load(path: str | Path, overrides: list[str] | None = None) -> spec.Campaign:
     """The campaign of a strength file (module doc)."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise BondemInputError(f"{path}: no such strength file") from None
-    except tomllib.TOMLDecodeError as e:
-        raise BondemInputError(f"{path}: not valid TOML ({e})") from None
-    return expand(data, str(path), path.parent, path.stem, overrides)
+    return expand(spec.read_toml(path, "strength"), str(path), path.parent, path.stem,
+                  overrides)
 
 
 def expand(data: dict, source: str = "strength", root: str | Path = ".",

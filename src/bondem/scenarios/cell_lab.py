@@ -31,6 +31,7 @@ from .. import generation, measure
 from ..cell_control import StrainRate, Stress
 from ..materials import Material
 from ..simulation import Simulation
+from . import results
 from .schema import Scenario
 
 TESTS = ("periodic_biaxial", "simple_shear")
@@ -154,12 +155,7 @@ def record(sim: Simulation, sc: Scenario, lab: dict, energy_keys) -> dict[str, f
     row["sxy"] = float(0.5 * (s["total"][0, 1] + s["total"][1, 0]))
     row["sxx_kinetic"], row["syy_kinetic"] = float(s["kinetic"][0, 0]), float(
         s["kinetic"][1, 1])
-    counts = sim.bonds.counts_by_mode()
-    for mode, k in counts.items():
-        row[f"broken_{mode}"] = float(k)
-    row["broken"] = float(sum(counts.values()))
-    row["broken_fraction"] = sim.bonds.broken_fraction
-    row["coordination"] = float(measure.coordination_number(sim)["mean"])
+    results.bond_columns(sim, row)
     row["porosity"] = measure.porosity(sim)
     e = sim.energy()
     for key in energy_keys:

@@ -46,7 +46,7 @@ from ..materials import Material
 from ..simulation import Simulation
 from ..validation import BondemInputError
 from ..walls import Line
-from . import cell_lab
+from . import cell_lab, results
 from .schema import Scenario
 
 DEFAULT_DAMPING_RATIO = 0.1  # contacts of a scenario that sets neither ζ nor e
@@ -337,12 +337,7 @@ def record(sim: Simulation, sc: Scenario, lab: dict) -> dict[str, float]:
     sig = measure.stress(sim, area=width * height if sc.test != "brazilian"
                          else math.pi * lab["width0"] ** 2 / 4)
     row["sxx"], row["syy"], row["sxy"] = float(sig[0, 0]), float(sig[1, 1]), float(sig[0, 1])
-    counts = sim.bonds.counts_by_mode()
-    for mode, k in counts.items():
-        row[f"broken_{mode}"] = float(k)
-    row["broken"] = float(sum(counts.values()))
-    row["broken_fraction"] = sim.bonds.broken_fraction
-    row["coordination"] = float(measure.coordination_number(sim)["mean"])
+    results.bond_columns(sim, row)
     if sc.test == "biaxial":
         w = sim.walls
         box = (float(w[2].point[0]), float(w[3].point[0]), float(w[0].point[1]),

@@ -1,4 +1,5 @@
-"""What each laboratory test reports in ``summary.json`` beyond the common fields: its
+"""What each laboratory test reports in ``summary.json`` beyond the common fields (and the
+bond columns every history row has): its
 results proper (the Brazilian splitting strength and validity; the biaxial deviator, the
 volumetric strain and the principal stresses at the peak and in the residual state; the
 simple-shear peak and residual shear strengths) and its sign conventions."""
@@ -9,8 +10,20 @@ import math
 
 import numpy as np
 
+from .. import measure
 from . import monitor
 from .schema import Scenario
+
+
+def bond_columns(sim, row: dict) -> None:
+    """The history's broken bonds (by mode, total, fraction) and coordination, into ``row``
+    (every test's rows have them)."""
+    counts = sim.bonds.counts_by_mode()
+    for mode, k in counts.items():
+        row[f"broken_{mode}"] = float(k)
+    row["broken"] = float(sum(counts.values()))
+    row["broken_fraction"] = sim.bonds.broken_fraction
+    row["coordination"] = float(measure.coordination_number(sim)["mean"])
 
 CONVENTIONS = {
     "uniaxial": "axial_strain, axial_stress (sigma1): compression-positive; lateral_strain: "
