@@ -14,17 +14,31 @@ The contact-law closures (``step.kernels``) need a key of their own anyway: the 
 ``run_steps`` / ``probe_forces`` hold the law's dispatchers, whose pickles carry a random
 per-process uuid, so every process missed the cache and added a new entry. Their cells are
 fixed by the law (and the files of the package), so the key uses that.
+
+Several processes share the cache (campaign workers, tests, a run beside them). numba names
+a new entry's data file by the first free number in the index it has just read, so two
+processes adding entries at once can pick the same number: the index then maps one kernel's
+key (say Hertz between walls) to the file holding another (a periodic Linear one), and every
+later run loads the wrong machine code. Here the data file is named by a digest of the key
+instead, written before the index entry that points at it, and the index is updated under a
+file lock: a race can at worst lose an entry (compiled again), never mismatch one.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 from pathlib import Path
 
-try:  # numba's cache class (private API): without it, only the per-process cache is lost
-    from numba.core.caching import FunctionCache
-except ImportError:  # pragma: no cover - a numba that moved it
-    FunctionCache = None
+try:  # numba's cache classes (private API): without them, only the per-process cache is lost
+    from numba.core.caching import FunctionCache, IndexDataCacheFile
+except ImportError:  # pragma: no cover - a numba that moved them
+    FunctionCache = IndexDataCacheFile = None
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - Windows: the digest names alone prevent mismatches
+    fcntl = None
 
 
 def _sources_digest() -> str:
@@ -42,6 +56,38 @@ def _sources_digest() -> str:
 SOURCES = _sources_digest()  # of every file of the engine package
 
 
+@contextlib.contextmanager
+def _locked(path: str):
+    """An exclusive advisory lock on ``path`` (created if needed) while the block runs."""
+    if fcntl is None:
+        yield
+        return
+    with open(path, "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+class KeyedDataFile(IndexDataCacheFile or object):
+    """numba's index + data files, with each data file named by a digest of its key (see the
+    module doc): concurrent writers never give two keys one file."""
+
+    def data_name(self, key) -> str:
+        digest = hashlib.sha256(repr(key).encode()).hexdigest()[:20]
+        return self._data_name_pattern.replace("{number:d}", digest)
+
+    def save(self, key, data):
+        name = self.data_name(key)
+        self._save_data(name, data)  # first: an index entry never points at a missing file
+        with _locked(self._index_path + ".lock"):
+            overloads = self._load_index()  # read under the lock: no entry of another is lost
+            if overloads.get(key) != name:
+                overloads[key] = name
+                self._save_index(overloads)
+
+
 class _EngineCache(FunctionCache or object):
     """numba's cache of one kernel, keyed on its bytecode, ``SOURCES`` and its contact law
     (None: a kernel of every law), not on its closure cells."""
@@ -50,6 +96,10 @@ class _EngineCache(FunctionCache or object):
         super().__init__(py_func)
         self._law = law
         self._periodic = periodic
+        old = self._cache_file
+        self._cache_file = KeyedDataFile(
+            cache_path=old._cache_path, filename_base=old._index_name[:-len(".nbi")],
+            source_stamp=old._source_stamp)
 
     def _index_key(self, sig, codegen):
         code = hashlib.sha256(self._py_func.__code__.co_code).hexdigest()
