@@ -240,8 +240,8 @@ def test_the_energy_of_a_sheared_lattice_balances_the_boundary_work():
     assert e["dissipated"] == 0.0
 
 
-def _run_digest(threads=1, split=False, path=None):
-    sim = _gas(shear=5.0)
+def _run_digest(threads=1, split=False, path=None, shear=5.0):
+    sim = _gas(shear=shear)
     sim.threads = threads
     if split:
         sim.run(700)
@@ -262,6 +262,9 @@ def test_a_sheared_cell_resumes_bitwise_and_ignores_the_thread_count(tmp_path):
     assert _run_digest(split=True) == ref
     assert _run_digest(split=True, path=tmp_path / "cell.npz") == ref
     assert _run_digest(threads=2) == ref
+    # a cell at rest skips the affine terms: in the first half of a call as in the fused
+    # ones, so a split run is still bitwise one run
+    assert _run_digest(split=True, shear=0.0) == _run_digest(shear=0.0)
 
 
 def test_periodic_cell_input_is_checked():

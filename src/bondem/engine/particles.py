@@ -144,6 +144,31 @@ def _affine_drift(i, x, vx, vy, xbuild, cellv, dt):
 
 
 @njit(cache=True, inline="always")
+def _periodic_first_half(i, x, theta, vx, vy, wi, fx, fy, tq, mi, h_m, h_i, xbuild, cellv,
+                         alpha, h, dt, affine):
+    """The first half of a step of a free particle in the periodic cell, the one sequence of
+    ``first_half_periodic`` and of the drift fused into ``periodic_chunk``: the half kick,
+    then (``affine``: L != 0) the SLLOD factor and the affine drift, else the plain drift.
+    Returns (vx, vy, ω, local damping, the cell's work, squared displacement since the last
+    rebuild); writes x and θ."""
+    vx, vy, wi, el = _free_kick(vx, vy, wi, fx, fy, tq, h_m, h_i, alpha, h)
+    wc = 0.0
+    if affine:
+        vx, vy, wc = _sllod(vx, vy, mi, cellv)
+        d2 = _affine_drift(i, x, vx, vy, xbuild, cellv, dt)
+    else:
+        xi = x[i, 0] + dt * vx
+        yi = x[i, 1] + dt * vy
+        x[i, 0] = xi
+        x[i, 1] = yi
+        ddx = xi - xbuild[i, 0]
+        ddy = yi - xbuild[i, 1]
+        d2 = ddx * ddx + ddy * ddy
+    theta[i] += dt * wi
+    return vx, vy, wi, el, wc, d2
+
+
+@njit(cache=True, inline="always")
 def periodic_chunk(i0, i1, x, v, theta, omega, force, torque, mass, inertia, xbuild, cellv,
                    alpha, h, dt, kick, drift, eloc, eloc_next, wcell_next, disp2):
     """``particle_chunk`` in the periodic cell (free particles only: no gravity, loads or
@@ -165,22 +190,14 @@ def periodic_chunk(i0, i1, x, v, theta, omega, force, torque, mass, inertia, xbu
             if alpha != 0.0:  # (no chain of additions of zeros)
                 eloc += e
             if drift:
-                vx, vy, wi, e = _free_kick(vx, vy, wi, fx, fy, tq, h_m, h_i, alpha, h)
+                vx, vy, wi, el, wc, d2 = _periodic_first_half(
+                    i, x, theta, vx, vy, wi, fx, fy, tq, mi, h_m, h_i, xbuild, cellv, alpha,
+                    h, dt, affine)
                 if alpha != 0.0:
-                    eloc_next += e
+                    eloc_next += el
                 if affine:
-                    vx, vy, e = _sllod(vx, vy, mi, cellv)
-                    wcell_next += e
-                    disp2 = max(disp2, _affine_drift(i, x, vx, vy, xbuild, cellv, dt))
-                else:
-                    xi = x[i, 0] + dt * vx
-                    yi = x[i, 1] + dt * vy
-                    x[i, 0] = xi
-                    x[i, 1] = yi
-                    ddx = xi - xbuild[i, 0]
-                    ddy = yi - xbuild[i, 1]
-                    disp2 = max(disp2, ddx * ddx + ddy * ddy)
-                theta[i] += dt * wi
+                    wcell_next += wc
+                disp2 = max(disp2, d2)
                 fx = 0.0
                 fy = 0.0
                 tq = 0.0
@@ -201,21 +218,23 @@ def first_half_periodic(x, v, theta, omega, force, torque, mass, inertia, xbuild
     n = x.shape[0]
     nb = (n + BLOCK - 1) // BLOCK
     h = 0.5 * dt
+    affine = cellv[CV_AFFINE] != 0.0
     for b in prange(nb):
         dm = 0.0
         eloc = 0.0
         wcell = 0.0
         for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
-            vx, vy, wi, e = _free_kick(v[i, 0], v[i, 1], omega[i], force[i, 0], force[i, 1],
-                                       torque[i], h / mass[i], h / inertia[i], alpha, h)
-            eloc += e
-            vx, vy, e = _sllod(vx, vy, mass[i], cellv)
-            wcell += e
-            dm = max(dm, _affine_drift(i, x, vx, vy, xbuild, cellv, dt))
+            vx, vy, wi, el, wc, d2 = _periodic_first_half(
+                i, x, theta, v[i, 0], v[i, 1], omega[i], force[i, 0], force[i, 1], torque[i],
+                mass[i], h / mass[i], h / inertia[i], xbuild, cellv, alpha, h, dt, affine)
+            if alpha != 0.0:
+                eloc += el
+            if affine:
+                wcell += wc
+            dm = max(dm, d2)
             v[i, 0] = vx
             v[i, 1] = vy
             omega[i] = wi
-            theta[i] += dt * wi
             force[i, 0] = 0.0
             force[i, 1] = 0.0
             torque[i] = 0.0
