@@ -11,18 +11,16 @@ A disk-shaped sample (Brazilian test) is carved out of a compacted square.
 
 from __future__ import annotations
 
-import copy
 import math
-from dataclasses import dataclass, field
 
 import numba
 import numpy as np
 
+from .compaction import INITIAL_FRACTION, CellCompaction, Packing, WallCompaction
 from .contact.model import ContactModel, Linear
 from .validation import BondemInputError, in_range, integer, positive
 
 PACKING_FRACTION_GUESS = 0.82  # dense 2D polydisperse packing: sets the number of disks
-INITIAL_FRACTION = 0.40  # random sequential placement succeeds well below its 0.547 limit
 TRIES_PER_DISK = 400
 
 
@@ -142,39 +140,11 @@ def place_random(r: np.ndarray, box, rng: np.random.Generator) -> np.ndarray:
     return out
 
 
-@dataclass
-class Packing:
-    """A compacted packing: centres x [m] (n, 2), radii [m], the box (xmin, xmax, ymin, ymax)
-    [m] it fills, and what the compaction reached: mean wall pressure [Pa] (before the final
-    rescaling, which leaves it unchanged for a linear contact law only), porosity [-],
-    coordination number [-], stages and steps it took."""
-
-    x: np.ndarray
-    radius: np.ndarray
-    box: tuple[float, float, float, float]
-    pressure: float
-    porosity: float
-    coordination: float
-    stages: int
-    steps: int
-    info: dict = field(default_factory=dict)
-
-    @property
-    def n(self) -> int:
-        return int(self.radius.shape[0])
-
-
-def _wall_pressure(sim, box, thickness) -> float:
-    w, h = box[1] - box[0], box[3] - box[2]
-    lengths = (h, h, w, w)
-    return float(np.mean([abs(float(wall.force @ wall.normal)) / (length * thickness)
-                          for wall, length in zip(sim.walls, lengths, strict=True)]))
-
-
 def compact(r: np.ndarray, box, contact: ContactModel, density: float, pressure: float,
             rng: np.random.Generator, friction: float = 0.0, thickness: float = 1.0,
             tolerance: float = 0.02, stage_steps: int = 200, max_stages: int = 2000,
-            local_damping: float = 0.7, porosity: float | None = None) -> Packing:
+            local_damping: float = 0.7, porosity: float | None = None,
+            threads: int | None = None) -> Packing:
     """Isotropic compaction of disks of radii ``r`` [m] in ``box`` to ``pressure`` [Pa]
     (or, with ``porosity``, until the porosity in the box falls to that value [-]: growth
     stops there and the packing relaxes at whatever pressure it holds).
@@ -186,110 +156,29 @@ def compact(r: np.ndarray, box, contact: ContactModel, density: float, pressure:
     overshoots). It stops when the pressure is within ``tolerance`` of the target and the
     unbalanced-force ratio is below 1e-2. ``friction`` applies during compaction only (walls
     included); Cundall damping ``local_damping`` speeds up the relaxation. Finally the
-    configuration is rescaled to the requested radii exactly.
+    configuration is rescaled to the requested radii exactly. The process itself is
+    ``compaction.WallCompaction`` (it can be stepped and checkpointed).
     """
-    from .measure import porosity as porosity_in
-    from .simulation import Simulation
-    from .walls import Line
+    return wall_compaction(r, box, contact, density, pressure, rng, friction=friction,
+                           thickness=thickness, tolerance=tolerance, stage_steps=stage_steps,
+                           max_stages=max_stages, local_damping=local_damping,
+                           porosity=porosity, threads=threads).run_to_end()
 
+
+def wall_compaction(r: np.ndarray, box, contact: ContactModel, density: float,
+                    pressure: float, rng: np.random.Generator, **kw) -> WallCompaction:
+    """The process of ``compact`` (same arguments), with the disks placed at random at
+    radii reduced to a solid fraction of INITIAL_FRACTION, not yet advanced."""
     box = tuple(float(b) for b in box)
     if len(box) != 4 or not (box[0] < box[1] and box[2] < box[3]):
         raise BondemInputError(f"box={box!r}: expected (xmin, xmax, ymin, ymax) with "
                                "xmin < xmax and ymin < ymax")
-    stage_steps = integer("stage_steps", stage_steps, 1)
-    max_stages = integer("max_stages", max_stages, 1)
-    tolerance = in_range("tolerance", tolerance, 1e-6, 0.5)
-    pressure = positive("pressure", pressure)
-    target_phi = None if porosity is None else float(porosity)
-    if target_phi is not None and not 0.0 < target_phi < 1.0 - INITIAL_FRACTION:
-        raise BondemInputError(f"porosity={porosity!r}: must be in (0, {1 - INITIAL_FRACTION})")
-    if not isinstance(contact, ContactModel):
-        raise BondemInputError(f"contact={contact!r}: expected a bondem contact model")
+    r = np.asarray(r, float)
     solid = float(np.sum(np.pi * r**2))
     area = (box[1] - box[0]) * (box[3] - box[2])
     s0 = math.sqrt(INITIAL_FRACTION * area / solid)
-    x = place_random(s0 * r, box, rng)
-    model = copy.copy(contact)
-    model.friction = positive("friction", friction, allow_zero=True)
-    sim = Simulation(contact=model, thickness=thickness, local_damping=local_damping)
-    sim.add_particles(x=x, radius=s0 * r, density=density)
-    (x0, x1, y0, y1) = box
-    for point, normal in (((x0, 0), (1, 0)), ((x1, 0), (-1, 0)), ((0, y0), (0, 1)),
-                          ((0, y1), (0, -1))):
-        sim.add_wall(Line(point=point, normal=normal))
-    p = sim.particles
-    scale, prev = s0, None
-    converged = False
-    stages = 0
-    for stage in range(1, max_stages + 1):
-        stages = stage
-        sim.run(stage_steps)
-        pw = _wall_pressure(sim, box, thickness)
-        if target_phi is not None:
-            phi = porosity_in(sim, box)
-            if _max_overlap(sim) > 0.05:
-                raise BondemInputError(f"porosity={porosity!r}: not reachable by compaction "
-                                       f"(overlaps beyond 5 % of the radii at porosity "
-                                       f"{phi:.4f}, wall pressure {pw:.4g} Pa)")
-            reached = phi <= target_phi + 1e-4
-            if reached and _unbalanced(sim) < 1e-2:
-                converged = True
-                break
-            # the solid area grows as scale²; once there, only relax
-            growth = 0.0 if reached else min(2e-3, math.sqrt((1 - target_phi) / (1 - phi)) - 1)
-        else:
-            err = pw / pressure - 1.0
-            if abs(err) < tolerance and _unbalanced(sim) < 1e-2:
-                converged = True
-                break
-            if pw < 0.05 * pressure or prev is None or pw == prev[1]:
-                growth = 2e-3 if err < 0 else -2e-4  # loose: grow fast (nothing to servo on)
-            else:  # secant on p(scale), clipped: the contact network is stiff near jamming
-                slope = (pw - prev[1]) / (scale - prev[0])
-                growth = (pressure - pw) / slope / scale if slope > 0 else 2e-4 * -np.sign(err)
-                growth = float(np.clip(growth, -5e-4, 1e-3))
-        prev = (scale, pw)
-        scale *= 1.0 + growth
-        _set_radii(sim, scale * r, density, thickness)
-        p = sim.particles
-    if not converged:
-        goal = f"porosity {target_phi}" if target_phi is not None else f"{pressure:.4g} Pa"
-        raise BondemInputError(f"compact: no equilibrium at {goal} after "
-                               f"{max_stages} stages (reached {pw:.4g} Pa); raise max_stages "
-                               "or check the stiffness")
-    from .measure import coordination_number
-
-    k = 1.0 / scale  # rescale about the lower-left corner so the radii are the requested
-    c = np.array([box[0], box[2]])
-    xs = c + (p.x - c) * k
-    new_box = (box[0], box[0] + (box[1] - box[0]) * k, box[2], box[2] + (box[3] - box[2]) * k)
-    coord = coordination_number(sim)["mean"]
-    phi = porosity_in(sim, box)
-    return Packing(x=xs, radius=r.copy(), box=new_box, pressure=pw, porosity=phi,
-                   coordination=coord, stages=stages, steps=sim.step,
-                   info={"radius_scale_before_rescaling": scale})
-
-
-def _max_overlap(sim) -> float:
-    """Largest contact overlap over the smaller radius."""
-    c = sim.contacts()
-    if len(c["i"]) == 0:
-        return 0.0
-    r = sim.particles.radius
-    return float(np.max(c["overlap"] / np.minimum(r[c["i"]], r[c["j"]])))
-
-
-def _set_radii(sim, r, density, thickness) -> None:
-    p = sim.particles
-    p.radius = np.ascontiguousarray(r)
-    p.mass = density * np.pi * r**2 * thickness
-    p.inertia = 0.5 * p.mass * r**2
-
-
-def _unbalanced(sim) -> float:
-    from .measure import unbalanced_force_ratio
-
-    return unbalanced_force_ratio(sim)
+    return WallCompaction(place_random(s0 * r, box, rng), s0, r, box, contact, density,
+                          pressure, **kw)
 
 
 def dense_rectangle(width: float, height: float, distribution: str, rng: np.random.Generator,
@@ -341,7 +230,7 @@ def compact_periodic(r: np.ndarray, aspect: float, contact: ContactModel, densit
                      pressure: float, rng: np.random.Generator, friction: float = 0.0,
                      thickness: float = 1.0, tolerance: float = 0.01, every: int = 50,
                      max_steps: int = 2_000_000, local_damping: float = 0.7,
-                     max_rate: float | None = None) -> Packing:
+                     max_rate: float | None = None, threads: int | None = None) -> Packing:
     """Isotropic compaction of disks of radii ``r`` [m] in a periodic cell (no walls) to
     ``pressure`` [Pa]: random placement at a solid fraction of 0.40 in a rectangular cell
     of width/height ``aspect``, then the cell's stress servo shrinks it (σ_xx = σ_yy =
@@ -349,46 +238,25 @@ def compact_periodic(r: np.ndarray, aspect: float, contact: ContactModel, densit
     quasi-static limit of the target) until both stresses are within ``tolerance`` of the
     target and the unbalanced-force ratio is below 1e-2. ``friction`` applies during
     compaction only. The packing's box is the final cell (0, Lx, 0, Ly), its centres
-    wrapped into it; ``info["periodic"]`` is True."""
-    from .cell_control import Stress
-    from .measure import coordination_number, unbalanced_force_ratio
-    from .measure import porosity as porosity_of
-    from .simulation import Simulation
+    wrapped into it; ``info["periodic"]`` is True. The process is
+    ``compaction.CellCompaction``."""
+    return cell_compaction(r, aspect, contact, density, pressure, rng, friction=friction,
+                           thickness=thickness, tolerance=tolerance, every=every,
+                           max_steps=max_steps, local_damping=local_damping,
+                           max_rate=max_rate, threads=threads).run_to_end()
 
+
+def cell_compaction(r: np.ndarray, aspect: float, contact: ContactModel, density: float,
+                    pressure: float, rng: np.random.Generator, **kw) -> CellCompaction:
+    """The process of ``compact_periodic`` (same arguments), with the disks placed at random
+    at a solid fraction of INITIAL_FRACTION in the cell, not yet advanced."""
     aspect = positive("aspect", aspect)
-    pressure = positive("pressure", pressure)
-    tolerance = in_range("tolerance", tolerance, 1e-6, 0.5)
-    max_steps = integer("max_steps", max_steps, 1)
-    if not isinstance(contact, ContactModel):
-        raise BondemInputError(f"contact={contact!r}: expected a bondem contact model")
+    r = np.asarray(r, float)
     area = float(np.sum(np.pi * r**2)) / INITIAL_FRACTION
     width = math.sqrt(area * aspect)
     height = area / width
-    x = place_random(r, (0.0, width, 0.0, height), rng)
-    model = copy.copy(contact)
-    model.friction = positive("friction", friction, allow_zero=True)
-    sim = Simulation(contact=model, thickness=thickness, local_damping=local_damping)
-    sim.add_particles(x=x, radius=r, density=density)
-    cell = sim.set_cell([[width, 0.0], [0.0, height]])
-    target = Stress(-pressure, max_rate=max_rate)
-    cell.control(xx=target, yy=target, every=every)
-    converged = False
-    while sim.step < max_steps:
-        sim.run(20 * every)
-        s = cell.stress()["total"]
-        err = max(abs(s[0, 0] / -pressure - 1.0), abs(s[1, 1] / -pressure - 1.0))
-        if err < tolerance and unbalanced_force_ratio(sim) < 1e-2:
-            converged = True
-            break
-    if not converged:
-        raise BondemInputError(f"compact_periodic: no equilibrium at {pressure:.4g} Pa after "
-                               f"{sim.step} steps; raise max_steps or check the stiffness")
-    h = cell.h
-    pw = -0.5 * float(np.trace(cell.stress()["total"]))
-    return Packing(x=cell.wrap(sim.particles.x), radius=r.copy(),
-                   box=(0.0, float(h[0, 0]), 0.0, float(h[1, 1])), pressure=pw,
-                   porosity=porosity_of(sim), coordination=coordination_number(sim)["mean"],
-                   stages=sim.step // every, steps=sim.step, info={"periodic": True})
+    return CellCompaction(place_random(r, (0.0, width, 0.0, height), rng), r, width, height,
+                          contact, density, pressure, **kw)
 
 
 def dense_cell(width: float, height: float, distribution: str, rng: np.random.Generator,
