@@ -62,3 +62,70 @@ def test_digest_named_data_files_never_give_a_key_another_kernel(tmp_path):
         loaded = _race(KeyedDataFile, tmp_path / f"keyed{n}", order)
         for k, v in loaded.items():
             assert v is None or v == KEYS[k], (order, k)
+
+
+def test_every_law_and_periodic_variant_of_an_engine_kernel_has_its_own_name():
+    """numba names machine code by qualname and a per-process counter: two laws' closures
+    of one name, compiled in two processes in the same order, get the same symbols, and a
+    process that loads both binds one to the other (a Linear run after a Hertz one used
+    Hertz's pair forces). ``keyed`` puts the law in the qualname."""
+    from bondem.engine import KERNELS, PERIODIC_KERNELS
+
+    names = [(d.py_func.__module__, d.py_func.__qualname__)
+             for ks in (*KERNELS.values(), *PERIODIC_KERNELS.values())
+             for d in vars(ks).values() if hasattr(d, "py_func")]
+    assert len(names) > 6 and len(names) == len(set(names))
+
+
+TOY = '''
+import numpy as np
+from numba import njit
+from bondem.engine.cache import keyed
+
+
+def make(LAW):
+    @njit(cache=True)
+    def force(d, f):  # large enough for LLVM to keep it out of line: a linked-in symbol
+        for i in range(d.shape[0]):
+            x = d[i]
+            y = 2.0 * x if LAW == 0 else x ** 1.5
+            for k in range(8):
+                y = y + np.sin(k * x) * 1e-300 + np.cos(k * y) * 1e-300 + np.exp(-k * x) * 1e-300
+            f[i] = y
+    keyed(force, LAW)
+
+    @njit(cache=True)
+    def run(d, f):
+        force(d, f)
+        force(d[::-1], f[::-1])
+        force(d, f)
+        return f[0]
+    keyed(run, LAW)
+    return run
+
+
+RUN = {law: make(law) for law in (0, 1)}
+'''
+
+
+def test_two_laws_cached_by_two_processes_load_as_themselves_in_a_third(tmp_path):
+    """Law 0 (2 d = 18 at d = 9) compiled by one process, law 1 (d^1.5 = 27) by another;
+    a third loads both from the cache: each must compute its own law."""
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "toymod.py").write_text(TOY)
+    env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}",
+           "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "NUMBA_NUM_THREADS": "1"}
+    head = "import numpy as np; from toymod import RUN; d = np.full(4, 9.0); f = np.zeros(4)"
+
+    def call(code: str) -> str:
+        r = subprocess.run([sys.executable, "-c", f"{head}; {code}"], env=env, cwd=tmp_path,
+                           capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr
+        return r.stdout.split()
+
+    call("print(RUN[0](d, f))")
+    call("print(RUN[1](d, f))")
+    assert call("print(RUN[1](d, f), RUN[0](d, f))") == ["27.0", "18.0"]

@@ -22,6 +22,11 @@ key (say Hertz between walls) to the file holding another (a periodic Linear one
 later run loads the wrong machine code. Here the data file is named by a digest of the key
 instead, written before the index entry that points at it, and the index is updated under a
 file lock: a race can at worst lose an entry (compiled again), never mismatch one.
+
+The closures of each law (and their periodic variants) also get the law in their qualname
+(``keyed``): numba names machine-code symbols by qualname and a per-process counter, and
+two processes that compile two laws' closures in the same order give them the same names,
+which one process then binds to whichever it loaded first.
 """
 
 from __future__ import annotations
@@ -113,6 +118,19 @@ def keyed(dispatcher, law: int | None = None, periodic: bool = False):
     """Give the ``njit(cache=True)`` ``dispatcher`` (not compiled yet) the cache above;
     returns it (a decorator, above ``@njit``, for the kernels of every law; ``periodic``:
     the periodic cell's variant of a closure)."""
+    if law is not None or periodic:
+        # numba names a function's machine-code symbols by its qualname and a per-process
+        # counter ("...pair_forces v2"): the closures of two laws compiled by two processes
+        # in the same order get the same names, and once one is loaded the JIT binds the
+        # (weak, linked-in) name of the other to it, so a Linear run after a Hertz one in
+        # the same process ran Hertz's pair forces. The law in the qualname keeps each
+        # variant's names (and index files) its own.
+        tag = ("" if law is None else f"_law{law}") + ("_periodic" if periodic else "")
+        py_func = dispatcher.py_func
+        if not py_func.__qualname__.endswith(tag):
+            if dispatcher.overloads:
+                raise RuntimeError("keyed() must be applied before the kernel compiles")
+            py_func.__qualname__ += tag
     if FunctionCache is not None:
         dispatcher._cache = _EngineCache(dispatcher.py_func, law, periodic)
     return dispatcher
