@@ -3,9 +3,10 @@ tablet in a die, then unloaded.
 
 500 disks (radius 0.4-0.6 mm) settle in a die under gravity; a punch compacts them and is
 then withdrawn. Plastic compaction memory (δmax) keeps the tablet dense after unloading and
-adhesion (k_c) holds contacts in tension. Writes `tablet.png`: the punch force against its
-travel, the force-overlap loop of the most compacted contact (eq. 10), and the tablet after
-unloading with its contacts in compression (blue) and in tension (red).
+adhesion (k_c) holds contacts in tension. Writes `tablet.png` (200 dpi) and `tablet.pdf`:
+(a) the punch force against its travel, (b) the force-overlap loop of the most compacted
+contact (eq. 10), and (c) the tablet after unloading with its contacts in compression (blue)
+and in tension (red).
 
 Run: python examples/tablet_compaction.py [OUT_DIR]        (about 20 s on 2 cores)
 """
@@ -20,9 +21,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection, PatchCollection  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
+from matplotlib.ticker import FuncFormatter  # noqa: E402
 
 import bondem  # noqa: E402
 from bondem.contact.normal import luding_force  # noqa: E402
+from bondem.io import write_png  # noqa: E402
 
 K1, K2, KC = 2e4, 2e5, 2e4
 WIDTH = 0.02
@@ -84,38 +87,49 @@ def main(out: Path) -> None:
     c = sim.contacts()
     f = contact_force(sim, c)
     h, loop = np.array(rows), np.array(tracked["loop"])
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4.5))
-    axes[0].plot(1e3 * h[:, 0], h[:, 1], "k-")
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.8), layout="constrained")
+    axes[0].plot(1e3 * h[:, 0], h[:, 1], "k-", label="punch force")
+    k = int(np.argmax(h[:, 1]))
+    axes[0].plot(1e3 * h[k, 0], h[k, 1], "v", color="tab:orange", ms=8,
+                 label=f"peak {h[k, 1]:.3g} N/m")
     axes[0].set_xlabel("punch travel [mm]")
     axes[0].set_ylabel("punch force / width [N/m]")
     axes[0].set_title("compaction and unloading")
-    axes[1].plot(1e6 * loop[:, 0], loop[:, 1], "b.-", ms=2)
+    axes[1].plot(1e6 * loop[:, 0], loop[:, 1], "b.-", ms=2, label="measured")
     dmax = loop[:, 0].max()
     d = np.linspace(0, dmax, 50)
     axes[1].plot(1e6 * d, K1 * d, "k--", lw=0.8, label="k1 (plastic loading)")
     axes[1].plot(1e6 * d, -KC * d, "r--", lw=0.8, label="-kc (adhesive limit)")
     axes[1].axhline(0, color="0.5", lw=0.5)
     axes[1].set_xlabel("overlap [µm]")
-    axes[1].set_ylabel("normal force [N]")
+    axes[1].set_ylabel("normal force [N] (repulsion +)")
     axes[1].set_title(f"one contact (ids {tracked['i']}, {tracked['j']}): eq. 10 loop")
-    axes[1].legend(fontsize=8)
     p = sim.particles
     ax = axes[2]
     ax.add_collection(PatchCollection([Circle(a, r) for a, r in zip(p.x, p.radius,
                                                                     strict=True)],
                                       facecolor="0.9", edgecolor="0.6", linewidth=0.2))
     seg = np.stack([p.x[c["i"]], p.x[c["j"]]], axis=1)
-    ax.add_collection(LineCollection(seg[f >= 0], colors="tab:blue", linewidths=0.6))
-    ax.add_collection(LineCollection(seg[f < 0], colors="tab:red", linewidths=0.9))
+    ax.add_collection(LineCollection(seg[f >= 0], colors="tab:blue", linewidths=0.6,
+                                     label=f"compression ({np.sum(f >= 0)})"))
+    ax.add_collection(LineCollection(seg[f < 0], colors="tab:red", linewidths=0.9,
+                                     label=f"tension ({np.sum(f < 0)})"))
     ax.set_xlim(0, width)
     ax.set_ylim(0, float((p.x[:, 1] + p.radius).max()) * 1.05)
     ax.set_aspect("equal")
-    ax.set_title(f"tablet after unloading: {np.sum(f < 0)} contacts in tension")
-    fig.tight_layout()
-    fig.savefig(out / "tablet.png", dpi=100)
-    plt.close(fig)
+    mm = FuncFormatter(lambda v, _: f"{1e3 * v:.3g}")
+    ax.xaxis.set_major_formatter(mm)
+    ax.yaxis.set_major_formatter(mm)
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    ax.set_title("the tablet after unloading")
+    for a, letter in zip(axes, "abc", strict=True):  # panel labels, legends below the data
+        a.set_title(f"({letter}) {a.get_title()}", fontsize=10)
+        a.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, fontsize=8,
+                 frameon=False, title="contacts" if a is ax else None, title_fontsize=8)
+    write_png(out / "tablet.png", fig)  # PNG at 200 dpi and tablet.pdf beside it
     print(f"peak punch force {h[:, 1].max():.4g} N/m; contacts in tension after unloading: "
-          f"{np.sum(f < 0)} of {len(f)}; figure in {out}/tablet.png")
+          f"{np.sum(f < 0)} of {len(f)}; figure in {out}/tablet.png (.pdf)")
 
 
 if __name__ == "__main__":

@@ -282,17 +282,19 @@ def test_write_envelope_outputs(tmp_path):
     out = tmp_path / "env"
     s = bp.write_envelope(out, model(CRITERIA["paraboloid"]), radius=(R, R), density=RHO,
                           steps=200)
-    names = {"envelope.csv", "curves.csv", "envelope.png", "curves.png", "envelope.json"}
+    names = {"envelope.csv", "curves.csv", "columns.json", "envelope.png", "envelope.pdf",
+             "curves.png", "curves.pdf", "envelope.json"}
     assert {f.name for f in out.iterdir()} == names  # atomic writes leave no temporary file
     rows = list(csv.DictReader((out / "envelope.csv").open()))
     assert len(rows) == 15 and s["n_paths"] == 15 and s["n_failed"] == 14
     by = {r["path"]: r for r in rows}
     assert by["compression"]["failed"] == "0" and by["compression"]["mode"] == "none"
-    assert float(by["tension"]["fn"]) == pytest.approx(FN * (1 + 0.5 / 200.5), rel=1e-9)
+    assert float(by["tension"]["fn_N"]) == pytest.approx(FN * (1 + 0.5 / 200.5), rel=1e-9)
     assert by["shear"]["mode"] == "shear" and by["rotation"]["mode"] == "moment"
     for r in rows:  # every number parses; rel_error within the increment bound
         assert all(math.isfinite(float(r[k])) or r[k] in ("nan", "inf")
-                   for k in ("fn", "ft", "M", "kappa", "pred_fn", "path_lam", "reached_load"))
+                   for k in ("fn_N", "ft_N", "M_Nm", "kappa", "pred_fn_N", "path_lam",
+                             "reached_load"))
         if r["failed"] == "1":
             assert 0.0 <= float(r["rel_error"]) <= 1 / 200
     curves = list(csv.DictReader((out / "curves.csv").open()))

@@ -11,7 +11,7 @@ import meshio
 import numpy as np
 import pytest
 
-from bondem.scenarios import runner, schema
+from bondem.scenarios import columns, runner, schema
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "examples" / "scenarios"
 # ~100 disks (the cell stays over 3 search reaches wide), a short test: seconds each
@@ -21,7 +21,8 @@ SMALL = ["sample.width=0.016", "sample.height=0.016", "output.every=250",
 
 def _history(path: Path) -> dict[str, np.ndarray]:
     rows = list(csv.DictReader(path.open()))
-    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+    # the file's headers carry units (axial_stress_Pa): read under the record names
+    return {columns.internal_name(k): np.array([float(r[k]) for r in rows]) for k in rows[0]}
 
 
 @pytest.mark.parametrize("test,extra", [

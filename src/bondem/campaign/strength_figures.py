@@ -3,7 +3,6 @@ every stress–strain curve overlaid, coloured by confinement (one set per confi
 
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 
@@ -14,22 +13,29 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..io import write_png  # noqa: E402
+from ..scenarios import columns  # noqa: E402
+from ..scenarios.report import si_axis, si_text  # noqa: E402
 from . import strength  # noqa: E402
 
 
 def _save(fig, path: Path) -> None:
-    write_png(path, fig, dpi=110)
-    plt.close(fig)
+    """PNG (>= 200 dpi) and PDF beside it; legends are placed outside the axes."""
+    write_png(path, fig, bbox_inches="tight")
+
+
+def _legend(ax, **kw) -> None:
+    """The legend to the right of the axes, never over the data or the ticks."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=7,
+              frameon=False, **kw)
 
 
 def _history(path: Path) -> dict[str, np.ndarray] | None:
+    """A case's history.csv under the record names (headers carry units: ``columns``)."""
     try:
-        rows = list(csv.DictReader(path.open()))
+        h = columns.read_csv(path)
     except OSError:
         return None
-    if not rows:
-        return None
-    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+    return h if h and len(next(iter(h.values()))) else None
 
 
 def figures(rows: list[dict], result: dict, out: Path) -> list[Path]:
@@ -57,18 +63,21 @@ def _mohr(test: str, block: dict, path: Path) -> Path:
     sn = np.linspace(0.0, smax, 50)
     tan = math.tan(math.radians(f["phi_deg"]))
     ci = f.get("c_interval_Pa")
-    label = (f"peak: c = {f['c_Pa']:.3g} Pa, φ = {f['phi_deg']:.1f}°"
-             + (f" (c 95 %: {ci[0]:.3g}–{ci[1]:.3g})" if ci else ""))
+    label = (f"peak: c = {si_text(f['c_Pa'], 'Pa')}, φ = {f['phi_deg']:.1f}°"
+             + (f"\n(c 95 %: {si_text(ci[0], 'Pa')} to {si_text(ci[1], 'Pa')})"
+                if ci else ""))
     ax.plot(sn, f["c_Pa"] + sn * tan, "k-", lw=1.5, label=label)
     if "residual" in block:
         g = block["residual"]["fit"]["s1s3"]
         ax.plot(sn, g["c_Pa"] + sn * math.tan(math.radians(g["phi_deg"])), "k--", lw=1,
-                label=f"residual: c = {g['c_Pa']:.3g} Pa, φ = {g['phi_deg']:.1f}°")
-    ax.set_xlabel("normal stress σ [Pa] (compression +)")
-    ax.set_ylabel("shear stress τ [Pa]")
+                label=f"residual: c = {si_text(g['c_Pa'], 'Pa')}, φ = {g['phi_deg']:.1f}°")
+    unit = si_axis(ax.xaxis, [smax])
+    si_axis(ax.yaxis, [smax])
+    ax.set_xlabel(f"normal stress σ [{unit}] (compression +)")
+    ax.set_ylabel(f"shear stress τ [{unit}]")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_ylim(bottom=0.0)
-    ax.legend(fontsize=7)
+    _legend(ax)
     ax.set_title(f"{test}: Mohr circles at the peak, Mohr–Coulomb envelope", fontsize=9)
     fig.tight_layout()
     _save(fig, path)
@@ -88,9 +97,13 @@ def _qp(test: str, block: dict, path: Path) -> Path:
         ax.plot(p, q, mark, ms=4, mfc="none", label=f"{state}")
         ax.plot(line, 2.0 * (f["slope"] * line + f["intercept_Pa"]), "-", lw=1,
                 label=f"{state} fit: R² = {f['r2']:.3f}")
-    ax.set_xlabel("p = (σ1 + σ3)/2 [Pa]")
-    ax.set_ylabel("q = σ1 − σ3 [Pa]")
-    ax.legend(fontsize=7)
+    top = [x["sigma1_Pa"] for state in ("peak", "residual") if state in block
+           for x in block[state]["points"]]
+    unit = si_axis(ax.xaxis, top)
+    si_axis(ax.yaxis, top)
+    ax.set_xlabel(f"p = (σ1 + σ3)/2 [{unit}]")
+    ax.set_ylabel(f"q = σ1 − σ3 [{unit}]")
+    _legend(ax)
     ax.set_title(f"{test}: q–p", fontsize=9)
     fig.tight_layout()
     _save(fig, path)
@@ -109,12 +122,13 @@ def _curves(test: str, rows: list[dict], out: Path, path: Path) -> Path:
             continue
         k = conf.index(r["confining_stress_Pa"])
         ax.plot(h["axial_strain"], h[key], lw=0.8, color=cmap(k),
-                label=f"{conf[k]:.3g} Pa" if r is next(x for x in mine
+                label=si_text(conf[k], "Pa") if r is next(x for x in mine
                                                        if x["confining_stress_Pa"] == conf[k])
                 else None)
     ax.set_xlabel("shear strain γ [-]" if test == "simple_shear" else "axial strain ε1 [-]")
-    ax.set_ylabel("τ [Pa]" if test == "simple_shear" else "q = σ1 − σ3 [Pa]")
-    ax.legend(fontsize=7, title="confinement", title_fontsize=7)
+    unit = si_axis(ax.yaxis, *(np.asarray(line.get_ydata()) for line in ax.get_lines()))
+    ax.set_ylabel(f"τ [{unit}]" if test == "simple_shear" else f"q = σ1 − σ3 [{unit}]")
+    _legend(ax, title="confinement", title_fontsize=7)
     ax.set_title(f"{test}: every curve, coloured by confinement", fontsize=9)
     fig.tight_layout()
     _save(fig, path)

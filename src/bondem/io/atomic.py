@@ -137,11 +137,34 @@ def write_json(path: str | os.PathLike, obj, indent: int = 1) -> dict:
     return safe
 
 
-def write_png(path: str | os.PathLike, fig, **savefig) -> None:
-    """Save a matplotlib figure atomically as PNG and close it."""
+# the least resolution of a PNG bondem writes (a figure fit for a paper) [dots per inch]
+MIN_DPI = 200
+
+
+def write_png(path: str | os.PathLike, fig, dpi: float = MIN_DPI, vector: str | None = "pdf",
+              **savefig) -> list[Path]:
+    """Save a matplotlib figure atomically as PNG at ``dpi`` (at least ``MIN_DPI``) and,
+    unless ``vector`` is None, beside it as ``vector`` ("pdf" or "svg": the same name with
+    that suffix), then close it. Returns the paths written."""
     import matplotlib.pyplot as plt
 
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", **savefig)
-    plt.close(fig)
-    atomic_write(path, buf.getvalue())
+    path = Path(path)
+    if vector not in (None, "pdf", "svg"):
+        from ..validation import BondemInputError
+
+        raise BondemInputError(f"write_png: vector={vector!r}; allowed: 'pdf', 'svg', None")
+    written = []
+    try:
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=max(float(dpi), MIN_DPI), **savefig)
+        atomic_write(path, buf.getvalue())
+        written.append(path)
+        if vector is not None:
+            buf = io.BytesIO()  # no creation date: two runs write the same bytes
+            meta = {"CreationDate": None} if vector == "pdf" else {"Date": None}
+            fig.savefig(buf, format=vector, metadata=meta, **savefig)
+            atomic_write(path.with_suffix(f".{vector}"), buf.getvalue())
+            written.append(path.with_suffix(f".{vector}"))
+    finally:
+        plt.close(fig)
+    return written

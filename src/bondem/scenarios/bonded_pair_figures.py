@@ -28,7 +28,7 @@ def _plt():
 
 
 def _save(fig, path_png) -> None:
-    write_png(path_png, fig, dpi=110, bbox_inches="tight")
+    write_png(path_png, fig, bbox_inches="tight")  # >= 200 dpi, and a PDF beside it
 
 
 def _surface_points(criterion, scales, e0, e1, e2):
@@ -128,7 +128,8 @@ def plot_envelope(result: EnvelopeResult, criterion: Criterion | None = None,
     ax.set_zlabel("M [N m]")
     ax.set_title("κ = 0 and the measured failure points")
     if any(p.failed for p in pts):
-        ax.legend(loc="upper left", fontsize=8)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.05, 1.0), fontsize=8,
+                  title="failure mode", title_fontsize=8, frameon=False)
     fig.suptitle(f"bonded pair: {crit!r}, {sum(p.failed for p in pts)}/{len(pts)} paths "
                  f"failed (open triangles: no failure up to the load shown)", fontsize=10)
     _save(fig, path_png)
@@ -157,7 +158,14 @@ def plot_curves(result: EnvelopeResult, path_png="curves.png") -> None:
     axs[1, 1].axhline(0, color="k", lw=0.8, ls="--")
     kmin = min(float(np.min(p.curves["kappa"])) for p in result.paths)
     axs[1, 1].set_ylim(max(kmin, -3.0) - 0.1, 0.3)
-    axs[1, 1].legend(fontsize=7, ncol=2, loc="lower right")
+    # the legend of the paths beside the panels, never over a curve
+    handles, labels = axs[0, 0].get_legend_handles_labels()
+    seen = dict(zip(labels, handles, strict=True))
+    for a in axs.flat[1:]:
+        for hd, lb in zip(*a.get_legend_handles_labels(), strict=True):
+            seen.setdefault(lb, hd)
+    fig.legend(list(seen.values()), list(seen), loc="center left", bbox_to_anchor=(1.0, 0.5),
+               fontsize=7, title="path", title_fontsize=7, frameon=False)
     fig.suptitle(f"bonded pair: force-displacement curves, {result.criterion!r}", fontsize=10)
     _save(fig, path_png)
 

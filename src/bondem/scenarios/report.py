@@ -6,8 +6,7 @@ strains are compression-positive (tension test: tension-positive), as in ``lab``
 
 from __future__ import annotations
 
-import csv
-import io
+import math
 from pathlib import Path
 
 import matplotlib
@@ -16,70 +15,110 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection, PatchCollection  # noqa: E402
-from matplotlib.patches import Circle, Polygon  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.patches import Circle, Patch, Polygon  # noqa: E402
+from matplotlib.ticker import FuncFormatter  # noqa: E402
 
-from ..io import atomic_write, write_png  # noqa: E402
+from ..io import write_png  # noqa: E402
+from .results import modulus_fit  # noqa: E402, F401 - the line the stress-strain plot draws
 
+# the figures of a run: each written as NAME.png (>= 200 dpi) and NAME.pdf beside it
+FIGURES = ("stress_strain", "broken_bonds", "sample")
+DPI = 200
 MODE_COLOURS = {"tension": "tab:red", "compression": "k", "shear": "tab:blue",
                 "moment": "tab:green", "mixed": "tab:purple"}
-STRESS_LABEL = {"uniaxial": "axial stress σ1 [Pa] (compression +)",
-                "biaxial": "stress [Pa] (compression +)",
-                "brazilian": "splitting stress 2F/(πDt) [Pa]",
-                "tension": "tensile stress [Pa]",
-                "periodic_biaxial": "stress [Pa] (compression +)",
-                "simple_shear": "shear stress τ [Pa]"}
+STRESS_LABEL = {"uniaxial": "axial stress σ1 (compression +)",
+                "biaxial": "stress (compression +)",
+                "brazilian": "splitting stress 2F/(πDt)",
+                "tension": "tensile stress (tension +)",
+                "periodic_biaxial": "stress (compression +)",
+                "simple_shear": "shear stress τ"}
+MODULUS = {"simple_shear": "G"}  # the symbol of the fitted modulus (default E)
+# SI prefixes of a stress axis, largest first
+_PREFIXES = ((1e9, "GPa"), (1e6, "MPa"), (1e3, "kPa"), (1.0, "Pa"))
+
+
+def si_axis(axis, *arrays) -> str:
+    """Tick labels of a stress ``axis`` (``ax.xaxis``, ``ax.yaxis``) plotted in Pa shown in
+    the SI prefix of ``arrays`` [Pa] (``stress_unit``); returns the unit for the label."""
+    scale, unit = stress_unit(*arrays)
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v / scale:.4g}"))
+    return unit
 
 
 def _save(fig, path: Path, **kw) -> None:
-    write_png(path, fig, **kw)
+    write_png(path, fig, dpi=DPI, **kw)
 
 
-def write_csv(path: Path, columns: list[str], rows) -> None:
-    """A CSV with a header; floats written with repr (round-trip exact)."""
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(columns)
-    for row in rows:
-        w.writerow([repr(float(v)) if isinstance(v, float | np.floating) else v for v in row])
-    atomic_write(path, buf.getvalue().encode())
+def stress_unit(*arrays) -> tuple[float, str]:
+    """The SI prefix of a stress axis holding ``arrays`` [Pa]: (scale [Pa], unit), the largest
+    prefix with the largest finite |value| at least 1 of it (kPa for 2e5 Pa)."""
+    top = max([float(np.nanmax(np.abs(a))) for a in arrays
+               if np.size(a) and np.isfinite(a).any()] or [0.0])
+    for scale, unit in _PREFIXES:
+        if top >= scale:
+            return scale, unit
+    return 1.0, "Pa"
 
 
 def stress_strain(path: Path, test: str, h: dict[str, np.ndarray],
-                  failure: dict | None = None) -> None:
-    """The load against the axial strain, the broken bonds by mode on a second axis, the
-    failure (``monitor``: strength and the first drop) marked; biaxial: σ1, σ3 and q, and
-    the volumetric strain in a panel below."""
+                  failure: dict | None = None, fit: dict | None = None) -> None:
+    """The load against the axial strain (stress axis in kPa, MPa... as the values ask), the
+    broken bonds by mode on a second axis, the peak marked (with the failure, ``monitor``:
+    strength and first drop, when there is one), the fitted modulus ``fit``
+    (``results.modulus_fit``) drawn as a line over the loading branch; biaxial: σ1, σ3 and
+    q, and the volumetric strain in a panel below. The legend lies below the axes (never
+    over the data or the ticks). Written as PNG and PDF."""
     biaxial = test in ("biaxial", "periodic_biaxial") and "deviator" in h
     shear = test == "simple_shear" and "normal_stress" in h
     if biaxial or shear:
-        fig, (ax, axv) = plt.subplots(2, 1, figsize=(6.4, 6.4), sharex=True,
-                                      gridspec_kw={"height_ratios": [3, 2]})
+        fig, (ax, axv) = plt.subplots(2, 1, figsize=(6.4, 7.2), sharex=True,
+                                      gridspec_kw={"height_ratios": [3, 2]},
+                                      layout="constrained")
     else:
-        fig, ax = plt.subplots(figsize=(6.4, 4.2))
+        fig, ax = plt.subplots(figsize=(6.4, 5.0), layout="constrained")
     eps = h["axial_strain"]
+    load = h["deviator"] if biaxial else h["axial_stress"]
+    scale, unit = stress_unit(*(h[k] for k in ("axial_stress", "lateral_stress",
+                                               "normal_stress", "deviator") if k in h))
     if biaxial:
-        ax.plot(eps, h["deviator"], "k-", lw=1.5, label="q = σ1 − σ3")
-        ax.plot(eps, h["axial_stress"], color="0.5", lw=1, label="σ1")
-        ax.plot(eps, h["lateral_stress"], color="0.5", lw=1, ls=":", label="σ3")
+        ax.plot(eps, h["deviator"] / scale, "k-", lw=1.5, label="q = σ1 − σ3")
+        ax.plot(eps, h["axial_stress"] / scale, color="0.5", lw=1, label="σ1")
+        ax.plot(eps, h["lateral_stress"] / scale, color="0.5", lw=1, ls=":", label="σ3")
     elif shear:
-        ax.plot(eps, h["axial_stress"], "k-", lw=1.5, label="τ")
-        ax.plot(eps, h["normal_stress"], color="0.5", lw=1, ls=":", label="σ_n (held)")
+        ax.plot(eps, h["axial_stress"] / scale, "k-", lw=1.5, label="τ")
+        ax.plot(eps, h["normal_stress"] / scale, color="0.5", lw=1, ls=":",
+                label="σ_n (held)")
     else:
-        ax.plot(eps, h["axial_stress"], "k-", lw=1.5, label="stress")
+        ax.plot(eps, h["axial_stress"] / scale, "k-", lw=1.5, label="stress")
+    if fit is not None:
+        e = np.array(fit["strain_range"])
+        sym = MODULUS.get(test, "E")
+        ax.plot(e, (fit["modulus"] * e + fit["intercept"]) / scale, "-", color="tab:cyan",
+                lw=2.5, alpha=0.8, zorder=1,
+                label=f"{sym} = {si_text(fit['modulus'], 'Pa')} (fit, "
+                      f"{100 * fit['window'][0]:.0f}–{100 * fit['window'][1]:.0f} % of peak)")
     if failure is not None:
-        ax.plot([failure["strain_at_strength"]], [failure["strength"]], "v", color="tab:orange",
-                ms=8, label="strength (peak before failure)")
-        ax.plot([failure["strain"]], [failure["load"]], "x", color="tab:orange", ms=8,
-                mew=2, label="failure (first drop)")
-    ax.set_ylabel(STRESS_LABEL[test])
+        ax.plot([failure["strain_at_strength"]], [failure["strength"] / scale], "v",
+                color="tab:orange", ms=8,
+                label=f"peak (strength) {si_text(failure['strength'], 'Pa')}")
+        ax.plot([failure["strain"]], [failure["load"] / scale], "x", color="tab:orange",
+                ms=8, mew=2, label="failure (first drop)")
+    elif len(load) and np.isfinite(load).any():
+        k = int(np.nanargmax(load))
+        ax.plot([eps[k]], [load[k] / scale], "v", color="tab:orange", ms=8,
+                label=f"peak {si_text(float(load[k]), 'Pa')}")
+    ax.set_ylabel(f"{STRESS_LABEL[test]} [{unit}]")
     ax2 = ax.twinx()
     for mode, col in MODE_COLOURS.items():
         key = f"broken_{mode}"
         if key in h and h[key].max() > 0:
             ax2.plot(eps, h[key], color=col, lw=1, ls="--", label=f"broken: {mode}")
     ax2.set_ylabel("broken bonds")
-    handles = [h for a in (ax, ax2) for h in a.get_legend_handles_labels()[0]]
-    ax2.legend(handles=handles, loc="upper left", fontsize=7, framealpha=0.85)
+    ax2.set_ylim(bottom=0.0)
+    handles = [x for a in (ax, ax2) for x in a.get_legend_handles_labels()[0]]
+    fig.legend(handles=handles, loc="outside lower center", ncol=2, fontsize=7,
+               frameon=False)
     ax.set_title(f"{test} test")
     if biaxial or shear:
         axv.plot(eps, h["volumetric_strain"], "k-", lw=1.5)
@@ -88,12 +127,22 @@ def stress_strain(path: Path, test: str, h: dict[str, np.ndarray],
         axv.set_xlabel("shear strain γ [-]" if shear else "axial strain ε1 [-] (compression +)")
     else:
         ax.set_xlabel("axial strain [-]")
-    fig.tight_layout()
-    _save(fig, path, dpi=110)
+    _save(fig, path)
+
+
+def si_text(value: float, unit: str) -> str:
+    """``value`` [unit] with its SI prefix, 3 significant digits: 1.23 GPa."""
+    if not math.isfinite(value):
+        return f"– {unit}"
+    for scale, prefix in ((1e9, "G"), (1e6, "M"), (1e3, "k"), (1.0, "")):
+        if abs(value) >= scale:
+            return f"{value / scale:.3g} {prefix}{unit}"
+    return f"{value:.3g} {unit}"
 
 
 def broken_bonds(path: Path, h: dict[str, np.ndarray]) -> None:
-    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    """Broken bonds (all, by mode) against the axial strain; legend outside the axes."""
+    fig, ax = plt.subplots(figsize=(6.4, 3.6), layout="constrained")
     ax.plot(h["axial_strain"], h["broken"], "k-", lw=1.5, label="all")
     for mode, col in MODE_COLOURS.items():
         key = f"broken_{mode}"
@@ -101,9 +150,10 @@ def broken_bonds(path: Path, h: dict[str, np.ndarray]) -> None:
             ax.plot(h["axial_strain"], h[key], color=col, lw=1, label=mode)
     ax.set_xlabel("axial strain [-]")
     ax.set_ylabel("broken bonds")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    _save(fig, path, dpi=110)
+    ax.set_ylim(bottom=0.0)
+    fig.legend(loc="outside right upper", fontsize=8, title="failure mode",
+               title_fontsize=8, frameon=False)
+    _save(fig, path)
 
 
 def sample_picture(path: Path, sim, title: str = "") -> None:
@@ -169,15 +219,47 @@ def sample_picture(path: Path, sim, title: str = "") -> None:
         disks.set_clip_path(clip)
         ax.add_patch(Polygon(cell.outline(), closed=True, fill=False, edgecolor="k",
                              linewidth=0.8))
-    pad = 2.0 * float(p.radius.max())
+    rmax = float(p.radius.max())
     frame = x if cell is None else cell.outline()
-    pad = pad if cell is None else 0.02 * float(np.ptp(frame[:, 0]))
-    ax.set_xlim(float(frame[:, 0].min()) - pad, float(frame[:, 0].max()) + pad)
-    ax.set_ylim(float(frame[:, 1].min()) - pad, float(frame[:, 1].max()) + pad)
+    pad = 3.0 * rmax if cell is None else 0.02 * float(np.ptp(frame[:, 0]))
+    xlim = (float(frame[:, 0].min()) - pad, float(frame[:, 0].max()) + pad)
+    ylim = (float(frame[:, 1].min()) - pad, float(frame[:, 1].max()) + pad)
+    walls = _draw_walls(ax, sim.walls, 2.0 * rmax, max(np.ptp(xlim), np.ptp(ylim)))
+    ax.set_xlim(*xlim)
+    ax.set_ylim(*ylim)
     ax.set_aspect("equal")
+    handles = [Line2D([], [], color="0.55", lw=0.8, label="intact bond")] if len(b) else []
     if len(b) and (~b.intact).any():
-        ax.legend(loc="upper right", fontsize=7, title="broken bonds", title_fontsize=7)
+        handles += [Line2D([], [], color=lc.get_color()[0], lw=1.4,
+                           label=f"broken: {lc.get_label()}") for lc in lines[1:]]
+    if held.any():
+        handles.append(Patch(facecolor="0.7", edgecolor="0.75",
+                             label="disks moved with the grips / loading arcs"))
+    if walls:
+        handles.append(Patch(facecolor=WALL_COLOUR, label="platens (walls)"))
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0),
+              borderaxespad=0.0, fontsize=7, frameon=False)
     ax.set_title(title, fontsize=9)
-    ax.set_xticks([])
-    ax.set_yticks([])
-    _save(fig, path, dpi=120, bbox_inches="tight")
+    mm = FuncFormatter(lambda v, _: f"{1e3 * v:.4g}")
+    ax.xaxis.set_major_formatter(mm)
+    ax.yaxis.set_major_formatter(mm)
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    ax.tick_params(labelsize=7)
+    _save(fig, path, bbox_inches="tight")
+
+
+WALL_COLOUR = "0.3"
+
+
+def _draw_walls(ax, walls, thickness: float, span: float) -> int:
+    """Each wall (``walls.Line``: a platen) as a dark band of ``thickness`` [m] behind its
+    line (on the side away from its normal), ``span`` [m] long each way (the axes clip it);
+    returns how many were drawn."""
+    for w in walls:
+        n = np.asarray(w.normal, float)
+        t = np.array([-n[1], n[0]])
+        a, c = w.point - span * t, w.point + span * t
+        ax.add_patch(Polygon([a, c, c - thickness * n, a - thickness * n], closed=True,
+                             facecolor=WALL_COLOUR, edgecolor="none", zorder=3))
+    return len(walls)

@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from .. import measure
+from ..validation import BondemInputError
 from . import monitor
 from .schema import Scenario
 
@@ -24,6 +25,38 @@ def bond_columns(sim, row: dict) -> None:
     row["broken"] = float(sum(counts.values()))
     row["broken_fraction"] = sim.bonds.broken_fraction
     row["coordination"] = float(measure.coordination_number(sim)["mean"])
+
+# the part of the loading branch the modulus is fitted on (fractions of the peak stress)
+MODULUS_WINDOW = (0.1, 0.5)
+
+
+def modulus_fit(test: str, mon: dict) -> dict | None:
+    """The modulus of the loading branch (Young's E; simple shear: the shear modulus G, the
+    slope of τ(γ)) fitted by ``measure.elastic_constants`` on the per-control-period series
+    (as ``summary.json`` reports it), with Poisson's ratio: ``modulus`` [Pa], ``poisson``
+    [-], ``intercept`` [Pa] of the line σ = modulus ε + intercept, ``window`` and
+    ``strain_range`` [-], the strains over which the line meets the loading branch (from
+    σ = 0 to σ = the peak); None for the Brazilian test (no uniform strain) or when the
+    branch has too few points."""
+    c = monitor.series(mon)
+    if test == "brazilian" or len(c["step"]) <= 2:
+        return None
+    # ν = -dε_lat/dε_ax with both strains extension-positive; in compression tests the
+    # axial strain is recorded shortening-positive, hence the sign of the lateral one
+    lat = -c["lateral_strain"] if test in ("uniaxial", "biaxial", "periodic_biaxial") \
+        else c["lateral_strain"]
+    try:
+        ec = measure.elastic_constants(c["axial_strain"], c["axial_stress"], lat,
+                                       window=MODULUS_WINDOW)
+    except BondemInputError:  # too few points on the loading branch (a short run)
+        return None
+    e, b = ec["young"], ec["intercept"]
+    if not (math.isfinite(e) and e != 0.0):
+        return None
+    return {"modulus": e, "poisson": ec["poisson"], "intercept": b,
+            "window": MODULUS_WINDOW,
+            "strain_range": (-b / e, (ec["peak_stress"] - b) / e)}
+
 
 CONVENTIONS = {
     "uniaxial": "axial_strain, axial_stress (sigma1): compression-positive; lateral_strain: "
