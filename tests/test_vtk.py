@@ -61,7 +61,7 @@ def test_particles_file_equals_the_state(block, tmp_path):
     assert len(m.cells) == 1 and m.cells[0].type == "vertex"
     assert same(m.cells[0].data, np.arange(p.n).reshape(-1, 1))
     assert sorted(m.point_data) == sorted(["id", "radius", "velocity", "omega", "theta", "force",
-                                           "torque", "mass", "material", "dof"])
+                                           "torque", "mass", "material", "dof", "stress"])
     for name in ("id", "radius", "omega", "theta", "torque", "mass", "material", "dof"):
         assert same(m.point_data[name], getattr(p, name)), name
     for name, arr in (("velocity", p.v), ("force", p.force)):
@@ -80,6 +80,9 @@ def test_bonds_file_equals_the_bond_table(block, tmp_path):
     cd = {k: v[0] for k, v in m.cell_data.items()}
     for name in ("fn", "ft", "moment", "dn", "dt", "theta", "kappa", "damage", "i", "j"):
         assert same(cd[name], getattr(b, name)), name
+    for k, name in enumerate(("fn_c", "fc_c", "ft_c", "m_c")):  # the bond strengths
+        assert same(cd[name], b.strength[:, k]), name
+    assert (cd["fn_c"] == 0.5).all()  # TensionOnly(fn_c=0.5)
     assert same(cd["bond"], np.arange(len(b)))
     assert same(cd["intact"], b.intact.astype(np.uint8))
     assert same(cd["mode"], b.int[:, BL.I_MODE])
@@ -95,6 +98,10 @@ def test_contacts_file_equals_sim_contacts(block, tmp_path):
     assert same(m.cells[0].data, np.column_stack([c["i"], c["j"]]))
     for name, arr in c.items():
         assert same(m.cell_data[name][0], arr), name
+    # the normal force: sim.contacts()' pairs, in its order, by the engine's law with dt = 0
+    # (these disks are at rest relative to the block only roughly: no dashpot check here)
+    from bondem.measure_particles import interactions
+    assert same(m.cell_data["fn"][0], interactions(block)["contact_fn"])
     assert {12, 13} <= set(c["i"]) | set(c["j"])  # the free disks touch the block
     intact = {frozenset((i, j)) for i, j, ok in zip(block.bonds.i, block.bonds.j,
                                                     block.bonds.intact, strict=True) if ok}
@@ -118,16 +125,27 @@ def test_empty_bond_and_contact_sets(tmp_path):
     assert all(f.exists() for f in files)
     m = meshio.read(files[0])
     assert same(m.points[:, :2], sim.particles.x)
-    # meshio 5.3 cannot read zero-cell files back; VTK's reader (ParaView) can: check the XML
-    n, cells, names = piece(files[1])
-    assert (n, cells) == (3, 0)
-    assert names == ["bond", "i", "j", "fn", "ft", "moment", "dn", "dt", "theta", "kappa",
-                     "damage", "intact", "mode"]
-    n, cells, names = piece(files[2])
-    assert (n, cells) == (3, 0) and names == list(sim.contacts())
+    assert m.field_data["empty"][0] == 0
+    # meshio 5.3 reads no zero-cell file: an empty set is one placeholder cell, flagged
+    for f, kind in zip(files[1:], ("bonds", "contacts"), strict=True):
+        m = meshio.read(f)  # the test: meshio reads it back
+        assert same(m.points[:, :2], sim.particles.x)
+        assert m.field_data["empty"][0] == 1
+        assert len(m.cells) == 1 and m.cells[0].type == "line"
+        assert m.cells[0].data.tolist() == [[0, 0]]  # degenerate: ParaView draws nothing
+        names = ["bond", "i", "j", "fn", "ft", "moment", "dn", "dt", "theta", "kappa", "damage",
+                 "intact", "mode", "fn_c", "fc_c", "ft_c", "m_c", "break_time"] \
+            if kind == "bonds" else [*sim.contacts(), "fn"]
+        assert list(m.cell_data) == names and piece(f)[2] == names
+        for name, (a,) in m.cell_data.items():
+            assert a.shape[0] == 1 and (np.isnan(a) if a.dtype.kind == "f" else
+                                        a == (-1 if a.dtype.kind == "i" else 0)).all(), name
     none = bondem.Simulation(contact=bondem.contact.Linear(kn=1e6))  # no particles at all
     files = vtk.write_frame(none, tmp_path / "none", 0)
-    assert [piece(f)[:2] for f in files] == [(0, 0)] * 3
+    assert [piece(f)[:2] for f in files] == [(1, 1)] * 3  # a placeholder point and cell
+    for f in files:
+        m = meshio.read(f)
+        assert m.field_data["empty"][0] == 1 and m.points.tolist() == [[0.0, 0.0, 0.0]]
 
 
 def test_pvd_series_lists_every_frame_with_its_time(tmp_path):
@@ -198,3 +216,149 @@ def test_mode_code_table_is_documented():
     rows = re.findall(r"^\s+(\d)\s+(\w+)", vtk.__doc__.split("code  mode")[1], re.M)
     assert [(int(c), n) for c, n in rows[: len(MODE_NAMES)]] == list(enumerate(MODE_NAMES))
     assert vtk.MODE_CODES == dict(enumerate(MODE_NAMES))
+
+
+# ------------------------------------------------------------ issue 17 point 7 (and 4)
+def love_weber_identity(sim, area):
+    """(Σ_p σ_p π r_p², σ A): equal by construction of the per-particle split."""
+    from bondem import measure
+    from bondem.measure_particles import particle_stress
+
+    sp = particle_stress(sim)
+    return (sp * (np.pi * sim.particles.radius**2)[:, None, None]).sum(axis=0), \
+        measure.stress(sim, area=area) * area
+
+
+def test_particle_stresses_times_areas_sum_to_the_sample_stress(block, tmp_path):
+    """Contacts, bonds (intact, loaded), wall contacts and a periodic cell's images."""
+    sim = bonded_block()
+    sim.add_wall(bondem.walls.Line(point=(0.0, -R + 2e-5), normal=(0.0, 1.0)))  # under row 0
+    sim.compute_forces()
+    cell = bondem.Simulation(contact=bondem.contact.Linear(kn=1e6, friction=0.3))
+    cell.add_particles(x=[[0.5 * R, 5 * R], [18.5 * R + 1e-6, 5 * R], [5 * R, 6.9 * R]],
+                       radius=R, density=RHO, v=[[0.0, 0.01], [0.0, 0.0], [0.0, 0.0]])
+    cell.set_cell([[20 * R, 0.0], [0.0, 20 * R]])
+    cell.bond([[0, 2]], bondem.bonds.BondModel(bondem.bonds.LinearElastic(1e6, 4e5, 0.05),
+                                               bondem.bonds.TensionOnly(fn_c=1e3)))
+    cell.run(3)
+    for s, what in ((block, "block"), (sim, "walls"), (cell, "periodic")):
+        total, ref = love_weber_identity(s, 1e-4)
+        assert np.abs(ref).max() > 0, what
+        # the same terms summed in another order: round-off of a few ulps of the largest
+        assert np.allclose(total, ref, rtol=0, atol=1e-12 * np.abs(ref).max()), what
+    assert len(interactions_of(sim)["wall"]) >= 3 and len(cell.bonds) == 1
+    assert len(cell.contacts()["i"]) == 1  # across the periodic side: (0, 1) through x = 0
+    # the file holds the 3 x 3 tensor row by row, zz = 0
+    m = meshio.read(vtk.write_frame(block, tmp_path, 0)[0])
+    from bondem.measure_particles import particle_stress
+    sp = particle_stress(block)
+    st = m.point_data["stress"].reshape(-1, 3, 3)
+    assert same(st[:, :2, :2].copy(), sp) and not st[:, 2].any() and not st[:, :, 2].any()
+
+
+def interactions_of(sim):
+    from bondem.measure_particles import interactions
+
+    return interactions(sim)
+
+
+def test_contact_and_wall_normal_forces_match_the_linear_law(tmp_path):
+    """Disks at rest (no dashpot term): fn = kn × overlap for pairs and walls, rows in the
+    order of ``sim.contacts()``; the wall file draws centre -> contact point on the wall."""
+    kn = 1e6
+    sim = bondem.Simulation(contact=bondem.contact.Linear(kn=kn, friction=0.3,
+                                                          damping_ratio=0.2))
+    sim.add_particles(x=[[0.0, R - 1e-5], [2 * R - 3e-5, R - 2e-5], [5 * R, R + 1e-4],
+                         [5 * R, 3 * R + 1e-4 - 4e-5]], radius=R, density=RHO)
+    w = sim.add_wall(bondem.walls.Line(point=(0.0, 0.0), normal=(0.0, 1.0)))
+    sim.compute_forces()
+    c = sim.contacts()
+    files = vtk.write_frame(sim, tmp_path, 0)
+    assert [f.name for f in files][3] == "walls_000000.vtu"
+    m = meshio.read(files[2])
+    assert same(m.cells[0].data, np.column_stack([c["i"], c["j"]]))
+    # kn ov with ov ~ 1e-5 m: one rounding of the product and of ov itself
+    assert np.allclose(m.cell_data["fn"][0], kn * c["overlap"], rtol=1e-12, atol=0)
+    assert sorted(map(tuple, m.cells[0].data)) == [(0, 1), (2, 3)]
+    mw = meshio.read(files[3])
+    cd = {k: v[0] for k, v in mw.cell_data.items()}
+    assert cd["particle"].tolist() == [0, 1] and cd["wall"].tolist() == [w, w]
+    assert np.allclose(cd["overlap"], [1e-5, 2e-5], rtol=1e-9, atol=0)  # R - y, rounded
+    assert np.allclose(cd["fn"], kn * cd["overlap"], rtol=1e-12, atol=0)
+    ends = mw.points[mw.cells[0].data[:, 1], :2]
+    starts = mw.points[mw.cells[0].data[:, 0], :2]
+    assert same(starts, sim.particles.x[:2]) and (ends[:, 1] == 0.0).all()
+    assert np.allclose(ends[:, 0], sim.particles.x[:2, 0], rtol=0, atol=1e-18)  # on the wall
+    assert bytes(mw.field_data["unit:fn [N]"]).decode() == "N"
+
+
+def test_displacement_of_a_rigid_translation_is_the_translation(tmp_path):
+    sim = bondem.Simulation(contact=bondem.contact.Linear(kn=1e6))
+    sim.add_particles(x=[[0.0, 0.0], [2 * R, 0.0], [0.0, 3 * R]], radius=R, density=RHO)
+    x0 = sim.particles.x.copy()
+    shift = np.array([3.3e-4, -1.7e-4])
+    sim.particles.x[:] = x0 + shift
+    sim.compute_forces()
+    m = meshio.read(vtk.write_frame(sim, tmp_path, 0, reference=x0)[0])
+    u = m.point_data["displacement"]
+    # (x0 + d) - x0 = d up to one rounding of x0 + d (ulp of 3 mm: 4e-19 m)
+    assert np.allclose(u[:, :2], shift, rtol=0, atol=1e-18) and not u[:, 2].any()
+    assert bytes(m.field_data["unit:displacement [m]"]).decode() == "m"
+    with pytest.raises(bondem.BondemInputError, match="reference"):
+        vtk.write_frame(sim, tmp_path, 1, reference=x0[:2])
+
+
+def test_break_time_and_field_data_of_the_bonds(block, tmp_path):
+    b, br = block.bonds, block.breaks
+    m = meshio.read(vtk.write_frame(block, tmp_path, 0)[1])
+    t = m.cell_data["break_time"][0]
+    assert np.isnan(t[b.intact]).all() and not np.isnan(t[~b.intact]).any()
+    assert len(br["bond"]) == np.sum(~b.intact)  # no re-bonding here: one break per bond
+    assert same(t[br["bond"]], br["time"]) and (br["time"] > 0).all()
+    fd = m.field_data
+    assert {k: int(v[0]) for k, v in fd.items() if k.startswith("mode ")} == {
+        f"mode {c}: {n}": c for c, n in enumerate(MODE_NAMES)}
+    units = {k[5:].split(" [")[0]: bytes(v).decode() for k, v in fd.items()
+             if k.startswith("unit:")}
+    assert units == {n: vtk.UNITS["bonds"].get(n, "-") for n in m.cell_data}
+    assert units["fn"] == "N" and units["moment"] == "N m" and units["break_time"] == "s"
+    assert fd["TimeValue"][0] == block.time and fd["step"][0] == block.step
+
+
+def test_a_scenario_run_has_20_to_42_frames_from_t0_whatever_its_length(tmp_path):
+    """output.vtk_every = "auto" (the default): a frame at t = 0, then a fine period
+    thinned (frames on odd multiples deleted, period doubled) past 40 frames, and the end."""
+    from pathlib import Path
+
+    from bondem.scenarios import runner, schema
+
+    scenarios = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
+    counts = {}
+    for strain in (0.0003, 0.0015):  # ~500 and ~2500 steps of 60 disks
+        sc = schema.load(scenarios / "uniaxial.toml", [
+            "sample.width=0.01", "sample.height=0.02", f"loading.max_strain={strain}",
+            'output.vtk_every="auto"', "output.checkpoint_every=0", "output.plots=false",
+            "threads=1"])
+        out = tmp_path / str(strain)
+        summary = runner.run(sc, out, progress=False)
+        sets = ET.parse(out / "vtk" / "sample_particles.pvd").getroot().findall(
+            "Collection/DataSet")
+        times = [float(d.get("timestep")) for d in sets]
+        counts[strain] = len(sets), summary["steps"]
+        assert 20 <= len(sets) <= 42, (strain, len(sets))
+        assert times[0] == 0.0 and times == sorted(set(times))
+        assert times[-1] == summary["time_s"]  # the last step's frame
+        listed = {Path(d.get("file")).name for d in sets}
+        on_disk = {p.name for p in (out / "vtk").glob("particles_*.vtu")}
+        assert listed == on_disk  # the thinned frames' files are gone
+        first = meshio.read(out / "vtk" / sets[0].get("file"))
+        last = meshio.read(out / "vtk" / sets[-1].get("file"))
+        assert not first.point_data["displacement"].any()
+        ids0, ids1 = first.point_data["id"], last.point_data["id"]
+        u = np.empty((len(ids1), 2))
+        u[ids1] = last.points[:, :2]
+        u[ids0] -= first.points[:, :2]
+        # x - x0, the same subtraction as the writer's
+        assert same(last.point_data["displacement"][:, :2], u[ids1])
+        assert np.abs(u[:, 1]).max() > 0  # the platens moved the sample
+    assert counts[0.0015][1] > 3 * counts[0.0003][1], counts  # quite different lengths

@@ -28,9 +28,7 @@ from numba import njit
 from numpy.typing import ArrayLike
 
 from .bonds import layout as BL
-from .bonds.conjugates import conjugate_loads, lever_factor
-from .contact.normal import LUDING
-from .contact.pair import H_BOND, H_DMAX, H_FT, H_MR, contact_force, contact_reach
+from .interaction_forces import bond_loads, pair_force, wall_contact
 from .state import FIX_X, FIX_Y
 from .validation import BondemInputError, positive
 
@@ -79,45 +77,15 @@ def _interaction_kernel(x, v, theta, omega, radius, mass, mat, start, partner, h
     z = np.zeros(n, np.int64)
     counts = np.zeros(3, np.int64)
     fmag = 0.0
-    luding = law == LUDING
     # --- non-bonded pair contacts: f_t, M_r and δmax are the stored history (the values the
     # last evaluation produced); f_n is re-evaluated by the engine's own law with dt = 0
     for a in range(idx.shape[0]):
-        i = idx[a]
         for k in range(start[a], start[a + 1]):
-            off = hist[k, H_BOND]
-            if off < 0.0:
-                continue  # an intact bond carries the pair: counted with the bonds
-            j = idx[partner[k]]
-            dx = x[i, 0] - x[j, 0]
-            dy = x[i, 1] - x[j, 1]
-            if img.shape[0]:
-                dx -= img[pshift[k], 0]
-                dy -= img[pshift[k], 1]
-            rs = radius[i] + radius[j]
-            rc = contact_reach(radius[i], radius[j], off)
-            d2 = dx * dx + dy * dy
-            if d2 >= rc * rc:
+            touching, i, j, dx, dy, _, _, ai, aj, _, ft, mr, fx, fy = pair_force(
+                x, v, omega, radius, mass, mat, hist, idx, partner, pshift, img, law, coef,
+                lgrad, a, k, True)  # the engine's test of touching (d² < reach²)
+            if not touching:
                 continue
-            d = math.sqrt(d2)
-            nx = dx / d
-            ny = dy / d
-            ov = rc - d
-            ai = radius[i] - 0.5 * (rs - d)
-            aj = radius[j] - 0.5 * (rs - d)
-            dvx = v[i, 0] - v[j, 0] + lgrad[0] * dx + lgrad[1] * dy
-            dvy = v[i, 1] - v[j, 1] + lgrad[2] * dx + lgrad[3] * dy
-            vn = dvx * nx + dvy * ny
-            vt = -dvx * ny + dvy * nx - ai * omega[i] - aj * omega[j]
-            mi = mass[i]
-            mj = mass[j]
-            mr = hist[k, H_MR] if hist.shape[1] > H_MR else 0.0
-            fn = contact_force(law, coef[mat[i], mat[j]], ov, vn, vt, omega[i] - omega[j],
-                               mi * mj / (mi + mj), radius[i] * radius[j] / rs,
-                               hist[k, H_FT], mr, hist[k, H_DMAX] if luding else 0.0, 0.0)[0]
-            ft = hist[k, H_FT]
-            fx = fn * nx - ft * ny  # on i; -f on j
-            fy = fn * ny + ft * nx
             _add_pair(sig, force, i, j, dx, dy, fx, fy)
             torque[i] += mr - ai * ft
             torque[j] -= mr + aj * ft
@@ -129,24 +97,8 @@ def _interaction_kernel(x, v, theta, omega, radius, mass, mat, start, partner, h
     for b in range(bint.shape[0]):
         if bint[b, BL.I_INTACT] == 0:
             continue
-        i = bint[b, BL.I_ID1]
-        j = bint[b, BL.I_ID2]
-        dx = x[i, 0] - x[j, 0] - bond_off[b, 0]
-        dy = x[i, 1] - x[j, 1] - bond_off[b, 1]
-        d = math.sqrt(dx * dx + dy * dy)
-        nx = dx / d
-        ny = dy / d
-        # the loads (tension-positive N, T, M; dashpots included) through the conjugates of
-        # δn, δt, θ, with the material points of now (bonds/conjugates.py)
-        c1, s1 = math.cos(theta[i]), math.sin(theta[i])
-        c2, s2 = math.cos(theta[j]), math.sin(theta[j])
-        r1x = c1 * bref[b, BL.R_B1X] - s1 * bref[b, BL.R_B1Y]
-        r1y = s1 * bref[b, BL.R_B1X] + c1 * bref[b, BL.R_B1Y]
-        r2x = c2 * bref[b, BL.R_B2X] - s2 * bref[b, BL.R_B2Y]
-        r2y = s2 * bref[b, BL.R_B2X] + c2 * bref[b, BL.R_B2Y]
-        g = lever_factor(nx, ny, d, r1x, r1y, r2x, r2y)
-        fx, fy, tau1, tau2 = conjugate_loads(bst[b, BL.S_FN], bst[b, BL.S_FT], bst[b, BL.S_M],
-                                             nx, ny, g, r1x, r1y, r2x, r2y)
+        i, j, dx, dy, _, _, _, fx, fy, tau1, tau2 = bond_loads(x, theta, bint, bref, bst,
+                                                              bond_off, b)
         _add_pair(sig, force, i, j, dx, dy, fx, fy)
         torque[i] += tau1
         torque[j] += tau2
@@ -157,24 +109,11 @@ def _interaction_kernel(x, v, theta, omega, radius, mass, mat, start, partner, h
     # --- wall contacts: the contact point is on the wall, x_c = x_p - dist n
     for i in range(n):
         for w in range(wall_p.shape[0]):
-            nx = wall_n[w, 0]
-            ny = wall_n[w, 1]
-            dist = (x[i, 0] - wall_p[w, 0]) * nx + (x[i, 1] - wall_p[w, 1]) * ny
-            ov = radius[i] - dist
+            ov, nx, ny, dist, _, ft, mr, fx, fy = wall_contact(
+                x, v, omega, radius, mass, mat, law, coef, wall_p, wall_n, wall_v, wall_mat,
+                wall_hist, i, w)
             if ov <= 0.0:
                 continue
-            dvx = v[i, 0] - wall_v[w, 0]
-            dvy = v[i, 1] - wall_v[w, 1]
-            vn = dvx * nx + dvy * ny
-            vt = -dvx * ny + dvy * nx - dist * omega[i]
-            wm = wall_mat[w] if wall_mat[w] >= 0 else mat[i]
-            mr = wall_hist[i, w, H_MR] if wall_hist.shape[2] > H_MR else 0.0
-            fn = contact_force(law, coef[mat[i], wm], ov, vn, vt, omega[i], mass[i], radius[i],
-                               wall_hist[i, w, H_FT], mr,
-                               wall_hist[i, w, H_DMAX] if luding else 0.0, 0.0)[0]
-            ft = wall_hist[i, w, H_FT]
-            fx = fn * nx - ft * ny
-            fy = fn * ny + ft * nx
             rx = -dist * nx
             ry = -dist * ny
             sig[0, 0] += rx * fx
@@ -202,6 +141,23 @@ def _require_current(sim: Simulation) -> None:
             "sim.compute_forces() first")
 
 
+def _kernel_args(sim: Simulation) -> tuple:
+    """The arguments of ``_interaction_kernel`` for the current state of ``sim`` (raises
+    unless the stored forces are those of the present state)."""
+    _require_current(sim)
+    p = sim.particles
+    wp, wn, wm = sim._wall_arrays()
+    wv = np.zeros((len(sim.walls), 2))
+    for w, wall in enumerate(sim.walls):  # a few walls; their velocity may be f(t)
+        wv[w] = wall.velocities(np.array([sim.time]))[0]
+    b = sim.bonds
+    lgrad = np.zeros(4) if sim.cell is None else sim.cell.velocity_gradient.ravel()
+    return (p.x, p.v, p.theta, p.omega, p.radius, p.mass, p.material, sim._start, sim._partner,
+            sim._hist, sim._internal_pid, sim.contact.law, sim._coefficients(), wp, wn, wv, wm,
+            sim._wall_hist, b.int, b.ref, b.state, sim._pshift, sim._cell_images(), lgrad,
+            sim._image_offsets(b.int[:, :2]))
+
+
 def _interactions(sim: Simulation) -> SimpleNamespace:
     """Run ``_interaction_kernel`` on ``sim`` (see there for the fields).
 
@@ -214,20 +170,7 @@ def _interactions(sim: Simulation) -> SimpleNamespace:
     had their dashpots at the half-step velocity v(t - dt/2) instead of v(t): a difference
     of c dt/2 |dv/dt| per contact, nil in quasi-static states.
     """
-    _require_current(sim)
-    p = sim.particles
-    wp, wn, wm = sim._wall_arrays()
-    wv = np.zeros((len(sim.walls), 2))
-    for w, wall in enumerate(sim.walls):  # a few walls; their velocity may be f(t)
-        wv[w] = wall.velocities(np.array([sim.time]))[0]
-    b = sim.bonds
-    lgrad = np.zeros(4) if sim.cell is None else sim.cell.velocity_gradient.ravel()
-    bond_off = sim._image_offsets(b.int[:, :2])
-    sig, force, torque, z, counts, fmag = _interaction_kernel(
-        p.x, p.v, p.theta, p.omega, p.radius, p.mass, p.material, sim._start, sim._partner,
-        sim._hist, sim._internal_pid, sim.contact.law, sim._coefficients(), wp, wn, wv, wm,
-        sim._wall_hist, b.int, b.ref, b.state, sim._pshift, sim._cell_images(), lgrad,
-        bond_off)
+    sig, force, torque, z, counts, fmag = _interaction_kernel(*_kernel_args(sim))
     return SimpleNamespace(sig=sig, force=force, torque=torque, z=z,
                            contacts=int(counts[0]), bonds=int(counts[1]),
                            walls=int(counts[2]), fmag=float(fmag))
@@ -464,15 +407,18 @@ def unbalanced_force_ratio(sim: Simulation) -> float:
     gravity, external loads); free particles are those with no prescribed velocity component
     (rotation may be prescribed: it does not enter the force balance). The interactions are
     the touching contacts, intact bonds and wall contacts (forces as in ``stress``). 0 in
-    static equilibrium; NaN when there is no free particle or no interaction force.
+    static equilibrium, also when no force acts at all (nothing is unbalanced); NaN when
+    there is no free particle, or net forces but no interaction force to compare them with.
     """
     it = _interactions(sim)
     p = sim.particles
     free = (p.dof & (FIX_X | FIX_Y)) == 0
-    nc = it.contacts + it.bonds + it.walls
-    if not free.any() or nc == 0 or it.fmag == 0.0:
+    if not free.any():
         return math.nan
     mean_net = float(np.mean(np.hypot(p.force[free, 0], p.force[free, 1])))
+    nc = it.contacts + it.bonds + it.walls
+    if nc == 0 or it.fmag == 0.0:
+        return 0.0 if mean_net == 0.0 else math.nan
     return mean_net / (it.fmag / nc)
 
 

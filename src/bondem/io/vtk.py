@@ -6,13 +6,21 @@
 * ``particles_{index:06d}.vtu``: one vertex cell per particle at its centre (z = 0); point
   data ``id``, ``radius`` [m], ``velocity`` [m/s] (3-vector, z = 0), ``omega`` [rad/s],
   ``theta`` [rad], ``force`` [N] (3-vector, z = 0), ``torque`` [N m], ``mass`` [kg],
-  ``material`` (index into ``sim.materials``), ``dof`` (bits FIX_X=1 | FIX_Y=2 | FIX_ROT=4);
+  ``material`` (index into ``sim.materials``), ``dof`` (bits FIX_X=1 | FIX_Y=2 | FIX_ROT=4),
+  ``stress`` [Pa] (9 components, the 3 x 3 tensor row by row, zz = 0: each disk's Love–Weber
+  stress, the sum of (x_c - x_p) ⊗ f over its interactions divided by the disk's own volume
+  π r² t, tension-positive; ``bondem.measure_particles``: Σ_p σ_p π r_p² = σ A of the whole
+  sample) and, when ``write_frame`` is given a ``reference``, ``displacement`` [m] (3-vector,
+  x - x_ref; in a periodic cell the minimum image of it: right while |u| < half the cell);
 * ``bonds_{index:06d}.vtu``: the particle centres as points (point k = particle id k), one
   line cell per bond, intact or broken, between its particles; cell data ``bond`` (index
   into ``sim.bonds``), ``i``, ``j`` (particle ids), ``fn`` [N] (tension positive), ``ft``
   [N], ``moment`` [N m] (the conjugates of dn, dt, theta, as ``sim.bonds``), ``dn`` [m], ``dt`` [m],
   ``theta`` [rad] (eqs. 4-6), ``kappa`` (eq. 8, < 0 intact), ``damage`` η, ``intact``
-  (UInt8: 1 intact, 0 broken; VTK has no boolean) and ``mode``, the failure mode code:
+  (UInt8: 1 intact, 0 broken; VTK has no boolean), the strengths ``fn_c``, ``fc_c``, ``ft_c``
+  [N] and ``m_c`` [N m] (tensile, compressive (inf: none), shear, moment, as
+  ``sim.bonds.strength``), ``break_time`` [s] (the last failure; NaN while intact) and
+  ``mode``, the failure mode code:
 
   ====  ===========
   code  mode
@@ -27,9 +35,18 @@
 
   (``MODE_CODES`` below; the same as ``bondem.bonds.criteria.MODE_NAMES``);
 * ``contacts_{index:06d}.vtu``: the same points, one line cell per touching non-bonded pair
-  of ``sim.contacts()`` (the contact list of the last run or ``compute_forces``; walls are
-  not drawn); cell data ``i``, ``j``, ``overlap`` [m] (normal overlap, > 0), ``ft`` [N]
-  (tangential force), ``moment`` [N m] (rolling moment), ``dmax`` [m] (Luding's memory).
+  of ``sim.contacts()`` (the contact list of the last run or ``compute_forces``); cell data
+  ``i``, ``j``, ``overlap`` [m] (normal overlap, > 0), ``ft`` [N] (tangential force),
+  ``moment`` [N m] (rolling moment), ``dmax`` [m] (Luding's memory) and ``fn`` [N] (normal
+  force, repulsive positive, re-evaluated as ``bondem.measure`` does);
+* ``walls_{index:06d}.vtu`` (when the simulation has walls): one line cell per wall contact
+  from the particle's centre to its contact point on the wall; cell data ``particle`` (id),
+  ``wall`` (index into ``sim.walls``), ``overlap`` [m], ``fn`` [N] (repulsive positive),
+  ``ft`` [N], ``moment`` [N m].
+
+Every file has field data: ``TimeValue`` [s], ``step``, ``empty``, one ``unit:NAME [UNIT]``
+per array (value: the unit as UTF-8 bytes; ``-``: none; ``UNITS`` below) and, in bonds files,
+``mode CODE: NAME`` for each failure mode (value: CODE).
 
 In a periodic cell (``sim.cell``) the particles are written wrapped into the cell, followed
 by the images of those that cross its sides (point data ``image`` = 1, the real ones 0;
@@ -38,8 +55,11 @@ run from particle i to the nearest image of j (the points after the particles' a
 image ends); and ``cell_{index:06d}.vtu`` holds the cell's outline (four line cells).
 
 Arrays are written with their own dtype (float64, int64), so they read back exactly. A frame
-with no bond or no contact still has its bonds / contacts file, with zero cells (VTK and
-ParaView read it; meshio 5.3's reader fails on zero-cell files).
+with no bond, contact or wall contact still has its file: meshio 5.3 reads no VTU file with
+zero cells (nor with zero points), so such a file holds one placeholder cell, a degenerate
+line from point 0 to itself (a vertex for particles; a point at the origin if there is no
+point) with cell data NaN (floats), -1 (signed integers) or 0 (unsigned), and field data
+``empty`` = 1; VTK (ParaView) draws nothing for it.
 
 ``PvdSeries(folder, name)`` keeps the time series: ``add(time, files)`` (re)writes
 ``{name}_particles.pvd``, ``{name}_bonds.pvd`` and ``{name}_contacts.pvd`` (one ``.pvd`` per
@@ -75,7 +95,17 @@ from ..validation import BondemInputError
 from .atomic import atomic_path, atomic_write
 
 MODE_CODES = dict(enumerate(MODE_NAMES))  # failure mode code -> name, the ``mode`` cell data
-KINDS = ("particles", "bonds", "contacts")
+KINDS = ("particles", "bonds", "contacts")  # every frame; "walls", "cell" when present
+UNITS = {  # the unit of each array [SI]; "-": none (field data ``unit:NAME [UNIT]``)
+    "particles": {"radius": "m", "velocity": "m/s", "omega": "rad/s", "theta": "rad",
+                  "force": "N", "torque": "N m", "mass": "kg", "stress": "Pa",
+                  "displacement": "m"},
+    "bonds": {"fn": "N", "ft": "N", "moment": "N m", "dn": "m", "dt": "m", "theta": "rad",
+              "fn_c": "N", "fc_c": "N", "ft_c": "N", "m_c": "N m", "break_time": "s"},
+    "contacts": {"overlap": "m", "ft": "N", "moment": "N m", "dmax": "m", "fn": "N"},
+    "walls": {"overlap": "m", "fn": "N", "ft": "N", "moment": "N m"},
+    "cell": {},
+}
 
 
 def _xyz(a: np.ndarray) -> np.ndarray:
@@ -84,18 +114,106 @@ def _xyz(a: np.ndarray) -> np.ndarray:
     return out
 
 
+_VTK_TYPES = {"f": "Float64", "i": "Int64", "u": "UInt8"}
+
+
+def _field_xml(field_data: dict[str, np.ndarray]) -> bytes:
+    """The ``<FieldData>`` element (ASCII arrays: float64 as repr, exact; int64; uint8)."""
+    fd = ET.Element("FieldData")
+    for name, a in field_data.items():
+        a = np.asarray(a).ravel()
+        da = ET.SubElement(fd, "DataArray", type=_VTK_TYPES[a.dtype.kind], Name=name,
+                           NumberOfTuples=str(a.shape[0]), format="ascii")
+        da.text = " ".join(repr(float(v)) if a.dtype.kind == "f" else str(int(v)) for v in a)
+    return ET.tostring(fd)
+
+
 def _write_vtu(path: Path, mesh: meshio.Mesh) -> Path:
+    # meshio 5.3 reads FieldData but does not write it: it goes in before the Piece
     with atomic_path(path) as tmp:
         meshio.write(tmp, mesh, file_format="vtu", binary=True, compression="zlib")
+        if mesh.field_data:
+            data = Path(tmp).read_bytes()
+            tag = b"<UnstructuredGrid>"
+            if data.count(tag) != 1:
+                raise RuntimeError(f"{path}: meshio wrote no single {tag.decode()}")
+            Path(tmp).write_bytes(data.replace(tag, tag + _field_xml(mesh.field_data)))
     return path
 
 
-def particle_mesh(sim) -> meshio.Mesh:
-    """The particles as vertex cells with their point data (see the module docstring)."""
+def _filler(a: np.ndarray) -> np.ndarray:
+    """One placeholder row like ``a``: NaN (floats), -1 (signed integers), 0 (unsigned)."""
+    fill = np.nan if a.dtype.kind == "f" else (-1 if a.dtype.kind == "i" else 0)
+    return np.full((1, *a.shape[1:]), fill, a.dtype)
+
+
+def _field_data(kind: str, names: Iterable[str], sim) -> dict[str, np.ndarray]:
+    """Field data of every file: ``TimeValue`` [s], ``step``, ``empty`` (0; 1: the
+    placeholder cell of a file with nothing to draw), ``unit:NAME [UNIT]`` for each array
+    (value: the unit's UTF-8 bytes) and, in bonds files, ``mode CODE: NAME`` (value: CODE)."""
+    fd = {"TimeValue": np.array([float(sim.time)]), "step": np.array([int(sim.step)], np.int64),
+          "empty": np.zeros(1, np.uint8)}
+    for name in names:
+        unit = UNITS[kind].get(name, "-")
+        fd[f"unit:{name} [{unit}]"] = np.frombuffer(unit.encode(), np.uint8).copy()
+    if kind == "bonds":
+        for code, mode in MODE_CODES.items():
+            fd[f"mode {code}: {mode}"] = np.array([code], np.int64)
+    return fd
+
+
+def _mesh(kind: str, sim, points: np.ndarray, cell_type: str, cells: np.ndarray,
+          point_data: dict | None = None, cell_data: dict | None = None) -> meshio.Mesh:
+    """A mesh with its field data; with no cell, one placeholder cell (a degenerate line
+    or a vertex on point 0, with a placeholder point if there is none) whose cell and point
+    data are ``_filler`` values, and field data ``empty`` = 1: meshio 5.3 reads no VTU file
+    with zero cells."""
+    point_data = {k: np.ascontiguousarray(v) for k, v in (point_data or {}).items()}
+    cell_data = {k: np.ascontiguousarray(v) for k, v in (cell_data or {}).items()}
+    fd = _field_data(kind, [*point_data, *cell_data], sim)
+    if cells.shape[0] == 0:
+        fd["empty"][0] = 1
+        if points.shape[0] == 0:
+            points = np.zeros((1, 2))
+            point_data = {k: _filler(v) for k, v in point_data.items()}
+        cells = np.zeros((1, cells.shape[1]), np.int64)
+        cell_data = {k: _filler(v) for k, v in cell_data.items()}
+    return meshio.Mesh(_xyz(points), [(cell_type, cells)], point_data=point_data,
+                       cell_data={k: [v] for k, v in cell_data.items()}, field_data=fd)
+
+
+def _interactions(sim) -> dict | None:
+    """``measure_particles.interactions`` (None without particles)."""
+    from ..measure_particles import interactions
+
+    return interactions(sim) if sim.particles.n else None
+
+
+def _displacement(sim, reference: np.ndarray) -> np.ndarray:
     p = sim.particles
+    ref = np.asarray(reference, float)
+    if ref.shape != (p.n, 2):
+        raise BondemInputError(f"reference: shape {ref.shape}; expected ({p.n}, 2), the "
+                               "positions by particle id")
+    u = p.x - ref[p.id]
+    return u if sim.cell is None else sim.cell.minimum_image(u).reshape(-1, 2)
+
+
+def particle_mesh(sim, reference: np.ndarray | None = None,
+                  it: dict | None = None) -> meshio.Mesh:
+    """The particles as vertex cells with their point data (see the module docstring);
+    ``reference`` (n, 2) [m]: the positions, by id, ``displacement`` is measured from;
+    ``it``: ``measure_particles.interactions(sim)`` if already computed."""
+    p = sim.particles
+    it = _interactions(sim) if it is None else it
+    stress = np.zeros((p.n, 3, 3))
+    if it is not None:
+        stress[:, :2, :2] = it["stress"]
     point_data = {"id": p.id, "radius": p.radius, "velocity": _xyz(p.v), "omega": p.omega,
                   "theta": p.theta, "force": _xyz(p.force), "torque": p.torque, "mass": p.mass,
-                  "material": p.material, "dof": p.dof}
+                  "material": p.material, "dof": p.dof, "stress": stress.reshape(p.n, 9)}
+    if reference is not None:
+        point_data["displacement"] = _xyz(_displacement(sim, reference))
     x = p.x
     if sim.cell is not None:
         x, rows, pos = sim.cell.images()
@@ -103,16 +221,15 @@ def particle_mesh(sim) -> meshio.Mesh:
         point_data["image"] = np.r_[np.zeros(p.n, np.uint8), np.ones(len(rows), np.uint8)]
         x = np.concatenate([x, pos])
     n = x.shape[0]
-    cells = [("vertex", np.arange(n, dtype=np.int64).reshape(n, 1))]
-    return meshio.Mesh(_xyz(x), cells, point_data={k: np.ascontiguousarray(v)
-                                                   for k, v in point_data.items()})
+    return _mesh("particles", sim, x, "vertex", np.arange(n, dtype=np.int64).reshape(n, 1),
+                 point_data=point_data)
 
 
 def cell_mesh(sim) -> meshio.Mesh:
     """The periodic cell's outline: its four corners, four line cells."""
     corners = sim.cell.outline()
     lines = np.array([[0, 1], [1, 2], [2, 3], [3, 0]], np.int64)
-    return meshio.Mesh(_xyz(corners), [("line", lines)])
+    return _mesh("cell", sim, corners, "line", lines)
 
 
 def _rows_of(sim) -> np.ndarray:
@@ -123,7 +240,7 @@ def _rows_of(sim) -> np.ndarray:
     return rows
 
 
-def _line_mesh(sim, i: np.ndarray, j: np.ndarray, cell_data: dict) -> meshio.Mesh:
+def _line_mesh(kind: str, sim, i: np.ndarray, j: np.ndarray, cell_data: dict) -> meshio.Mesh:
     rows = _rows_of(sim)
     x = sim.particles.x
     lines = np.column_stack([rows[i], rows[j]]).astype(np.int64).reshape(-1, 2)
@@ -132,35 +249,75 @@ def _line_mesh(sim, i: np.ndarray, j: np.ndarray, cell_data: dict) -> meshio.Mes
         ends = x[rows[i]] - sim.cell.minimum_image(x[rows[i]] - x[rows[j]]).reshape(-1, 2)
         lines[:, 1] = x.shape[0] + np.arange(lines.shape[0])
         x = np.concatenate([x, ends])
-    return meshio.Mesh(_xyz(x), [("line", lines)],
-                       cell_data={k: [np.ascontiguousarray(v)] for k, v in cell_data.items()})
+    return _mesh(kind, sim, x, "line", lines, cell_data=cell_data)
+
+
+def _break_times(sim) -> np.ndarray:
+    """Time [s] of each bond's (last) failure; NaN for the intact ones."""
+    b = sim.bonds
+    t = np.full(len(b), np.nan)
+    br = sim.breaks
+    if len(br["bond"]):
+        last = len(br["bond"]) - 1 - np.unique(br["bond"][::-1], return_index=True)[1]
+        t[br["bond"][last]] = br["time"][last]
+    t[b.intact] = np.nan  # re-formed bonds
+    return t
 
 
 def bond_mesh(sim) -> meshio.Mesh:
     """Every bond as a line cell between its particles' centres, with its cell data."""
     b = sim.bonds
+    s = b.strength
     data = {"bond": np.arange(len(b), dtype=np.int64), "i": b.i, "j": b.j, "fn": b.fn,
             "ft": b.ft, "moment": b.moment, "dn": b.dn, "dt": b.dt, "theta": b.theta,
             "kappa": b.kappa, "damage": b.damage, "intact": b.intact.astype(np.uint8),
-            "mode": b.int[:, BL.I_MODE]}
-    return _line_mesh(sim, b.i, b.j, data)
+            "mode": b.int[:, BL.I_MODE], "fn_c": s[:, 0], "fc_c": s[:, 1], "ft_c": s[:, 2],
+            "m_c": s[:, 3], "break_time": _break_times(sim)}
+    return _line_mesh("bonds", sim, b.i, b.j, data)
 
 
-def contact_mesh(sim) -> meshio.Mesh:
-    """Every touching non-bonded pair of ``sim.contacts()`` as a line cell."""
+def contact_mesh(sim, it: dict | None = None) -> meshio.Mesh:
+    """Every touching non-bonded pair of ``sim.contacts()`` as a line cell, with its normal
+    force ``fn`` (``it``: ``measure_particles.interactions(sim)`` if already computed)."""
     c = sim.contacts()
-    return _line_mesh(sim, c["i"], c["j"], c)
+    it = _interactions(sim) if it is None else it
+    c["fn"] = it["contact_fn"] if it is not None else np.zeros(0)
+    return _line_mesh("contacts", sim, c["i"], c["j"], c)
 
 
-def write_frame(sim, folder: str | os.PathLike, index: int) -> list[Path]:
-    """Write ``particles_{index:06d}.vtu``, ``bonds_…`` and ``contacts_…`` into ``folder``
-    (created if needed), each atomically; returns their paths."""
+def wall_mesh(sim, it: dict | None = None) -> meshio.Mesh:
+    """Every wall contact as a line cell from the particle's centre (points 0..m-1) to its
+    contact point on the wall (points m..2m-1), with its cell data."""
+    it = _interactions(sim) if it is None else it
+    if it is None:
+        it = {k: np.zeros(0, np.int64 if k in ("wall_particle", "wall") else float)
+              for k in ("wall_particle", "wall", "wall_overlap", "wall_fn", "wall_ft",
+                        "wall_moment")} | {"wall_point": np.zeros((0, 2))}
+    ids = it["wall_particle"]
+    m = ids.shape[0]
+    x = np.concatenate([sim.particles.x[_rows_of(sim)[ids]], it["wall_point"]])
+    lines = np.column_stack([np.arange(m), m + np.arange(m)]).astype(np.int64)
+    data = {"particle": ids, "wall": it["wall"], "overlap": it["wall_overlap"],
+            "fn": it["wall_fn"], "ft": it["wall_ft"], "moment": it["wall_moment"]}
+    return _mesh("walls", sim, x, "line", lines, cell_data=data)
+
+
+def write_frame(sim, folder: str | os.PathLike, index: int,
+                reference: np.ndarray | None = None) -> list[Path]:
+    """Write ``particles_{index:06d}.vtu``, ``bonds_…``, ``contacts_…`` (and ``walls_…``
+    when the simulation has walls, ``cell_…`` in a periodic cell) into ``folder`` (created
+    if needed), each atomically; returns their paths. ``reference`` (n, 2) [m]: the
+    positions by particle id that ``displacement`` is measured from (none: no such field).
+    The forces are those of the last evaluation (``sim.run``, ``sim.compute_forces``)."""
     if isinstance(index, bool) or not isinstance(index, int | np.integer) or index < 0:
         raise BondemInputError(f"index={index!r}: must be an integer >= 0")
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    meshes = {"particles": particle_mesh(sim), "bonds": bond_mesh(sim),
-              "contacts": contact_mesh(sim)}
+    it = _interactions(sim)
+    meshes = {"particles": particle_mesh(sim, reference, it), "bonds": bond_mesh(sim),
+              "contacts": contact_mesh(sim, it)}
+    if sim.walls:
+        meshes["walls"] = wall_mesh(sim, it)
     if sim.cell is not None:
         meshes["cell"] = cell_mesh(sim)
     return [_write_vtu(folder / f"{kind}_{int(index):06d}.vtu", mesh)
@@ -251,5 +408,5 @@ class PvdSeries:
         return series
 
 
-__all__ = ["KINDS", "MODE_CODES", "PvdSeries", "bond_mesh", "cell_mesh", "contact_mesh",
-           "particle_mesh", "write_frame"]
+__all__ = ["KINDS", "MODE_CODES", "UNITS", "PvdSeries", "bond_mesh", "cell_mesh",
+           "contact_mesh", "particle_mesh", "wall_mesh", "write_frame"]

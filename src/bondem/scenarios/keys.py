@@ -16,6 +16,8 @@ _BOUNDS = (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<="))
 
 def _type_name(annotation) -> str:
     args = typing.get_args(annotation)
+    if typing.get_origin(annotation) is typing.Annotated:  # int >= 0 | "auto": the int
+        return _type_name(args[0])
     if typing.get_origin(annotation) is typing.Literal:
         return " | ".join(repr(a) for a in args)
     if args:

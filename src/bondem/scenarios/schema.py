@@ -206,7 +206,10 @@ class Output(_Section):
 
     every: int = Field(250, ge=1, description="history row period [steps] (rows on its "
                        "multiples; never changes the physics)")
-    vtk_every: int = Field(2000, ge=0, description="VTK frame period [steps] (0: off)")
+    vtk_every: Annotated[int, Field(ge=0)] | Literal["auto"] = Field(
+        "auto", description="VTK frame period [steps] (0: off; \"auto\": 20 to 42 frames "
+        "evenly spaced through any test, a fine period thinned as the test goes on); a "
+        "frame at t = 0 and at the end too")
     checkpoint_every: int = Field(10_000, ge=0, description="checkpoint period [steps] "
                                   "(0: off)")
     plots: bool = True
