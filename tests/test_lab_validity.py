@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bondem.scenarios import failure, lab, runner, schema
+from bondem.scenarios import columns, failure, lab, runner, schema
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
 QUIET = ["output.vtk_every=0", "output.checkpoint_every=0", "threads=1"]
@@ -26,7 +26,8 @@ SMALL = ["sample.width=0.012", "sample.height=0.024", "loading.max_strain=0.003"
 
 def history(path: Path) -> dict[str, np.ndarray]:
     rows = list(csv.DictReader(path.open()))
-    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+    # the file's headers carry units (axial_stress_Pa): read under the record names
+    return {columns.internal_name(k): np.array([float(r[k]) for r in rows]) for k in rows[0]}
 
 
 def strict_json(path: Path):
@@ -95,8 +96,8 @@ def test_brazilian_crushed_at_a_platen_is_flagged_invalid(tmp_path, monkeypatch)
     """Bonds next to the loading arcs 10 x weaker: the platen zones crush first."""
     real = lab.build
 
-    def weak_platen_zones(sc):
-        sim, state = real(sc)
+    def weak_platen_zones(sc, prepared=None):
+        sim, state = real(sc, prepared)
         (xc, yc), d = state["centre"], state["diameter"]
         p, b = sim.particles, sim.bonds
         mid = 0.5 * (p.x[b.i] + p.x[b.j])

@@ -12,7 +12,7 @@ import pytest
 
 from bondem import BondemInputError
 from bondem.cli import main as cli
-from bondem.scenarios import runner, schema
+from bondem.scenarios import columns, out_folder, runner, schema
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
 # a few hundred disks and a short strain: seconds per test, every stage exercised
@@ -28,7 +28,8 @@ def strict_json(path: Path):
 
 def history(path: Path) -> dict[str, np.ndarray]:
     rows = list(csv.DictReader(path.open()))
-    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+    # the file's headers carry units (axial_stress_Pa): read under the record names
+    return {columns.internal_name(k): np.array([float(r[k]) for r in rows]) for k in rows[0]}
 
 
 # ---------------------------------------------------------------- schema
@@ -192,7 +193,7 @@ def test_out_folders_refuse_an_earlier_run_unless_forced_and_unwritable_ones(tmp
     assert cli(["run", str(SCENARIOS / "uniaxial.toml"), "--out", str(out), "--force",
                 "--set", "bond.fn_c=-5"]) == 2
     assert (out / "history.csv").exists()  # the scenario was refused first
-    runner.prepare_out(out, force=True)  # what --force does before a valid run
+    out_folder.prepare_out(out, force=True)  # what --force does before a valid run
     assert not (out / "history.csv").exists() and not (out / "vtk").exists()
     assert (out / "notes.txt").read_text() == "mine"
     blocker = tmp_path / "file"

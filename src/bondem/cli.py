@@ -1,9 +1,11 @@
 """Command line.
 
     bondem run SCENARIO.toml --out DIR [--set key=value ...]   run a laboratory test
+               [--packings DIR]                                (share prepared packings)
     bondem resume DIR                                          finish an interrupted run
     bondem demo [--out DIR]                                    the flagship (defaults)
-    bondem check SCENARIO.toml [--set ...]                     validate only
+    bondem check SCENARIO.toml [--set ...]                     validate, and estimate the
+                                                               disks, steps, wall time
     bondem keys [SECTION]                                      every scenario key: type,
                                                                default, range, unit
     bondem --version
@@ -67,6 +69,10 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("scenario", type=Path)
     r.add_argument("--out", type=Path, required=True)
     r.add_argument("--force", action="store_true", help=force_help)
+    r.add_argument("--packings", type=Path, default=None, metavar="DIR",
+                   help="a folder of prepared packings: take the sample from it when it "
+                   "holds this scenario's, else store it there (runs that differ only in "
+                   "the test, the bonds or the loading then compact once)")
     common(r)
     s = sub.add_parser("resume", help="continue an interrupted run from its checkpoint")
     s.add_argument("out", type=Path)
@@ -82,6 +88,8 @@ def _parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check", help="validate a scenario file without running it")
     c.add_argument("scenario", type=Path)
     c.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    c.add_argument("--no-estimate", action="store_true", help="validate only: no estimate "
+                   "of the disks, steps and wall time (which runs a short calibration)")
     e = sub.add_parser("envelope", help="bonded-pair tests along displacement paths: "
                        "failure points over the analytic criterion surface")
     from .scenarios.bonded_pair import add_arguments
@@ -99,6 +107,12 @@ def _parser() -> argparse.ArgumentParser:
                         "of tests at several confining pressures and seeds (the sweep's "
                         "options)")
     sweep_arguments(st)
+    cal = sub.add_parser("calibrate", help="fit scenario parameters to target values (E, nu, "
+                         "UCS, BTS, any summary key): a surrogate-guided series of campaigns "
+                         "(the sweep's options)")
+    from .campaign.calibrate_cli import add_arguments as calibrate_arguments
+
+    calibrate_arguments(cal)
     return ap
 
 
@@ -194,12 +208,17 @@ def _main(argv: list[str] | None) -> int:
             return EXIT_INPUT
         return 0
     from .health import BlowUpError
-    from .scenarios import runner, schema
+    from .scenarios import out_folder, runner, schema
 
     try:
         if a.cmd == "check":
+            from .scenarios import estimate
+
             sc = schema.load(a.scenario, a.set)
+            estimate.machine(sc)
             print(f"{a.scenario}: valid ({sc.test} test)")
+            if not a.no_estimate:
+                print("estimate:\n" + estimate.text(estimate.estimate(sc)))
             return 0
         if a.cmd == "envelope":
             from .scenarios.bonded_pair import cli_envelope
@@ -214,6 +233,10 @@ def _main(argv: list[str] | None) -> int:
             from .campaign.cli import cli_strength
 
             return cli_strength(a)
+        if a.cmd == "calibrate":
+            from .campaign.calibrate_cli import cli_calibrate
+
+            return cli_calibrate(a)  # 0 targets met, 4 not met
         progress = not a.no_progress
         if a.cmd == "resume":
             s = runner.resume(a.out, progress=progress, stop_after=a.stop_after)
@@ -221,8 +244,9 @@ def _main(argv: list[str] | None) -> int:
         else:
             sc = schema.load(a.scenario if a.cmd == "run" else None, a.set)
             out = a.out
-            runner.prepare_out(out, a.force)
-            s = runner.run(sc, out, progress=progress, stop_after=a.stop_after)
+            out_folder.prepare_out(out, a.force)
+            s = runner.run(sc, out, progress=progress, stop_after=a.stop_after,
+                           packings=getattr(a, "packings", None))
     except BondemInputError as e:
         print(f"bondem: error: {e}", file=sys.stderr)
         return EXIT_INPUT

@@ -122,11 +122,13 @@ def assert_readable(out: Path) -> list[Path]:
         elif p.suffix == ".pvd":
             for d in ET.parse(p).getroot().iter("DataSet"):
                 assert (p.parent / d.get("file")).exists(), (p, d.get("file"))
-        elif p.suffix == ".vtu":  # complete XML; meshio cannot read back a frame without
-            # cells (its own writer's empty compressed arrays): the early contact frames
-            piece = ET.parse(p).getroot().find("UnstructuredGrid/Piece")
-            if int(piece.get("NumberOfCells")) > 0:
-                meshio.read(p)
+        elif p.suffix == ".vtu":  # every frame, those with no cells too
+            meshio.read(p)
+        elif p.suffix == ".npy":
+            np.load(p)
+        elif p.suffix == ".pdf":
+            data = p.read_bytes()
+            assert data.startswith(b"%PDF") and data.rstrip().endswith(b"%%EOF"), p
         elif p.name == "run.log":
             for line in p.read_text().splitlines():
                 json.loads(line)
@@ -450,9 +452,14 @@ def test_two_runs_give_byte_identical_outputs_and_the_log_holds_the_machine_fact
     logs = [(d / "run.log").read_text() for d in (reference_small, tmp_path)]
     assert logs[0] != logs[1]  # wall time (and dates) differ
     events = [json.loads(line) for line in logs[1].splitlines()]
-    assert [e["event"] for e in events] == ["start", "finished"]
+    assert [e["event"] for e in events] == ["start", "prepared", "finished"]
     assert all({"date", "host", "bondem"} <= set(e) for e in events)
     assert events[-1]["wall_s"] > 0 and events[-1]["particle_steps_per_s"] > 0
+    # the wall time of each phase; the loading's steps/s leaves out compaction and compiling
+    end = events[-1]
+    phases = ("preparation_s", "bonding_s", "loading_s", "outputs_s")
+    assert all(end[k] >= 0 for k in phases) and sum(end[k] for k in phases) <= end["wall_s"]
+    assert events[1]["source"] == "compacted" and events[1]["wall_s"] == end["preparation_s"]
     results = "".join((tmp_path / n).read_text() for n in RESULTS)
     assert events[0]["host"] not in results and events[0]["date"][:10] not in results
     assert "wall" not in results and "per_s" not in results

@@ -53,9 +53,9 @@ def read_summary(folder: str | Path) -> dict | None:
 
 
 @contextmanager
-def locked(folder: str | Path):
+def locked(folder: str | Path, wait: bool = False):
     """Hold the case folder's lock; yields False (and holds nothing) when another process
-    holds it."""
+    holds it, or with ``wait`` waits for it."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     try:
@@ -66,7 +66,7 @@ def locked(folder: str | Path):
     fd = os.open(folder / LOCK, os.O_RDWR | os.O_CREAT, 0o666)
     try:
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(fd, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
         except BlockingIOError:
             yield False
             return
@@ -95,11 +95,14 @@ def write_record(folder: str | Path, record: dict) -> dict:
     return write_json(Path(folder) / RECORD, record)
 
 
-def run_case(task: dict) -> dict:
+def run_case(task: dict, packing: str | None = None) -> dict:
     """Run one case (a worker's task). ``task``: ``folder`` (absolute), ``key``, ``values``,
     ``seed``, ``replica``, ``scenario`` (resolved) or ``error``, ``threads`` (the numba
     threads the worker must have, or None: not checked), ``retry`` (run a failed or blown-up
-    case again). Returns the case's record; never raises for a case's own failure."""
+    case again), ``packings`` (the campaign's folder of prepared packings, or None);
+    ``packing``: the key of the case's packing, once ``prepare_packing`` made it (Dask passes
+    the result of that task). Returns the case's record; never raises for a case's own
+    failure."""
     folder = Path(task["folder"])
     with locked(folder) as got:
         if not got:
@@ -155,7 +158,7 @@ def _execute(task: dict, folder: Path, facts: dict, fresh: bool) -> tuple[str, s
             summary = runner.resume(folder, progress=False)
         else:
             sc = schema.validate(task["scenario"], f"case {task['key'][:16]}")
-            summary = runner.run(sc, folder, progress=False)
+            summary = runner.run(sc, folder, progress=False, packings=task.get("packings"))
         return summary.get("status", "finished"), summary.get("message")
     except (BlowUpError, FloatingPointError) as e:
         return "blown_up", str(e)
@@ -165,6 +168,27 @@ def _execute(task: dict, folder: Path, facts: dict, fresh: bool) -> tuple[str, s
         return "running", f"interrupted: {e}"
     except Exception as e:  # noqa: BLE001 - a case's failure is recorded, the others go on
         return "failed", f"{type(e).__name__}: {e}"
+
+
+def prepare_packing(scenario: dict, packings: str) -> str:
+    """Compact the packing of ``scenario`` (resolved) into the folder ``packings`` unless it
+    is there; returns its key. The compaction checkpoints into ``packings/KEY.work`` (held
+    locked), so a killed worker's successor resumes it."""
+    import shutil
+
+    from ..scenarios import lab, preparation, schema
+
+    sc = schema.validate(scenario, "packing")
+    cache, key = Path(packings), preparation.packing_key(sc)
+    if preparation.read(cache, key) is not None:
+        return key
+    work = cache / f"{key}.work"
+    with locked(work, wait=True):
+        if preparation.read(cache, key) is None:  # not made meanwhile by another process
+            remove_stale_temporaries(work)
+            preparation.prepare(sc, lab.contact_model(sc), out=work, cache=cache)
+    shutil.rmtree(work, ignore_errors=True)
+    return key
 
 
 def _clear(folder: Path) -> None:

@@ -49,10 +49,29 @@ class Outcome:
         return self.counts.get("finished", 0) == sum(self.counts.values())
 
 
+PACKINGS = "packings"  # the campaign's prepared packings (``scenarios.preparation``)
+
+
 def task(c: Case, out: Path, threads: int | None, retry: bool) -> dict:
     return {"folder": str((out / c.folder).resolve()), "key": c.key, "values": c.values,
             "seed": c.seed, "replica": c.replica, "scenario": c.scenario, "error": c.error,
-            "threads": threads, "retry": retry}
+            "threads": threads, "retry": retry, "packings": str((out / PACKINGS).resolve())}
+
+
+def _packings(cases: list[Case], out: Path) -> dict[int, str]:
+    """The packing key of each case that will compact (no checkpoint of its own yet and its
+    packing not in the campaign's folder): case index -> key."""
+    from ..scenarios import preparation, schema
+    from ..scenarios.runner import CHECKPOINT
+
+    need = {}
+    for c in cases:
+        if (out / c.folder / CHECKPOINT).exists():
+            continue
+        key = preparation.packing_key(schema.validate(c.scenario, f"case {c.index}"))
+        if preparation.read(out / PACKINGS, key) is None:
+            need[c.index] = key
+    return need
 
 
 def to_run(camp: Campaign, out: Path, retry_failed: bool = False) -> list[Case]:
@@ -133,9 +152,21 @@ def _submit(camp: Campaign, cases: list[Case], out: Path, options: K.Options,
              f"numba threads per worker: {', '.join(map(str, counts))}")
         if warmup:
             K.warm_up(client, _warm_scenarios(cases), echo)
+        # cases that share a packing wait for one task that compacts it (run first)
+        need = _packings(cases, out)
+        by_index = {c.index: c for c in cases}
+        preps = {}
+        for index, key in need.items():
+            if key not in preps:
+                preps[key] = client.submit(C.prepare_packing, by_index[index].scenario,
+                                           str((out / PACKINGS).resolve()), pure=False,
+                                           key=f"packing-{key[:KEY_CHARS]}", priority=1)
+        if preps:
+            echo(f"{len(preps)} packing(s) to prepare, shared by {len(need)} case(s)")
         futures = {}
         for c in cases:
-            f = client.submit(C.run_case, task(c, out, threads, retry), pure=False,
+            deps = [preps[need[c.index]]] if c.index in need else []
+            f = client.submit(C.run_case, task(c, out, threads, retry), *deps, pure=False,
                               key=f"case-{c.key[:KEY_CHARS]}", priority=-c.index)
             futures[f] = c
         bar = _bar(progress, len(cases), min(len(info), len(cases)))

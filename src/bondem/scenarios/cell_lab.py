@@ -38,14 +38,11 @@ TESTS = ("periodic_biaxial", "simple_shear")
 CONSOLIDATION_TOLERANCE = 0.02
 
 
-def build(sc: Scenario, contact, bond_model) -> tuple[Simulation, dict]:
-    """The compacted, bonded sample in its cell, under consolidation."""
-    rng = np.random.default_rng(sc.seed)
+def build(sc: Scenario, contact, bond_model, prepared) -> tuple[Simulation, dict]:
+    """The compacted sample of ``prepared`` (``preparation.Prepared``) bonded in its cell,
+    under consolidation."""
+    packing, rng = prepared.packing, prepared.rng
     s = sc.sample
-    packing = generation.dense_cell(s.width, s.height, s.distribution, rng, contact=contact,
-                                    density=s.density, pressure=s.compaction_pressure,
-                                    friction=s.compaction_friction, thickness=s.thickness,
-                                    **s.size_kwargs())
     grain = Material(density=s.density, friction=sc.contact.friction, name="grain")
     sim = Simulation(contact=contact, thickness=s.thickness,
                      local_damping=sc.loading.local_damping, safety=sc.loading.safety,

@@ -46,7 +46,7 @@ from ..materials import Material
 from ..simulation import Simulation
 from ..validation import BondemInputError
 from ..walls import Line
-from . import cell_lab, results
+from . import cell_lab, preparation, results
 from .schema import Scenario
 
 DEFAULT_DAMPING_RATIO = 0.1  # contacts of a scenario that sets neither ζ nor e
@@ -90,22 +90,20 @@ def bond_model(sc: Scenario) -> B.BondModel:
                        rebond=b.rebond)
 
 
-def build(sc: Scenario) -> tuple[Simulation, dict]:
-    """Prepare the compacted, bonded sample and the test's boundaries. Returns the simulation
-    and the test state (plain numbers, stored in checkpoints)."""
-    if sc.test in cell_lab.TESTS:
-        return cell_lab.build(sc, contact_model(sc), bond_model(sc))
+def build(sc: Scenario, prepared: preparation.Prepared | None = None
+          ) -> tuple[Simulation, dict]:
+    """Bond the compacted sample and set the test's boundaries. ``prepared``: the packing
+    (``preparation.prepare``; compacted here when None). Returns the simulation and the test
+    state (plain numbers, stored in checkpoints)."""
     if sc.test == "biaxial" and sc.loading.confining_stress <= 0:
         raise BondemInputError("loading.confining_stress=0: the biaxial test needs a "
                                "confining stress > 0 (use test='uniaxial' without one)")
-    rng = np.random.default_rng(sc.seed)
+    if prepared is None:
+        prepared = preparation.prepare(sc, contact_model(sc))
+    if sc.test in cell_lab.TESTS:
+        return cell_lab.build(sc, contact_model(sc), bond_model(sc), prepared)
+    packing, rng = prepared.packing, prepared.rng
     s = sc.sample
-    height = s.width if sc.test == "brazilian" else s.height
-    packing = generation.dense_rectangle(
-        s.width, height, s.distribution, rng, contact=contact_model(sc), density=s.density,
-        pressure=s.compaction_pressure, friction=s.compaction_friction,
-        porosity=s.compaction_porosity,
-        thickness=s.thickness, **s.size_kwargs())
     if sc.test == "brazilian":
         packing = generation.carve_disk(packing, flat_angle=sc.loading.arc_angle)
     grain = Material(density=s.density, friction=sc.contact.friction, name="grain")

@@ -48,6 +48,7 @@ from ..validation import BondemInputError
 from . import failure as F
 from . import lab as L
 from . import monitor, report
+from . import preparation as P
 from .results import CONVENTIONS, test_results
 from .schema import Scenario, validate
 
@@ -139,16 +140,10 @@ class _Run:
         return {c: a[:, k] for k, c in enumerate(self.columns)}
 
     def write_tables(self, sim, until: int | None = None) -> None:
-        """history.csv and breaks.csv (the breaks up to step ``until`` if given)."""
-        report.write_csv(self.out / "history.csv", self.columns, self.rows)
-        b = sim.breaks
-        if until is not None:
-            keep = b["step"] <= until
-            b = {k: v[keep] for k, v in b.items()}
-        cols = ["step", "time", "bond", "i", "j", "x", "y", "mode", "fn", "ft", "moment",
-                "kappa_n", "kappa_t", "kappa_m"]
-        report.write_csv(self.out / "breaks.csv", cols,
-                         zip(*(b[c].tolist() for c in cols), strict=True))
+        """history.csv, breaks.csv (up to step ``until`` if given), columns.json."""
+        from .columns import write_tables
+
+        write_tables(self.out, self.sc.test, self.columns, self.rows, sim.breaks, until)
 
 
 def _columns_row(sim, sc: Scenario, lab: dict) -> dict:
@@ -159,52 +154,79 @@ def _columns_row(sim, sc: Scenario, lab: dict) -> dict:
 
 
 def run(sc: Scenario, out: str | Path, progress: bool = True, resume: bool = False,
-        stop_after: int | None = None) -> dict:
+        stop_after: int | None = None, packings: str | Path | None = None) -> dict:
     """Run scenario ``sc`` into folder ``out`` (or continue it with ``resume``); returns the
     summary. ``stop_after`` [steps] stops as an interrupted run would (for tests and batch
-    systems with time limits). Raises ``health.BlowUpError`` (after writing what is good) or
-    ``RunInterruptedError``."""
+    systems with time limits); ``packings``: a folder of prepared packings to take the
+    sample from, or to store it in (``preparation``). Raises ``health.BlowUpError`` (after
+    writing what is good) or ``RunInterruptedError``."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     state = _Run(sc, out)
     t_wall = time.perf_counter()
+    phases: dict[str, float] = {}  # wall time of each phase of this process [s]
     if resume:
-        if not (out / CHECKPOINT).exists():
-            raise BondemInputError(f"{out}: no {CHECKPOINT} (the run was stopped before its "
-                                   "first checkpoint): start it again with `bondem run`")
+        if not (out / CHECKPOINT).exists() and not (out / P.CHECKPOINT).exists():
+            raise BondemInputError(f"{out}: no {CHECKPOINT} nor {P.CHECKPOINT} (the run was "
+                                   "stopped before its first checkpoint): start it again "
+                                   "with `bondem run`")
         remove_stale_temporaries(out)  # left by a kill -9 during an atomic write
         remove_stale_temporaries(out / "vtk")
+    if resume and (out / CHECKPOINT).exists():
         sim, extra = checkpoint.load(out / CHECKPOINT)
         lab = state.restore(extra)
         _log(out, event="resume", step=sim.step)
     else:
-        atomic_write(out / "scenario.json", json.dumps(sc.model_dump(), indent=1).encode())
-        _log(out, event="start")
-        sim, lab = L.build(sc)
+        if not resume:
+            atomic_write(out / "scenario.json",
+                         json.dumps(sc.model_dump(), indent=1).encode())
+        _log(out, event="resume" if resume else "start", phase="preparation")
+        with _signals() as caught:
+            prep = P.prepare(sc, L.contact_model(sc), out, progress=progress,
+                             cache=None if packings is None else Path(packings),
+                             should_stop=lambda: bool(caught))
+        if prep is None:
+            _log(out, event="interrupted", phase="preparation",
+                 wall_s=time.perf_counter() - t_wall)
+            raise RunInterruptedError(caught[0], out)
+        phases["preparation_s"] = prep.wall_s
+        _log(out, event="prepared", source=prep.source, wall_s=prep.wall_s,
+             n_particles=prep.packing.n, compaction_steps=prep.packing.steps,
+             packing_key=prep.key)
+        t_build = time.perf_counter()
+        sim, lab = L.build(sc, prep)
+        phases["bonding_s"] = time.perf_counter() - t_build
         if lab["phase"] == "loading":
             L.start_loading(sim, sc, lab)
         sim.compute_forces()
         state.energy0 = _energy_reference(sim)
         state.add_row(_columns_row(sim, sc, lab))
+        if sc.output.vtk_every:  # the frame at t = 0 (positions: the displacements' origin)
+            _vtk(sim, state, _vtk_period(sc, state, _estimated_steps(sim, sc, lab)))
         _save_checkpoint(sim, state, lab)
+        P.finished(out)
     step0 = sim.step
     every, ctrl = sc.output.every, sc.loading.control_every
-    vtk_every, ck_every = sc.output.vtk_every, sc.output.checkpoint_every
+    ck_every = sc.output.checkpoint_every
     est = _estimated_steps(sim, sc, lab)
     bar = _progress(progress, est, sim.step - _loading_start(state))
     shown = sim.step
+    t_loop, first = time.perf_counter(), None
     try:
         with _signals() as caught:
             while state.status != "finished":
                 if sim.step % ctrl == 0:  # the boundaries, once per control period
                     L.control(sim, sc, lab, ctrl)
                 loading = lab["phase"] == "loading"
+                vtk_every = _vtk_period(sc, state, est)
                 periods = [ctrl, every] + ([vtk_every] if vtk_every and loading else []) \
                     + ([ck_every] if ck_every else [])
                 target = min((sim.step // k + 1) * k for k in periods)  # the next event
                 good = sim.step
                 try:
                     sim.run(target - sim.step)
+                    if first is None:  # this chunk compiled the kernels or loaded them
+                        first = (sim.step, time.perf_counter())
                     health.check(sim, reference=state.energy0)
                 except (FloatingPointError, BondemInputError) as e:
                     # the engine's own, or a state the run made invalid (a disk pushed
@@ -241,7 +263,7 @@ def run(sc: Scenario, out: str | Path, progress: bool = True, resume: bool = Fal
                                             stress=f"{row['axial_stress']:.3g}",
                                             broken=int(row["broken"]), refresh=False)
                     if vtk_every and step % vtk_every == 0:
-                        _vtk(sim, state)
+                        _vtk(sim, state, vtk_every, thin=sc.output.vtk_every == "auto")
                 if done:
                     break
                 stop = step % every == 0 and bool(
@@ -259,58 +281,30 @@ def run(sc: Scenario, out: str | Path, progress: bool = True, resume: bool = Fal
         if bar is not None:
             bar.close()
     state.status = "finished"
+    t_end = time.perf_counter()
     if sc.output.vtk_every and (not state.pvd or state.pvd[-1][0] != sim.step):
-        _vtk(sim, state)
+        _vtk(sim, state, _vtk_period(sc, state, est))
     state.write_tables(sim)
     _save_checkpoint(sim, state, lab)  # marked finished: a resume writes what follows again
     if sc.output.plots:
         _figures(sim, state, lab)
     summary = _summary(sim, state, lab)  # last: a finished summary means every file is there
     wall = time.perf_counter() - t_wall
-    _log(out, event="finished", step=sim.step, wall_s=wall,
-         particle_steps_per_s=sim.particles.n * (sim.step - step0) / max(wall, 1e-9))
+    first = first or (sim.step, t_end)
+    phases.update(loading_s=t_end - t_loop, first_chunk_s=first[1] - t_loop,
+                  outputs_s=time.perf_counter() - t_end)
+    # the steps after the first chunk over their own wall time: no compaction, no compilation
+    _log(out, event="finished", step=sim.step, wall_s=wall, **phases,
+         loading_steps=sim.step - step0,
+         particle_steps_per_s=sim.particles.n * (sim.step - first[0])
+         / max(t_end - first[1], 1e-9))
     return summary
 
 
 # what a run writes in its folder (``--force`` clears these, and only these)
-OUTPUTS = ("scenario.json", "history.csv", "breaks.csv", "summary.json", "run.log",
-           CHECKPOINT, "stress_strain.png", "broken_bonds.png", "sample.png", "vtk")
-
-
-def prepare_out(out: str | Path, force: bool = False) -> None:
-    """Check the output folder of a new run: refuse a file in the way, a folder that cannot
-    be created or written, and a non-empty folder unless ``force``, which removes an earlier
-    run's outputs (``OUTPUTS`` and the temporaries of interrupted writes; anything else is
-    left where it is). Raises ``BondemInputError``."""
-    import shutil
-
-    from ..io.atomic import stale_temporaries
-
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise BondemInputError(f"--out {out}: a file is in the way; give a folder")
-    if out.is_dir() and any(out.iterdir()):
-        if not force:
-            raise BondemInputError(
-                f"--out {out}: the folder is not empty (an earlier run?); give a new or "
-                "empty folder, `bondem resume` to continue that run, or --force to clear "
-                "its outputs")
-        for p in stale_temporaries(out):
-            p.unlink(missing_ok=True)
-        for name in OUTPUTS:
-            p = out / name
-            if p.is_dir() and not p.is_symlink():
-                shutil.rmtree(p)
-            elif p.exists() or p.is_symlink():
-                p.unlink()
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".bondem-write-test"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as e:
-        raise BondemInputError(f"--out {out}: cannot create or write the folder "
-                               f"({e.strerror or e})") from None
+OUTPUTS = ("scenario.json", "history.csv", "breaks.csv", "columns.json", "summary.json",
+           "run.log", CHECKPOINT, *(f"{f}.{x}" for f in report.FIGURES for x in ("png", "pdf")),
+           "vtk")
 
 
 def resume(out: str | Path, progress: bool = True, stop_after: int | None = None) -> dict:
@@ -340,23 +334,67 @@ def _progress(enabled: bool, total: int, initial: int):
         return None
     from tqdm import tqdm
 
+    # the total is max_strain's: the test ends earlier when the sample fails, so the bar
+    # says "up to" before the time left
     return tqdm(total=total, initial=initial, unit="step", unit_scale=True, file=sys.stderr,
-                dynamic_ncols=True, desc="bondem")
+                dynamic_ncols=True, desc="loading",
+                bar_format="{desc}: {percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} "
+                           "[{elapsed}, up to {remaining} left, {rate_fmt}{postfix}]")
 
 
 def _save_checkpoint(sim, state: _Run, lab: dict) -> None:
     checkpoint.save(state.out / CHECKPOINT, sim, extra=state.extra(lab))
 
 
-def _vtk(sim, state: _Run) -> None:
+VTK_FRAMES = 20  # output.vtk_every = "auto": between this many and twice as many frames
+
+
+def _vtk_period(sc: Scenario, state: _Run, est: int) -> int:
+    """The VTK frame period [steps] now: ``output.vtk_every`` if a number; "auto": the one
+    the last frame recorded (thinning doubles it), first est / (16 VTK_FRAMES), ``est`` the
+    estimated length of the test, so that a test that ends after est / 16 steps still has
+    VTK_FRAMES frames."""
+    if sc.output.vtk_every != "auto":
+        return sc.output.vtk_every
+    if state.pvd and len(state.pvd[-1]) > 3:
+        return int(state.pvd[-1][3])
+    return max(1, est // (16 * VTK_FRAMES))
+
+
+def _vtk(sim, state: _Run, period: int, thin: bool = False) -> None:
+    """Write a frame (named by a frame counter) and the .pvd files. ``state.pvd`` lists the
+    frames: [step, time, file names, period]; the first one, at t = 0, also writes
+    ``vtk/initial_positions.npy`` (positions by id: the origin of ``displacement``).
+    ``thin``: once more than 2 VTK_FRAMES frames follow the first, the frames on odd
+    multiples of the period are deleted and the period doubles: any test ends with
+    VTK_FRAMES to 2 VTK_FRAMES + 2 frames, on the same steps whatever the interruptions."""
+    import io
+
     from ..io import vtk
 
     folder = state.out / "vtk"
     folder.mkdir(exist_ok=True)
-    files = vtk.write_frame(sim, folder, len(state.pvd))
-    state.pvd.append([sim.step, sim.time, [str(Path(f).name) for f in files]])
-    series = vtk.PvdSeries(folder, "sample")  # sample_particles.pvd, _bonds, _contacts
-    for _, t, names in state.pvd:
+    ref_path = folder / "initial_positions.npy"
+    if not state.pvd:
+        x0 = np.empty_like(sim.particles.x)
+        x0[sim.particles.id] = sim.particles.x
+        buf = io.BytesIO()
+        np.save(buf, x0)
+        atomic_write(ref_path, buf.getvalue())
+    reference = np.load(ref_path) if ref_path.exists() else None
+    index = int(vtk._FRAME.match(state.pvd[-1][2][0])["index"]) + 1 if state.pvd else 0
+    files = vtk.write_frame(sim, folder, index, reference=reference)
+    state.pvd.append([sim.step, sim.time, [str(Path(f).name) for f in files], period])
+    if thin and len(state.pvd) > 2 * VTK_FRAMES + 1:
+        keep = [state.pvd[0]] + [e for e in state.pvd[1:] if e[0] % (2 * period) == 0]
+        for e in state.pvd:
+            if all(e is not k for k in keep):
+                for name in e[2]:
+                    (folder / name).unlink(missing_ok=True)
+        state.pvd[:] = keep
+        state.pvd[-1] = [*state.pvd[-1][:3], 2 * period]
+    series = vtk.PvdSeries(folder, "sample")  # sample_particles.pvd, _bonds, _contacts...
+    for _, t, names, *_ in state.pvd:
         series.add(t, [folder / n for n in names], write=False)
     series.write()
 
@@ -439,7 +477,8 @@ def _summary(sim, state: _Run, lab: dict, message: str | None = None) -> dict:
 def _figures(sim, state: _Run, lab: dict) -> None:
     h = state.history()
     out, test = state.out, state.sc.test
-    report.stress_strain(out / "stress_strain.png", test, h, failure=state.mon.get("failure"))
+    report.stress_strain(out / "stress_strain.png", test, h, failure=state.mon.get("failure"),
+                         fit=report.modulus_fit(test, state.mon))
     report.broken_bonds(out / "broken_bonds.png", h)
     report.sample_picture(out / "sample.png", sim,
                           f"{test}: {lab['n_particles']} disks, {lab['n_bonds']} bonds, "

@@ -1,0 +1,34 @@
+"""The README's bond quick start does what the README says (issue 17, point 8): the
+clamped beam carries its own weight, and its clamp bond's moment is the statics' value."""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def _snippet(title: str) -> str:
+    text = README.read_text()
+    start = text.index(title)
+    return re.search(r"```python\n(.*?)```", text[start:], re.S).group(1)
+
+
+def test_the_bond_quick_start_beam_holds_its_weight_with_the_static_clamp_moment():
+    env: dict = {}
+    exec(_snippet("### Cohesive bonds"), env)  # noqa: S102 - the README's own code
+    sim = env["sim"]
+    b = sim.bonds
+    p = sim.particles
+    assert b.intact.all() and len(b) == 9
+    # statics: the clamp bond (at x = 1 mm, between disks 0 and 1) carries the moment of the
+    # nine free disks' weights, m g Σ (x_k − 1 mm) with x_k = 2k mm (the sag, 0.17 mm at the
+    # tip, shortens the arms by cos θ - 1 ~ 1e-3 at most, and the damped beam is at rest to
+    # better than that): 0.2 %
+    m = 2700.0 * math.pi * 1e-6 * 1.0
+    expected = m * 9.81 * sum(2e-3 * k - 1e-3 for k in range(1, 10))
+    assert math.isclose(b.moment[0], expected, rel_tol=2e-3), (b.moment[0], expected)
+    # the tip sags as the README says (0.17 mm), the beam does not fall
+    assert -2.0e-4 < p.x[-1, 1] < -1.5e-4
