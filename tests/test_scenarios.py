@@ -222,3 +222,25 @@ def test_keys_lists_every_scenario_key_with_its_unit(capsys):
     with pytest.raises(SystemExit) as e:
         cli(["--version"])
     assert e.value.code == 0 and "bondem " in capsys.readouterr().out
+
+
+def test_luding_contacts_in_a_scenario_file(tmp_path):
+    """[contact] law = "luding" gives Luding's law (eq. 10) with the file's slopes; a
+    sample compacted and loaded with it runs; wrong combinations are refused by name."""
+    from bondem.contact import Luding
+    from bondem.scenarios import lab
+
+    over = SMALL + ["output.vtk_every=0", "output.plots=false", "contact.law='luding'",
+                    "contact.kn=1e8", "contact.unloading_kn=3e8", "contact.adhesion_kn=2e7"]
+    sc = schema.load(SCENARIOS / "uniaxial.toml", over)
+    m = lab.contact_model(sc)
+    assert isinstance(m, Luding)
+    assert (m.k1, m.k2, m.kc, m.phi_f, m.kt) == (1e8, 3e8, 2e7, 0.0, 5e7)
+    s = runner.run(sc, tmp_path / "run", progress=False)
+    assert s["status"] == "finished" and s["settings"]["contact"]["law"] == "luding"
+    for bad, msg in ((["contact.law='luding'"], "needs unloading_kn >= kn"),
+                     (["contact.law='luding'", "contact.unloading_kn=1e9",
+                       "contact.restitution=0.5"], "not restitution"),
+                     (["contact.adhesion_kn=1e7"], "Luding's keys")):
+        with pytest.raises(BondemInputError, match=msg):
+            schema.load(SCENARIOS / "uniaxial.toml", bad)

@@ -67,6 +67,10 @@ def contact_model(sc: Scenario):
                        rolling_friction=c.rolling_friction)
     zeta = DEFAULT_DAMPING_RATIO if c.damping_ratio is None and c.restitution is None \
         else c.damping_ratio
+    if c.law == "luding":
+        return C.Luding(k1=c.kn, k2=c.unloading_kn, kc=c.adhesion_kn, phi_f=c.plastic_limit,
+                        kt=c.kt, damping_ratio=zeta, rolling_stiffness=c.rolling_stiffness,
+                        rolling_friction=c.rolling_friction)
     return C.Linear(kn=c.kn, kt=c.kt, damping_ratio=zeta, restitution=c.restitution,
                     rolling_stiffness=c.rolling_stiffness, rolling_friction=c.rolling_friction)
 

@@ -97,11 +97,17 @@ class Sample(_Section):
 class Contact(_Section):
     """[contact]: the contact law of touching disks without (or after) a bond."""
 
-    law: Literal["linear", "hertz"] = "linear"
-    kn: float = Field(1e8, gt=0, description="linear normal stiffness [N/m]")
+    law: Literal["linear", "hertz", "luding"] = "linear"
+    kn: float = Field(1e8, gt=0, description="linear normal stiffness; Luding: the plastic "
+                      "loading slope k1 [N/m]")
     kt: float | None = Field(None, ge=0, description="tangential stiffness [N/m] (kn/2)")
     young: float | None = Field(None, gt=0, description="Hertz: particle modulus E [Pa]")
     poisson: float | None = Field(None, gt=-1, lt=0.5, description="Hertz: ν [-]")
+    unloading_kn: float | None = Field(None, gt=0, description="Luding: elastic un/reloading "
+                                       "slope k2 >= kn [N/m] (eq. 10)")
+    adhesion_kn: float = Field(0.0, ge=0, description="Luding: adhesive slope kc [N/m]")
+    plastic_limit: float | None = Field(None, gt=0, description="Luding: flow limit φ_f of "
+                                        "the k2(δmax) option [-] (none: k2 constant)")
     friction: float = Field(0.5, ge=0, description="Coulomb μ [-]")
     damping_ratio: float | None = Field(None, ge=0, lt=1, description="linear: ζ [-] "
                                         "(0.1 when neither it nor restitution is given)")
@@ -113,6 +119,16 @@ class Contact(_Section):
     def _law(self):
         if self.law == "hertz" and (self.young is None or self.poisson is None):
             raise ValueError("law='hertz' needs young and poisson")
+        if self.law == "luding":
+            if self.unloading_kn is None or self.unloading_kn < self.kn:
+                raise ValueError(f"law='luding' needs unloading_kn >= kn = {self.kn:g} "
+                                 f"(got {self.unloading_kn})")
+            if self.restitution is not None:
+                raise ValueError("law='luding': give damping_ratio, not restitution (the "
+                                 "plastic loading sets the restitution)")
+        elif self.unloading_kn is not None or self.adhesion_kn or self.plastic_limit:
+            raise ValueError(f"unloading_kn, adhesion_kn, plastic_limit: Luding's keys, "
+                             f"not of law={self.law!r}")
         if self.damping_ratio is not None and self.restitution is not None:
             raise ValueError(f"damping_ratio={self.damping_ratio} and restitution="
                              f"{self.restitution}: give one of them, not both")
