@@ -2,8 +2,9 @@
 and ``simple_shear``. ``lab`` delegates to these functions for the two tests.
 
 The sample is compacted isotropically in the cell to ``sample.compaction_pressure``
-(``generation.dense_cell``), bonded across the cell's sides like inside, then consolidated
-by the cell's servo to σ_xx = σ_yy = -``loading.confining_stress``. Loading:
+(``preparation``, as ``generation.dense_cell``), bonded across the cell's sides like
+inside, then consolidated by the cell's servo to σ_xx = σ_yy = -``loading.confining_stress``.
+Loading:
 
 * ``periodic_biaxial``: σ_xx held at -σ3 (the confining stress) by the servo, compression
   along y at ``loading.strain_rate`` (ramped over ``ramp_strain``), no shear;

@@ -3,10 +3,12 @@
 The folder receives ``scenario.json`` (the fully resolved scenario), ``history.csv`` (one
 row per ``output.every`` steps), ``breaks.csv`` (every bond failure), ``summary.json``,
 the figures, ``vtk/`` (ParaView: ``sample_particles.pvd``, ``sample_bonds.pvd``,
-``sample_contacts.pvd``),
-``checkpoint.npz`` and ``run.log``. Outputs hold simulation quantities only; wall time,
-dates and host go to ``run.log``, so two runs compare bitwise. Every file is written
-atomically.
+``sample_contacts.pvd``, ``sample_walls.pvd``), ``checkpoint.npz``, ``run.log``,
+``columns.json`` (every CSV column's unit, sign and meaning) and, from the sample
+preparation (``preparation``: progress bar, checkpoints in ``preparation.npz`` until the run
+has its own, checks before bonding, a shared cache with ``packings``), ``packing.csv`` and
+``packing.json``. Outputs hold simulation quantities only; wall time, dates and host go to
+``run.log``, so two runs compare bitwise. Every file is written atomically.
 
 Outputs never change the physics. The step loop runs in compiled chunks between events,
 each on the steps that are multiples of its own period: the boundary control and the
