@@ -187,8 +187,8 @@ def _bar(enabled: bool, proc):
     from tqdm import tqdm
 
     # no total: the compaction ends when the pressure and the balance are reached
-    return tqdm(unit=proc.unit, unit_scale=True, file=sys.stderr, dynamic_ncols=True,
-                desc="compaction", initial=proc.status()["stage"])
+    return tqdm(unit=proc.unit, unit_scale=proc.unit == "step", file=sys.stderr,
+                dynamic_ncols=True, desc="compaction", initial=proc.status()["stage"])
 
 
 # ---------------------------------------------------------------------- checks
