@@ -26,6 +26,8 @@ from .contact.model import ContactModel
 from .validation import BondemInputError, in_range, integer, positive
 
 INITIAL_FRACTION = 0.40  # random sequential placement succeeds well below its 0.547 limit
+STAGE_STEPS = 200  # steps of a growth stage between walls (the default)
+FAST_GROWTH = 2e-3  # the fastest radius growth of a stage [-]
 
 
 @dataclass
@@ -97,7 +99,8 @@ class WallCompaction(_Process):
 
     def __init__(self, x: np.ndarray, s0: float, r: np.ndarray, box, contact: ContactModel,
                  density: float, pressure: float, friction: float = 0.0,
-                 thickness: float = 1.0, tolerance: float = 0.02, stage_steps: int = 200,
+                 thickness: float = 1.0, tolerance: float = 0.02,
+                 stage_steps: int = STAGE_STEPS,
                  max_stages: int = 2000, local_damping: float = 0.7,
                  porosity: float | None = None, threads: int | None = None):
         """Disks of final radii ``r`` [m] placed at ``x`` [m] at radii ``s0 r`` in ``box``
@@ -175,7 +178,8 @@ class WallCompaction(_Process):
                 v["converged"] = True
                 return True
             # the solid area grows as scale²; once there, only relax
-            growth = 0.0 if reached else min(2e-3, math.sqrt((1 - target_phi) / (1 - phi)) - 1)
+            growth = 0.0 if reached else min(FAST_GROWTH,
+                                             math.sqrt((1 - target_phi) / (1 - phi)) - 1)
         else:
             pressure = p["pressure"]
             err = pw / pressure - 1.0
@@ -183,7 +187,7 @@ class WallCompaction(_Process):
                 v["converged"] = True
                 return True
             if pw < 0.05 * pressure or prev is None or pw == prev[1]:
-                growth = 2e-3 if err < 0 else -2e-4  # loose: grow fast (nothing to servo on)
+                growth = FAST_GROWTH if err < 0 else -2e-4  # loose: grow fast (nothing to servo on)
             else:  # secant on p(scale), clipped: the contact network is stiff near jamming
                 slope = (pw - prev[1]) / (scale - prev[0])
                 growth = (pressure - pw) / slope / scale if slope > 0 else 2e-4 * -np.sign(err)

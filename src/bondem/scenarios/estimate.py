@@ -27,7 +27,7 @@ import numpy as np
 
 from .. import generation
 from ..cell_control import QUASI_STATIC
-from ..compaction import INITIAL_FRACTION
+from ..compaction import FAST_GROWTH, INITIAL_FRACTION, STAGE_STEPS
 from ..materials import Material
 from ..parallel import default_threads
 from ..run_context import PARALLEL_MIN_PARTICLES
@@ -35,11 +35,10 @@ from ..simulation import Simulation
 from ..validation import BondemInputError
 from . import lab as L
 from . import preparation as P
+from .runner import CONSOLIDATION_STEPS  # the biaxial consolidation's limit
 from .schema import Scenario
 
 RELAXATION = 1.2  # compaction steps over its growth phase (shipped scenarios: 1.1–1.3)
-STAGE_STEPS, GROWTH = 200, 2e-3  # WallCompaction's stage length and fastest growth
-CONSOLIDATION_STEPS = 100_000  # as runner: the biaxial consolidation's limit
 LATTICE = 40  # the calibration lattice is LATTICE × LATTICE disks
 
 
@@ -104,7 +103,7 @@ def estimate(sc: Scenario, measure: bool = True) -> dict:
                                * math.sqrt(s.density / s.compaction_pressure))
         compaction = int(strain / rate / dt)
     else:
-        stages = 0.5 * math.log(fraction / INITIAL_FRACTION) / math.log1p(GROWTH)
+        stages = 0.5 * math.log(fraction / INITIAL_FRACTION) / math.log1p(FAST_GROWTH)
         compaction = int(RELAXATION * stages * STAGE_STEPS)
     ld = sc.loading
     loading = int((ld.max_strain + 0.5 * ld.ramp_strain) / ld.strain_rate / dt) + 1

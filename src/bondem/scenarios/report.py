@@ -20,7 +20,6 @@ from matplotlib.patches import Circle, Patch, Polygon  # noqa: E402
 from matplotlib.ticker import FuncFormatter  # noqa: E402
 
 from ..io import write_png  # noqa: E402
-from .results import modulus_fit  # noqa: E402, F401 - the line the stress-strain plot draws
 
 # the figures of a run: each written as NAME.png (>= 200 dpi) and NAME.pdf beside it
 FIGURES = ("stress_strain", "broken_bonds", "sample")

@@ -42,7 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import health, measure
+from .. import health
 from .._version import __version__
 from ..io import atomic_write, checkpoint, write_json
 from ..io.atomic import remove_stale_temporaries
@@ -51,7 +51,7 @@ from . import failure as F
 from . import lab as L
 from . import monitor, report
 from . import preparation as P
-from .results import CONVENTIONS, test_results
+from .results import CONVENTIONS, modulus_fit, test_results
 from .schema import Scenario, validate
 
 CHECKPOINT = "checkpoint.npz"
@@ -429,21 +429,12 @@ def _summary(sim, state: _Run, lab: dict, message: str | None = None) -> dict:
     c = monitor.series(mon)  # one row per control period: independent of output.every
     if len(c["step"]) > 2:
         if sc.test != "brazilian":  # the diametral test has no uniform strain: no modulus
-            # ν = -dε_lat/dε_ax with both strains extension-positive; in compression tests
-            # the axial strain is recorded shortening-positive, hence the sign of the
-            # lateral one
-            lat = -c["lateral_strain"] if sc.test in ("uniaxial", "biaxial",
-                                                      "periodic_biaxial") \
-                else c["lateral_strain"]
-            try:
-                ec = measure.elastic_constants(c["axial_strain"], c["axial_stress"], lat)
-            except BondemInputError:  # too few points on the loading branch (a short run)
-                ec = {}
+            fit = modulus_fit(sc.test, mon) or {}  # the line the stress-strain figure draws
             if sc.test == "simple_shear":  # the slope of τ(γ): the shear modulus
-                loading = {"shear_modulus_Pa": ec.get("young")}
+                loading = {"shear_modulus_Pa": fit.get("modulus")}
             else:
-                loading = {"young_modulus_Pa": ec.get("young"),
-                           "poisson_ratio": ec.get("poisson")}
+                loading = {"young_modulus_Pa": fit.get("modulus"),
+                           "poisson_ratio": fit.get("poisson")}
         # the loading branch once the sample carries load (10 % of the peak) up to the peak
         s = c["axial_stress"]
         pre = (c["step"] <= peak["step"]) & (s >= 0.1 * peak["stress"])
@@ -480,7 +471,7 @@ def _figures(sim, state: _Run, lab: dict) -> None:
     h = state.history()
     out, test = state.out, state.sc.test
     report.stress_strain(out / "stress_strain.png", test, h, failure=state.mon.get("failure"),
-                         fit=report.modulus_fit(test, state.mon))
+                         fit=modulus_fit(test, state.mon))
     report.broken_bonds(out / "broken_bonds.png", h)
     report.sample_picture(out / "sample.png", sim,
                           f"{test}: {lab['n_particles']} disks, {lab['n_bonds']} bonds, "
