@@ -76,7 +76,9 @@ def test_overrides_are_read_as_toml_values():
 def test_every_built_in_scenario_file_is_valid():
     files = sorted(SCENARIOS.glob("*.toml"))
     assert {f.stem for f in files} == {"uniaxial", "tension", "brazilian", "biaxial",
-                                      "periodic_biaxial", "simple_shear"}
+                                      "periodic_biaxial", "simple_shear",
+                                      "hertz_vs_linear_hertz", "hertz_vs_linear_linear",
+                                      "indentation"}
     for f in files:
         assert cli(["check", str(f)]) == 0
 

@@ -1,8 +1,9 @@
 """bondem: Discrete Element Method for cohesive granular materials (2D disks).
 
 Public API: ``Simulation``, ``Material``, ``contact.Linear`` / ``Hertz`` / ``Luding``,
-``walls.Line``, ``bonds`` (models, criteria), ``generation`` (packings), ``measure``
-(stress, porosity, coordination, elastic constants), ``io`` (checkpoints, VTK),
+``walls.Line`` / ``Box`` / ``Circle``, ``bonds`` (models, criteria), ``generation``
+(packings), ``measure`` (stress, porosity, coordination, elastic constants), ``io``
+(checkpoints, VTK),
 ``scenarios`` (laboratory tests, scenario files). SI units throughout.
 """
 

@@ -25,6 +25,7 @@ from .contact.pair import (
     H_MR,
     contact_reach,
 )
+from .shapes import wall_gap
 
 if TYPE_CHECKING:
     from .simulation import Simulation
@@ -44,7 +45,7 @@ def _spring_energies(law, c, ov, r_eff, ft, mr, dmax):
 
 
 @njit(cache=True)
-def elastic_energy(x, radius, mat, start, partner, hist, idx, law, coef, wall_p, wall_n,
+def elastic_energy(x, radius, mat, start, partner, hist, idx, law, coef, wall_p, wall_geo,
                    wall_mat, wall_hist, pshift, img):
     """(normal, tangential, rolling) elastic energy [J] of pair and wall contacts.
 
@@ -78,12 +79,11 @@ def elastic_energy(x, radius, mat, start, partner, hist, idx, law, coef, wall_p,
             er += e3
     for i in range(x.shape[0]):
         for w in range(wall_p.shape[0]):
-            dist = (x[i, 0] - wall_p[w, 0]) * wall_n[w, 0] + (x[i, 1] - wall_p[w, 1]) * wall_n[w, 1]
-            ov = radius[i] - dist
+            ov, r_eff = wall_gap(x, radius, wall_p, wall_geo, i, w)[3:]
             if ov <= 0.0:
                 continue
             wm = wall_mat[w] if wall_mat[w] >= 0 else mat[i]
-            e1, e2, e3 = _spring_energies(law, coef[mat[i], wm], ov, radius[i],
+            e1, e2, e3 = _spring_energies(law, coef[mat[i], wm], ov, r_eff,
                                           wall_hist[i, w, H_FT],
                                           wall_hist[i, w, H_MR]
                                           if wall_hist.shape[2] > H_MR else 0.0,

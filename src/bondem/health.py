@@ -83,7 +83,7 @@ def _wall_overlap(sim) -> tuple[float, int, int]:
     p = sim.particles
     worst, who, wall_id = 0.0, -1, -1
     for w, wall in enumerate(sim.walls):
-        rel = (p.radius - (p.x - wall.point) @ wall.normal) / p.radius
+        rel = (p.radius - wall.distance(p.x, p.radius)) / p.radius
         k = int(np.argmax(rel))
         if rel[k] > worst:
             worst, who, wall_id = float(rel[k]), k, w

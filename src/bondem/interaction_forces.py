@@ -21,6 +21,7 @@ from .bonds import layout as BL
 from .bonds.conjugates import conjugate_loads, lever_factor
 from .contact.normal import LUDING
 from .contact.pair import H_BOND, H_DMAX, H_FT, H_MR, contact_force, contact_reach
+from .shapes import wall_gap
 
 
 @njit(cache=True, inline="always")
@@ -114,22 +115,12 @@ def bond_loads(x, theta, bint, bref, bst, bond_off, b):
 
 
 @njit(cache=True, inline="always")
-def wall_gap(x, radius, wall_p, wall_n, i, w):
-    """Particle i and wall w: the wall's normal (nx, ny), the centre's distance to the wall
-    and the overlap (> 0: in contact; the contact point is x_i - dist n, on the wall)."""
-    nx = wall_n[w, 0]
-    ny = wall_n[w, 1]
-    dist = (x[i, 0] - wall_p[w, 0]) * nx + (x[i, 1] - wall_p[w, 1]) * ny
-    return nx, ny, dist, radius[i] - dist
-
-
-@njit(cache=True, inline="always")
-def wall_contact(x, v, omega, radius, mass, mat, law, coef, wall_p, wall_n, wall_v, wall_mat,
+def wall_contact(x, v, omega, radius, mass, mat, law, coef, wall_p, wall_geo, wall_v, wall_mat,
                  wall_hist, i, w):
-    """Particle i and wall w: (ov, nx, ny, dist) of ``wall_gap`` and, in contact (ov > 0;
-    zeros otherwise), fn [N], the stored ft [N] and rolling moment mr [N m], and the force
-    (fx, fy) on the particle."""
-    nx, ny, dist, ov = wall_gap(x, radius, wall_p, wall_n, i, w)
+    """Particle i and wall w: (ov, nx, ny, dist) of ``shapes.wall_gap`` and, in contact
+    (ov > 0; zeros otherwise), fn [N], the stored ft [N] and rolling moment mr [N m], and
+    the force (fx, fy) on the particle."""
+    nx, ny, dist, ov, r_eff = wall_gap(x, radius, wall_p, wall_geo, i, w)
     if ov <= 0.0:
         return ov, nx, ny, dist, 0.0, 0.0, 0.0, 0.0, 0.0
     dvx = v[i, 0] - wall_v[w, 0]
@@ -138,7 +129,7 @@ def wall_contact(x, v, omega, radius, mass, mat, law, coef, wall_p, wall_n, wall
     vt = -dvx * ny + dvy * nx - dist * omega[i]
     wm = wall_mat[w] if wall_mat[w] >= 0 else mat[i]
     mr = wall_hist[i, w, H_MR] if wall_hist.shape[2] > H_MR else 0.0
-    fn = contact_force(law, coef[mat[i], wm], ov, vn, vt, omega[i], mass[i], radius[i],
+    fn = contact_force(law, coef[mat[i], wm], ov, vn, vt, omega[i], mass[i], r_eff,
                        wall_hist[i, w, H_FT], mr,
                        wall_hist[i, w, H_DMAX] if law == LUDING else 0.0, 0.0)[0]
     ft = wall_hist[i, w, H_FT]

@@ -53,7 +53,7 @@ def _add_pair(sig, force, i, j, dx, dy, fx, fy):
 
 @njit(cache=True)
 def _interaction_kernel(x, v, theta, omega, radius, mass, mat, start, partner, hist, idx, law,
-                        coef, wall_p, wall_n, wall_v, wall_mat, wall_hist, bint, bref, bst,
+                        coef, wall_p, wall_geo, wall_v, wall_mat, wall_hist, bint, bref, bst,
                         pshift, img, lgrad, bond_off):
     """Every interaction of the current state, summed.
 
@@ -110,7 +110,7 @@ def _interaction_kernel(x, v, theta, omega, radius, mass, mat, start, partner, h
     for i in range(n):
         for w in range(wall_p.shape[0]):
             ov, nx, ny, dist, _, ft, mr, fx, fy = wall_contact(
-                x, v, omega, radius, mass, mat, law, coef, wall_p, wall_n, wall_v, wall_mat,
+                x, v, omega, radius, mass, mat, law, coef, wall_p, wall_geo, wall_v, wall_mat,
                 wall_hist, i, w)
             if ov <= 0.0:
                 continue

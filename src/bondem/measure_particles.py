@@ -49,7 +49,7 @@ def _add(sigp, p, rx, ry, fx, fy):
 
 @njit(cache=True)
 def _kernel(pid, x, v, theta, omega, radius, mass, mat, start, partner, hist, idx, law, coef,
-            wall_p, wall_n, wall_v, wall_mat, wall_hist, bint, bref, bst, pshift, img, lgrad,
+            wall_p, wall_geo, wall_v, wall_mat, wall_hist, bint, bref, bst, pshift, img, lgrad,
             bond_off):
     """Returns ``sigp`` (n, 2, 2): Σ_c (x_c - x_p) ⊗ f_c of each particle (rows) [N m];
     ``cfn`` the normal force [N] of each touching non-bonded pair, in the order of
@@ -86,7 +86,7 @@ def _kernel(pid, x, v, theta, omega, radius, mass, mat, start, partner, hist, id
     m = 0
     for i in range(n):
         for w in range(wall_p.shape[0]):
-            if wall_gap(x, radius, wall_p, wall_n, i, w)[3] > 0.0:
+            if wall_gap(x, radius, wall_p, wall_geo, i, w)[3] > 0.0:
                 m += 1
     wint = np.empty((m, 2), np.int64)
     wflt = np.empty((m, 6))
@@ -94,7 +94,7 @@ def _kernel(pid, x, v, theta, omega, radius, mass, mat, start, partner, hist, id
     for i in range(n):
         for w in range(wall_p.shape[0]):
             ov, nx, ny, dist, fn, ft, mr, fx, fy = wall_contact(
-                x, v, omega, radius, mass, mat, law, coef, wall_p, wall_n, wall_v, wall_mat,
+                x, v, omega, radius, mass, mat, law, coef, wall_p, wall_geo, wall_v, wall_mat,
                 wall_hist, i, w)
             if ov > 0.0:
                 _add(sigp, i, -dist * nx, -dist * ny, fx, fy)

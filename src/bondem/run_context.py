@@ -25,6 +25,7 @@ from . import engine
 from .bonds import kernel as bond_kernel
 from .bonds import layout as BL
 from .neighbors import cell_capacity, suggested_capacity
+from .shapes import NGEO
 from .state import digest
 from .validation import BondemInputError
 
@@ -136,7 +137,7 @@ class RunContext:
         return p.arrays() | {"xbuild": self._xbuild, "wall_hist": self._wall_hist}
 
     def _fingerprint_now(self) -> int:
-        walls = [a for w in self.walls for a in (w.point, w.normal)]
+        walls = [a for w in self.walls for a in (w.point, w.geometry())]
         return digest([*self._particle_arrays().values(), *walls, self.gravity])
 
     def _permute_all(self, order: np.ndarray, names=None) -> None:
@@ -202,10 +203,10 @@ class RunContext:
     def _wall_arrays(self):
         nw = len(self.walls)
         wp = np.array([w.point for w in self.walls]).reshape(nw, 2)
-        wn = np.array([w.normal for w in self.walls]).reshape(nw, 2)
+        wg = np.array([w.geometry() for w in self.walls]).reshape(nw, NGEO)
         wm = np.array([-1 if w.material is None else self.materials.index(w.material)
                        for w in self.walls], np.int64)
-        return wp, wn, wm
+        return wp, wg, wm
 
     def _wall_velocities(self, t0: float, dt: float, k: int) -> np.ndarray:
         nw = len(self.walls)
@@ -236,7 +237,7 @@ class RunContext:
         nw = len(self.walls)
         self._img = np.zeros((9, 2))  # the periodic cell's image shifts h s
         return (np.zeros((64, 8)), np.zeros((max(nb, 1), engine.NEBLOCK)),
-                np.zeros((max(nb, 1), nw, 3)), np.zeros(engine.chunk_shape(n, nw)),
+                np.zeros((max(nb, 1), nw, 2)), np.zeros(engine.chunk_shape(n, nw)),
                 np.zeros(n, np.int64))
 
     def _rebuild_and_probe(self, scratch, failure: bool = False) -> None:
@@ -259,7 +260,7 @@ class RunContext:
             p.x, p.v, p.theta, p.omega, p.force, p.torque, p.radius, p.mass, p.inertia, p.material,
             p.dof, p.ext_force, p.ext_torque, self._wall_hist, self._start, self._partner,
             self._hist, self._strips, self._info, self._coefficients(),
-            self._wall_p, self._wall_n, wv, self._wall_mat, self._wall_force, self.gravity,
+            self._wall_p, self._wall_geo, wv, self._wall_mat, self._wall_force, self.gravity,
             estrip, eblock, wblock, self._pos_of_id, *self._bond_args(), self._cos_sin, wchunk,
             wtouch, self.step, failure, self._cellv, self._img, self._pshift)
         self._list_valid = True
@@ -323,7 +324,7 @@ class RunContext:
         return dt, entry_state
 
     def _enter(self, validated: bool = False, unchanged=None, failure: bool = False) -> None:
-        self._wall_p, self._wall_n, self._wall_mat = self._wall_arrays()
+        self._wall_p, self._wall_geo, self._wall_mat = self._wall_arrays()
         self._wall_force = np.zeros((len(self.walls), 2))
         for w, wall in enumerate(self.walls):
             self._wall_force[w] = wall.force
@@ -353,7 +354,7 @@ class RunContext:
                 self._xbuild, self._wall_hist, self.skin, self._start, self._partner,
                 self._hist, self._start2, self._partner2, self._hist2, self._pos_of_id,
                 self._hist_flip, self._cell_start, self._strips, self._info,
-                self._coefficients(), self._wall_p, self._wall_n,
+                self._coefficients(), self._wall_p, self._wall_geo,
                 wall_vt[done:], self._wall_mat, self._wall_force, self.gravity,
                 self.local_damping, self._energy, estrip, eblock, wblock, *self._bond_args(),
                 self.step + done, self._cos_sin, wchunk, wtouch, self._cellv, self._img,

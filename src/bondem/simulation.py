@@ -34,7 +34,7 @@ from .validation import (
     positive,
     positive_per_particle,
 )
-from .walls import Line
+from .walls import Wall
 
 
 class Simulation(StateChecks, RunContext, PeriodicMixin):
@@ -72,7 +72,7 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
         self.threads = threads
         self.particles = Particles()
         self.materials: list[Material] = []
-        self.walls: list[Line] = []
+        self.walls: list[Wall] = []
         self.time = 0.0
         self.step = 0
         self._step_time: dict[int, float] = {}
@@ -172,14 +172,17 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
             id=ids)
         return ids
 
-    def add_wall(self, wall: Line) -> int:
-        """Add a wall; returns its index in ``walls``."""
-        if not isinstance(wall, Line):
-            raise BondemInputError(f"wall={wall!r}: expected bondem.walls.Line")
+    def add_wall(self, wall: Wall) -> int:
+        """Add a wall or rigid body (``walls.Line``, ``Box``, ``Circle``); returns its index
+        in ``walls``."""
+        if not isinstance(wall, Wall):
+            raise BondemInputError(f"wall={wall!r}: expected bondem.walls.Line, Box or "
+                                   "Circle")
         if any(w is wall for w in self.walls):
-            raise BondemInputError(f"wall={wall!r}: this Line is already sim.walls"
+            name = type(wall).__name__
+            raise BondemInputError(f"wall={wall!r}: this {name} is already sim.walls"
                                    f"[{[w is wall for w in self.walls].index(True)}] "
-                                   "(make a new Line for a second wall)")
+                                   f"(make a new {name} for a second wall)")
         if wall.velocity_of_time is not None:  # a bad function is refused now, not mid-run
             wall.velocities(np.array([self.time]))
         if wall.material is not None:

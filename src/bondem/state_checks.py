@@ -82,15 +82,16 @@ class StateChecks:
             raise BondemInputError(f"skin={self._skin_user!r}: must be >= 1e-12 × the smallest "
                                    f"radius ({1e-12 * rmin:.6g} m)")
         for w, wall in enumerate(self.walls):
-            dist = (p.x - wall.point) @ wall.normal
+            dist = wall.distance(p.x, p.radius)
             behind = ~(dist > 0.0)
             if behind.any():
                 k = int(np.argmax(behind))
                 raise BondemInputError(
                     f"particles.x[{k}]={p.x[k].tolist()}: the centre of particle {k} is on or "
-                    f"behind wall {w} ({wall!r}; signed distance {float(dist[k]):.6g} m along "
-                    "its normal); a wall pushes the particles on the side its normal points "
-                    "to: move the particle or the wall, or flip the normal")
+                    f"behind wall {w} ({wall!r}; signed distance {float(dist[k]):.6g} m to "
+                    "its surface); a wall pushes the particles on the side its normal points "
+                    "to, a rigid body outwards: move the particle or the wall, or flip the "
+                    "normal")
         if p.n > 1:
             pairs = pairs_within(p.x, p.radius, 0.0)
             if len(pairs):

@@ -19,7 +19,10 @@ from bondem.state import digest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bonds"))
 from test_sample import glued_sample  # noqa: E402
 
-EXPECTED = 0x22702A723F84A311  # recorded at commit d2dbcf9 (+ this test)
+# recorded at commit d2dbcf9 (+ this test); the energy terms changed on purpose when slip
+# and the walls' work were booked with the trapezoid (issue 20): the trajectory itself
+# (positions, velocities, forces, bond state) digests to 0x8A2DD87E4F2D970D before and after
+EXPECTED = 0xFC45A2DF254A13D7
 
 
 def trajectory_digest(threads: int = 1) -> int:

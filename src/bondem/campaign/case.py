@@ -186,7 +186,7 @@ def prepare_packing(scenario: dict, packings: str) -> str:
     with locked(work, wait=True):
         if preparation.read(cache, key) is None:  # not made meanwhile by another process
             remove_stale_temporaries(work)
-            preparation.prepare(sc, lab.contact_model(sc), out=work, cache=cache)
+            preparation.prepare(sc, lab.compaction_model(sc), out=work, cache=cache)
     shutil.rmtree(work, ignore_errors=True)
     return key
 

@@ -41,6 +41,8 @@ from . import designs
 TOP_LEVEL = ("name", "scenario", "set", "vary", "replicas")
 # keys of a resolved scenario that change no result: left out of the case key
 NOT_HASHED = ("threads", "output.vtk_every", "output.checkpoint_every", "output.plots")
+# keys added to the schema after campaigns were keyed, and the value that means "as before"
+ADDED_OFF = {"contact.match_hertz": False}
 CASES = "cases"  # the folder of the case folders, in the campaign's output folder
 KEY_CHARS = 16  # a case folder is named by the first characters of its key
 
@@ -265,8 +267,16 @@ def resolve(base: dict, values: dict[str, Any], index: int = 0,
 
 def scenario_key(scenario: dict) -> str:
     """SHA-256 (hex) of a resolved scenario (``model_dump()``) as canonical JSON, less the
-    keys of ``NOT_HASHED``."""
+    keys of ``NOT_HASHED``, the ``[indenter]`` of a test without one (a section the test
+    never reads) and the ``ADDED_OFF`` keys at their old meaning: the keys of earlier
+    campaigns stay valid."""
     d = copy.deepcopy(scenario)
+    if d.get("test") != "indentation":
+        d.pop("indenter", None)
+    for key, default in ADDED_OFF.items():  # a key added later, at its default: no change
+        section, name = key.split(".")
+        if d.get(section, {}).get(name, default) == default:
+            d.get(section, {}).pop(name, None)
     for key in NOT_HASHED:
         parts = key.split(".")
         node = d

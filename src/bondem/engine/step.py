@@ -42,8 +42,12 @@ from .walls import MAX_CULL_WALLS, WCHUNK, chunk_bounds, wall_chunk, wall_touch
 
 @keyed
 @njit(cache=True)
-def _reduce(energy, estrip, nstrip, eblock, nb, wblock, wall_force, nw):
-    """Fixed-order sums of the per-strip and per-block partials."""
+def _reduce(energy, estrip, nstrip, eblock, nb, wblock, wall_force, nw, wall_v, dt):
+    """Fixed-order sums of the per-strip and per-block partials. The walls' work on the
+    particles over the step, -(F_old + F_new)/2 · v dt (``wall_force``: F_old on entry,
+    F_new on return), is the trapezoid of their reactions, as velocity Verlet books the
+    particles' kinetic energy (the end-of-step force alone is first order in dt: 1/steps
+    of the work of a steady push)."""
     for b in range(nb):
         energy[E_LOCAL] += eblock[b, 0]
         energy[W_GRAV] += eblock[b, 1]
@@ -64,7 +68,8 @@ def _reduce(energy, estrip, nstrip, eblock, nb, wblock, wall_force, nw):
         for b in range(nb):
             fxw += wblock[b, w, 0]
             fyw += wblock[b, w, 1]
-            energy[W_EXT] += wblock[b, w, 2]
+        energy[W_EXT] -= 0.5 * dt * ((wall_force[w, 0] + fxw) * wall_v[w, 0]
+                                     + (wall_force[w, 1] + fyw) * wall_v[w, 1])
         wall_force[w, 0] = fxw
         wall_force[w, 1] = fyw
 
@@ -102,7 +107,7 @@ def make_second_half(LAW: int, PERIODIC: bool = False):
 
     @njit(cache=True, parallel=True)
     def second_half(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext,
-                    text, xbuild, wall_p, wall_n, wall_v, wall_mat, wall_hist, coef, gravity,
+                    text, xbuild, wall_p, wall_geo, wall_v, wall_mat, wall_hist, coef, gravity,
                     alpha, dt, kick, drift, plain, cull, eblock, wblock, wchunk, wtouch, cellv):
         """Wall contacts, gravity, external forces, then v += dt/2 F/m (if ``kick``), then
         (if ``drift``) the first half of the next step, fused in the same pass over the
@@ -161,13 +166,12 @@ def make_second_half(LAW: int, PERIODIC: bool = False):
             for w in range(nw):
                 wblock[b, w, 0] = 0.0
                 wblock[b, w, 1] = 0.0
-                wblock[b, w, 2] = 0.0
             for c in range(b * cpb, min(nchunk, (b + 1) * cpb)):
                 i0 = c * WCHUNK
                 i1 = min(n, i0 + WCHUNK)
                 e_damp, e_slip, e_roll, e_hyst = wall_chunk(
                     LAW, cull, b, c, i0, i1, x, v, omega, force, torque, radius, mass, mat,
-                    wall_p, wall_n, wall_v, wall_mat, wall_hist, coef, dt, wblock, wchunk,
+                    wall_p, wall_geo, wall_v, wall_mat, wall_hist, coef, dt, wblock, wchunk,
                     wtouch, e_damp, e_slip, e_roll, e_hyst)
                 eloc, wg, wext, eloc_next, wext_next, disp2 = particle_chunk(
                     i0, i1, x, v, theta, omega, force, torque, mass, inertia, dof, fext, text,
@@ -198,7 +202,7 @@ def kernels(LAW: int, PERIODIC: bool = False) -> SimpleNamespace:
     def run_steps(nsteps, mid_step, dt, x, v, theta, omega, force, torque, radius, mass, inertia,
                   mat, pid, dof, fext, text, xbuild, wall_hist, skin, start, partner, hist,
                   start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips, info,
-                  coef, wall_p, wall_n, wall_vt, wall_mat, wall_force, gravity, alpha,
+                  coef, wall_p, wall_geo, wall_vt, wall_mat, wall_force, gravity, alpha,
                   energy, estrip, eblock, wblock, bint, bref, bpar, bst, blog, blog_info,
                   benergy, bhot, bij, step0, cs, wchunk, wtouch, cellv, img, pshift, pshift2):
         """Advance ``nsteps`` velocity-Verlet steps; ``wall_vt[k]``: wall velocities of step k.
@@ -274,17 +278,18 @@ def kernels(LAW: int, PERIODIC: bool = False) -> SimpleNamespace:
                 if fused:  # the next step's drift is fused into second_half
                     advance_cell(cellv, dt)
             second_half(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext,
-                        text, xbuild, wall_p, wall_n, wall_vt[k], wall_mat, wall_hist, coef,
+                        text, xbuild, wall_p, wall_geo, wall_vt[k], wall_mat, wall_hist, coef,
                         gravity, alpha, dt, True, fused, plain, cull, eblock, wblock, wchunk,
                         wtouch, cellv)
-            _reduce(energy, estrip, info[I_NSTRIP], eblock, nb, wblock, wall_force, nw)
+            _reduce(energy, estrip, info[I_NSTRIP], eblock, nb, wblock, wall_force, nw,
+                    wall_vt[k], dt)
             if log_full:
                 return k + 1, LOG_FULL
         return nsteps, DONE
 
     @njit(cache=True)
     def probe_forces(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
-                     wall_hist, start, partner, hist, strips, info, coef, wall_p, wall_n,
+                     wall_hist, start, partner, hist, strips, info, coef, wall_p, wall_geo,
                      wall_v, wall_mat, wall_force, gravity, estrip, eblock, wblock, pos_of_id,
                      bint, bref, bpar, bst, blog, blog_info, benergy, bhot, bij, cs, wchunk,
                      wtouch, step, failure, cellv, img, pshift):
@@ -311,7 +316,7 @@ def kernels(LAW: int, PERIODIC: bool = False) -> SimpleNamespace:
         eblock[:, EB_NEXT_EXT] = 0.0
         eblock[:, EB_NEXT_CELL] = 0.0
         second_half(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext,
-                    text, x, wall_p, wall_n, wall_v, wall_mat, wall_hist, coef, gravity,
+                    text, x, wall_p, wall_geo, wall_v, wall_mat, wall_hist, coef, gravity,
                     0.0, 0.0, False, False, False, False, eblock, wblock, wchunk, wtouch, cellv)
         nw = wall_p.shape[0]
         for w in range(nw):

@@ -15,6 +15,7 @@ from numba import njit, prange
 
 from ..contact.normal import LUDING
 from ..contact.pair import H_DMAX, H_FT, H_MR, contact_force
+from ..shapes import box_near, wall_gap
 from .cache import keyed
 
 WCHUNK = 64
@@ -80,12 +81,13 @@ def chunk_bounds(xbuild, radius, wtouch, nw, skin, wchunk):
 
 @njit(cache=True, inline="always")
 def wall_chunk(LAW, cull, b, c, i0, i1, x, v, omega, force, torque, radius, mass, mat, wall_p,
-               wall_n, wall_v, wall_mat, wall_hist, coef, dt, wblock, wchunk, wtouch, e_damp,
+               wall_geo, wall_v, wall_mat, wall_hist, coef, dt, wblock, wchunk, wtouch, e_damp,
                e_slip, e_roll, e_hyst):
     """The contacts of particles i0..i1-1 (chunk ``c`` of block ``b``) with the walls: forces
-    added into ``force``/``torque``, the walls' reactions and work into ``wblock[b]``, the
-    chunk's contact counts into ``wchunk``; with ``cull``, a wall the chunk cannot touch
-    (and has no history with) is skipped and the flags ``wtouch`` are kept. Returns the
+    added into ``force``/``torque``, the walls' reactions into ``wblock[b]`` (their work is
+    booked from them, ``step._reduce``), the chunk's contact counts into ``wchunk``; with
+    ``cull``, a wall the chunk cannot touch (and has no history with) is skipped and the
+    flags ``wtouch`` are kept. Returns the
     dissipation sums (dashpot, slip, rolling, hysteresis), ``e_damp`` ... ``e_hyst`` added
     to in the contacts' order. Only Luding's law has the history column H_DMAX, and only a
     model with rolling resistance (or Luding's) the column H_MR.
@@ -95,21 +97,16 @@ def wall_chunk(LAW, cull, b, c, i0, i1, x, v, omega, force, torque, radius, mass
     luding = LAW == LUDING
     rolling = wall_hist.shape[2] > H_MR
     for w in range(nw):
-        nx = wall_n[w, 0]
-        ny = wall_n[w, 1]
         if cull and wchunk[c, WC_NCONTACT + w] == 0.0:
-            # the chunk's nearest corner to the wall, against its reach
-            near = ((wchunk[c, WC_XMIN] if nx > 0.0 else wchunk[c, WC_XMAX])
-                    - wall_p[w, 0]) * nx \
-                + ((wchunk[c, WC_YMIN] if ny > 0.0 else wchunk[c, WC_YMAX])
-                   - wall_p[w, 1]) * ny
+            # the shape's distance to the chunk's box, against its reach
+            near = box_near(wall_p, wall_geo, w, wchunk[c, WC_XMIN], wchunk[c, WC_XMAX],
+                            wchunk[c, WC_YMIN], wchunk[c, WC_YMAX])
             if near > wchunk[c, WC_REACH]:
                 continue
         ncontact = 0
         bit = 1 << w
         for i in range(i0, i1):
-            dist = (x[i, 0] - wall_p[w, 0]) * nx + (x[i, 1] - wall_p[w, 1]) * ny
-            ov = radius[i] - dist
+            nx, ny, dist, ov, r_eff = wall_gap(x, radius, wall_p, wall_geo, i, w)
             if ov <= 0.0:
                 if wall_hist[i, w, H_FT] != 0.0:
                     wall_hist[i, w, H_FT] = 0.0
@@ -129,7 +126,7 @@ def wall_chunk(LAW, cull, b, c, i0, i1, x, v, omega, force, torque, radius, mass
             vt = -dvx * ny + dvy * nx - dist * omega[i]
             wm = wall_mat[w] if wall_mat[w] >= 0 else mat[i]
             fn, ft, mr, dm, ed, es, er, eh = contact_force(
-                LAW, coef[mat[i], wm], ov, vn, vt, omega[i], mass[i], radius[i],
+                LAW, coef[mat[i], wm], ov, vn, vt, omega[i], mass[i], r_eff,
                 wall_hist[i, w, H_FT], wall_hist[i, w, H_MR] if rolling else 0.0,
                 wall_hist[i, w, H_DMAX] if luding else 0.0, dt)
             wall_hist[i, w, H_FT] = ft
@@ -148,7 +145,5 @@ def wall_chunk(LAW, cull, b, c, i0, i1, x, v, omega, force, torque, radius, mass
             torque[i] += mr - dist * ft
             wblock[b, w, 0] -= wfx
             wblock[b, w, 1] -= wfy
-            # power of the wall on the particle: its force times the wall's velocity
-            wblock[b, w, 2] += (wfx * wall_v[w, 0] + wfy * wall_v[w, 1]) * dt
         wchunk[c, WC_NCONTACT + w] = ncontact
     return e_damp, e_slip, e_roll, e_hyst

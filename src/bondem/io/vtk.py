@@ -43,6 +43,9 @@
   from the particle's centre to its contact point on the wall; cell data ``particle`` (id),
   ``wall`` (index into ``sim.walls``), ``overlap`` [m], ``fn`` [N] (repulsive positive),
   ``ft`` [N], ``moment`` [N m].
+* ``bodies_{index:06d}.vtu`` (when the simulation has rigid bodies: ``walls.Box``,
+  ``walls.Circle``): each body's outline as a closed loop of line cells; cell data ``wall``
+  (index into ``sim.walls``), ``fx``, ``fy`` [N] (the force of the particles on it).
 
 Every file has field data: ``TimeValue`` [s], ``step``, ``empty``, one ``unit:NAME [UNIT]``
 per array (value: the unit as UTF-8 bytes; ``-``: none; ``UNITS`` below) and, in bonds files,
@@ -95,7 +98,8 @@ from ..validation import BondemInputError
 from .atomic import atomic_path, atomic_write
 
 MODE_CODES = dict(enumerate(MODE_NAMES))  # failure mode code -> name, the ``mode`` cell data
-KINDS = ("particles", "bonds", "contacts")  # every frame; "walls", "cell" when present
+KINDS = ("particles", "bonds", "contacts")  # every frame; "walls", "bodies", "cell" when
+# present
 UNITS = {  # the unit of each array [SI]; "-": none (field data ``unit:NAME [UNIT]``)
     "particles": {"radius": "m", "velocity": "m/s", "omega": "rad/s", "theta": "rad",
                   "force": "N", "torque": "N m", "mass": "kg", "stress": "Pa",
@@ -104,6 +108,7 @@ UNITS = {  # the unit of each array [SI]; "-": none (field data ``unit:NAME [UNI
               "fn_c": "N", "fc_c": "N", "ft_c": "N", "m_c": "N m", "break_time": "s"},
     "contacts": {"overlap": "m", "ft": "N", "moment": "N m", "dmax": "m", "fn": "N"},
     "walls": {"overlap": "m", "fn": "N", "ft": "N", "moment": "N m"},
+    "bodies": {"fx": "N", "fy": "N"},
     "cell": {},
 }
 
@@ -232,6 +237,28 @@ def cell_mesh(sim) -> meshio.Mesh:
     return _mesh("cell", sim, corners, "line", lines)
 
 
+def body_mesh(sim) -> meshio.Mesh:
+    """The rigid bodies (``walls.Box``, ``walls.Circle``) as their outlines (closed line
+    loops), cell data ``wall`` (index into ``sim.walls``) and the force on it (fx, fy)."""
+    pts, lines, data = [], [], {"wall": [], "fx": [], "fy": []}
+    for w, wall in enumerate(sim.walls):
+        if not hasattr(wall, "outline"):
+            continue
+        ring = wall.outline()
+        k0 = sum(len(q) for q in pts)
+        idx = k0 + np.arange(len(ring))
+        lines.append(np.column_stack([idx, np.roll(idx, -1)]))
+        pts.append(ring)
+        for key, v in (("wall", w), ("fx", wall.force[0]), ("fy", wall.force[1])):
+            data[key] += [v] * len(ring)
+    x = np.concatenate(pts) if pts else np.zeros((0, 2))
+    cells = np.concatenate(lines).astype(np.int64) if lines else np.zeros((0, 2), np.int64)
+    return _mesh("bodies", sim, x, "line", cells,
+                 cell_data={"wall": np.array(data["wall"], np.int64),
+                            "fx": np.array(data["fx"], float),
+                            "fy": np.array(data["fy"], float)})
+
+
 def _rows_of(sim) -> np.ndarray:
     """Point row of each particle id (the arrays are in id order between runs)."""
     p = sim.particles
@@ -318,6 +345,8 @@ def write_frame(sim, folder: str | os.PathLike, index: int,
               "contacts": contact_mesh(sim, it)}
     if sim.walls:
         meshes["walls"] = wall_mesh(sim, it)
+    if any(hasattr(w, "outline") for w in sim.walls):
+        meshes["bodies"] = body_mesh(sim)
     if sim.cell is not None:
         meshes["cell"] = cell_mesh(sim)
     return [_write_vtu(folder / f"{kind}_{int(index):06d}.vtu", mesh)
@@ -408,5 +437,5 @@ class PvdSeries:
         return series
 
 
-__all__ = ["KINDS", "MODE_CODES", "UNITS", "PvdSeries", "bond_mesh", "cell_mesh",
+__all__ = ["KINDS", "MODE_CODES", "UNITS", "PvdSeries", "body_mesh", "bond_mesh", "cell_mesh",
            "contact_mesh", "particle_mesh", "wall_mesh", "write_frame"]

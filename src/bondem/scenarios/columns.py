@@ -97,6 +97,12 @@ HISTORY = {c.name: c for c in [
     _c("normal_stress", "Pa", "number", "normal stress sigma_n = -sigma_yy (servo-held)",
        COMPRESSION),
     _c("stress_ratio", "1", "number", "stress ratio tau / sigma_n (NaN while sigma_n <= 0)"),
+    _c("penetration", "m", "number", "indentation: the indenter's displacement from first "
+       "touch", "positive down"),
+    _c("indenter_force", "N", "number", "indentation: the force of the sample on the "
+       "indenter", "positive up (pushing the indenter out)"),
+    _c("contact_length", "m", "number", "indentation: projected contact length (flat "
+       "punch: its width; circle: the chord 2 sqrt(2 R h - h^2))"),
     _c("sxx", "Pa", "number", f"sigma_xx, {_LOVE_WEBER}", TENSION),
     _c("syy", "Pa", "number", f"sigma_yy, {_LOVE_WEBER}", TENSION),
     _c("sxy", "Pa", "number", f"sigma_xy, {_LOVE_WEBER}", TENSION),
@@ -135,6 +141,10 @@ LAB = {
         "lateral_stress": ("sigma3 = -sigma_xx of the cell (servo-held)", COMPRESSION),
         "volumetric_strain": ("eps_v = 1 - A/A0 of the cell area (eps_v < 0: dilation)",
                               COMPRESSION)},
+    "indentation": {
+        "axial_strain": ("penetration / sample height", "positive down"),
+        "axial_stress": ("mean contact pressure F / (L t), L the contact_length",
+                         COMPRESSION)},
     "simple_shear": {
         "axial_strain": ("shear strain gamma = 2 eps_xy, from the start of loading", None),
         "axial_stress": ("shear stress tau = sigma_xy (symmetric part)", None),

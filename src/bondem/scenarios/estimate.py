@@ -11,7 +11,8 @@ the time step, the steps of each phase and an expected wall time:
   packing's at the servo's fastest rate (0.2 % a stage of 200 steps), times 1.2 for the
   relaxation (measured on the shipped scenarios: 1.1–1.3); in a periodic cell: the strain
   from that fraction at the servo's quasi-static rate cap;
-* loading: up to ``(max_strain + ramp_strain / 2) / strain_rate`` (the test stops earlier
+* loading: up to ``(max_strain + ramp_strain / 2) / strain_rate`` (indentation: twice the
+  depth over the height for max_strain; the test stops earlier
   when the sample fails); the biaxial consolidation adds up to ``CONSOLIDATION_STEPS``;
 * wall time: these steps × disks × the cost of a disk-step measured here and now on that
   lattice (bonded for the loading, unbonded and touching for the compaction), with the
@@ -33,6 +34,7 @@ from ..parallel import default_threads
 from ..run_context import PARALLEL_MIN_PARTICLES
 from ..simulation import Simulation
 from ..validation import BondemInputError
+from . import indentation
 from . import lab as L
 from . import preparation as P
 from .runner import CONSOLIDATION_STEPS  # the biaxial consolidation's limit
@@ -61,7 +63,7 @@ def _lattice(sc: Scenario, radius: float, bonded: bool, threads: int) -> Simulat
     i, j = np.meshgrid(np.arange(LATTICE), np.arange(LATTICE))
     x = np.column_stack([(i + 0.5 * (j % 2)).ravel() * a,
                          (j * a * math.sqrt(3.0) / 2.0).ravel()])
-    sim = Simulation(contact=L.contact_model(sc), thickness=s.thickness,
+    sim = Simulation(contact=L.compaction_model(sc), thickness=s.thickness,
                      local_damping=sc.loading.local_damping, safety=sc.loading.safety,
                      threads=threads)
     sim.add_particles(x=x, radius=np.full(len(x), radius),
@@ -106,7 +108,11 @@ def estimate(sc: Scenario, measure: bool = True) -> dict:
         stages = 0.5 * math.log(fraction / INITIAL_FRACTION) / math.log1p(FAST_GROWTH)
         compaction = int(RELAXATION * stages * STAGE_STEPS)
     ld = sc.loading
-    loading = int((ld.max_strain + 0.5 * ld.ramp_strain) / ld.strain_rate / dt) + 1
+    strain = ld.max_strain
+    if sc.test == "indentation":  # down to the depth and back up, ramped twice
+        depth = sc.indenter.depth or indentation.DEFAULT_DEPTH * 2.0 * float(r.mean())
+        strain = 2.0 * depth / s.height + 0.5 * ld.ramp_strain
+    loading = int((strain + 0.5 * ld.ramp_strain) / ld.strain_rate / dt) + 1
     consolidation = CONSOLIDATION_STEPS if sc.test in ("biaxial", "periodic_biaxial",
                                                        "simple_shear") else 0
     out = {"disks": n_test, "disks_compacted": n, "dt_s": dt, "compaction_steps": compaction,

@@ -33,11 +33,16 @@ from .schema import Scenario
 LOAD_NAME = {"uniaxial": "the axial stress σ1", "biaxial": "the deviator q = σ1 − σ3",
              "brazilian": "the platen force", "tension": "the tensile stress",
              "periodic_biaxial": "the deviator q = σ1 − σ3",
-             "simple_shear": "the shear stress τ"}
+             "simple_shear": "the shear stress τ", "indentation": "the indenter force"}
 
 
 def describe(sc: Scenario, lab: dict, mon: dict, breaks: dict, finished: bool) -> dict:
     """The ``failure`` block of the summary."""
+    if sc.test == "indentation":
+        return {"seen": False, "valid": None, "rule": "none: a hardness test loads and "
+                "unloads to a set depth; its force is not searched for a failure",
+                "kind": "not applicable (see the hardness, the broken bonds and the "
+                "works of the cycle)"}
     f = mon.get("failure")
     drop = sc.loading.failure_drop
     rule = (f"failure: the first drop of {LOAD_NAME[sc.test]} by >= {drop:.0%} of its "

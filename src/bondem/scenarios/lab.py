@@ -46,7 +46,7 @@ from ..materials import Material
 from ..simulation import Simulation
 from ..validation import BondemInputError
 from ..walls import Line
-from . import cell_lab, preparation, results
+from . import cell_lab, contact_match, indentation, preparation, results
 from .schema import Scenario
 
 DEFAULT_DAMPING_RATIO = 0.1  # contacts of a scenario that sets neither ζ nor e
@@ -59,8 +59,16 @@ CAP_DEPTH = 1.0  # Brazilian: depth of the loading arcs below the flat [largest 
 ENERGY_KEYS = ("kinetic", "elastic", "dissipated", "work", "balance")  # history columns
 
 
-def contact_model(sc: Scenario):
+def contact_model(sc: Scenario, packing=None):
+    """The contact law of the test of ``sc``. ``contact.match_hertz``: the linear law
+    matched to Hertz on the compacted ``packing`` (``contact_match``; required then)."""
     c = sc.contact
+    if c.match_hertz:
+        if packing is None:
+            raise BondemInputError("contact.match_hertz=true: k_n is matched on the compacted "
+                                   "packing: give contact_model(sc, packing) (the compaction"
+                                   "'s law is compaction_model(sc))")
+        return contact_match.linear_law(sc, contact_match.match(sc, packing))
     if c.law == "hertz":
         return C.Hertz(young=c.young, poisson=c.poisson, restitution=c.restitution,
                        rolling_stiffness=c.rolling_stiffness,
@@ -73,6 +81,12 @@ def contact_model(sc: Scenario):
                         rolling_friction=c.rolling_friction)
     return C.Linear(kn=c.kn, kt=c.kt, damping_ratio=zeta, restitution=c.restitution,
                     rolling_stiffness=c.rolling_stiffness, rolling_friction=c.rolling_friction)
+
+
+def compaction_model(sc: Scenario):
+    """The contact law the sample of ``sc`` is compacted with: the test's, or Hertz's for
+    a ``contact.match_hertz`` scenario (the packing of its Hertz twin)."""
+    return contact_model(contact_match.hertz_twin(sc) if sc.contact.match_hertz else sc)
 
 
 def bond_model(sc: Scenario) -> B.BondModel:
@@ -103,16 +117,21 @@ def build(sc: Scenario, prepared: preparation.Prepared | None = None
         raise BondemInputError("loading.confining_stress=0: the biaxial test needs a "
                                "confining stress > 0 (use test='uniaxial' without one)")
     if prepared is None:
-        prepared = preparation.prepare(sc, contact_model(sc))
+        prepared = preparation.prepare(sc, compaction_model(sc))
+    matched = contact_match.match(sc, prepared.packing) if sc.contact.match_hertz else None
+    contact = contact_model(sc) if matched is None else contact_match.linear_law(sc, matched)
     if sc.test in cell_lab.TESTS:
-        return cell_lab.build(sc, contact_model(sc), bond_model(sc), prepared)
+        sim, lab = cell_lab.build(sc, contact, bond_model(sc), prepared)
+        if matched is not None:
+            lab["contact_match"] = matched.report()
+        return sim, lab
     packing, rng = prepared.packing, prepared.rng
     s = sc.sample
     if sc.test == "brazilian":
         packing = generation.carve_disk(packing, flat_angle=sc.loading.arc_angle)
     grain = Material(density=s.density, friction=sc.contact.friction, name="grain")
     platen = Material(density=s.density, friction=sc.loading.platen_friction, name="platen")
-    sim = Simulation(contact=contact_model(sc), thickness=s.thickness,
+    sim = Simulation(contact=contact, thickness=s.thickness,
                      local_damping=sc.loading.local_damping, safety=sc.loading.safety,
                      threads=sc.threads)
     sim.add_particles(x=packing.x, radius=packing.radius, material=grain)
@@ -128,6 +147,8 @@ def build(sc: Scenario, prepared: preparation.Prepared | None = None
            "porosity": packing.porosity, "coordination": packing.coordination,
            "mean_diameter": 2.0 * float(r.mean()), "max_diameter": 2.0 * float(r.max()),
            "x0": x0, "y0": y0, "y1": y1}
+    if matched is not None:
+        lab["contact_match"] = matched.report()
     if sc.test == "tension":
         depth = sc.loading.grip_layers * 2.0 * float(r.max())
         bottom = np.flatnonzero(x[:, 1] - r < y0 + depth)
@@ -140,6 +161,8 @@ def build(sc: Scenario, prepared: preparation.Prepared | None = None
         lab["grip_depth"] = depth
     elif sc.test == "brazilian":
         _loading_arcs(sim, sc, lab, packing)
+    elif sc.test in indentation.TESTS:
+        indentation.setup(sim, sc, lab)
     else:
         sim.add_wall(Line(point=(0.0, y0), normal=(0.0, 1.0), material=platen))
         sim.add_wall(Line(point=(0.0, y1), normal=(0.0, -1.0), material=platen))
@@ -200,6 +223,8 @@ def control(sim: Simulation, sc: Scenario, lab: dict, steps: int) -> None:
     """Set the boundary velocities for the next ``steps`` steps."""
     if sc.test in cell_lab.TESTS:
         return cell_lab.control(sim, sc, lab, steps)
+    if sc.test in indentation.TESTS:
+        return indentation.control(sim, sc, lab, steps)
     dt = sim.dt
     t_mid = lab["t_load"] + 0.5 * steps * dt
     if lab["phase"] == "consolidation":
@@ -236,7 +261,8 @@ def _servo(sim, lab, w, target, period, sc) -> tuple[float, float]:
     sigma = abs(sigma)
     # the wall contacts in series with the sample: E ≈ k_n / t for bonded disks (k_n of the
     # bonds, else of the contacts), each wall compressing half the sample
-    k_ref = float(np.median(sim.bonds.par[:, BL.P_KN])) if len(sim.bonds) else sc.contact.kn
+    k_ref = float(np.median(sim.bonds.par[:, BL.P_KN])) if len(sim.bonds) else getattr(
+        sim.contact, "kn", sc.contact.kn)
     across = dims[0] if w in (2, 3) else dims[1]
     k_sample = 2.0 * k_ref * length / across
     k = 1.0 / (1.0 / _wall_stiffness(sim, wall, sc) + 1.0 / k_sample)
@@ -257,8 +283,8 @@ def _wall_stiffness(sim, wall, sc) -> float:
     p = sim.particles
     ov = p.radius - (p.x - wall.point) @ wall.normal
     touching = ov > 0
-    if sc.contact.law == "linear":
-        return max(int(touching.sum()), 1) * sc.contact.kn
+    if isinstance(sim.contact, C.Linear):  # a match_hertz scenario's k_n is computed
+        return max(int(touching.sum()), 1) * sim.contact.kn
     f = abs(float(wall.force @ wall.normal))
     if touching.sum() == 0 or f == 0.0:
         r = float(p.radius.mean())
@@ -297,6 +323,8 @@ def axial(sim: Simulation, sc: Scenario, lab: dict) -> dict[str, float]:
     ``deviator`` q = σ1 − σ3, ``volumetric_strain`` ε_v (see the module docstring)."""
     if sc.test in cell_lab.TESTS:
         return cell_lab.axial(sim, sc, lab)
+    if sc.test in indentation.TESTS:
+        return indentation.axial(sim, sc, lab)
     width, height = _dimensions(sim, lab)
     t = sim.thickness
     m = {}
@@ -329,6 +357,8 @@ def record(sim: Simulation, sc: Scenario, lab: dict) -> dict[str, float]:
     """One row of the history: time, strains, stresses, breaks by mode, quasi-static checks."""
     if sc.test in cell_lab.TESTS:
         return cell_lab.record(sim, sc, lab, ENERGY_KEYS)
+    if sc.test in indentation.TESTS:
+        return indentation.record(sim, sc, lab, ENERGY_KEYS)
     width, height = _dimensions(sim, lab)
     row = {"step": float(sim.step), "time": sim.time}
     m = axial(sim, sc, lab)
@@ -360,6 +390,8 @@ def quasi_static(sim: Simulation, sc: Scenario, lab: dict, stress: float) -> dic
     """The unbalanced force ratio and the inertial number (at the pressure of ``stress``)."""
     if sc.test in cell_lab.TESTS:
         return cell_lab.quasi_static(sim, sc, lab, stress)
+    if sc.test in indentation.TESTS:
+        return indentation.quasi_static(sim, sc, lab, stress)
     pressure = max(abs(stress), sc.loading.confining_stress
                    if sc.test == "biaxial" else 0.0, 1.0)
     return {"unbalanced_force_ratio": float(measure.unbalanced_force_ratio(sim)),
@@ -383,9 +415,19 @@ def start_loading(sim: Simulation, sc: Scenario, lab: dict) -> None:
     """Reference dimensions at the start of axial loading."""
     if sc.test in cell_lab.TESTS:
         return cell_lab.start_loading(sim, sc, lab)
+    if sc.test in indentation.TESTS:  # the sample's own dimensions (no platens)
+        lab["phase"], lab["t_load"] = "loading", 0.0
+        return None
     width, height = _dimensions(sim, lab)
     lab["phase"] = "loading"
     lab["height0"], lab["width0"] = height, width
     lab["t_load"] = 0.0
     if sc.test in ("uniaxial", "tension"):
         lab["lateral0"] = _lateral_width(sim)
+
+
+def test_results(sc: Scenario, mon: dict, failure: dict, lab: dict, sim: Simulation) -> dict:
+    """The results proper to the test (``results.test_results``; the indentation's own)."""
+    if sc.test in indentation.TESTS:
+        return indentation.results(sc, mon, lab, sim.energy(), sim.breaks)
+    return results.test_results(sc, mon, failure)

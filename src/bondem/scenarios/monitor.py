@@ -17,7 +17,9 @@ rows, so they do not depend on ``output.every`` (nor on checkpoints or VTK frame
   drop without a break is a vibration, not a failure); None while there is none. It holds
   the step, the strain, the load then, and the maximum before it (the strength).
 * the end: the axial strain reached ``loading.max_strain``, or the axial stress fell below
-  (1 − ``loading.stop_drop``) × ``peak`` after a bond broke (as before).
+  (1 − ``loading.stop_drop``) × ``peak`` after a bond broke (as before); an indentation
+  ends when the indenter, withdrawn, carries no force (``load_peak`` is then the largest
+  indenter force, and there is no failure).
 
 ``series`` keeps one row per control period (step, strains, stress, the quasi-static
 measures): the summary's modulus and quasi-static maxima are computed from it, not from
@@ -43,7 +45,7 @@ def new() -> dict:
 
 SERIES = ("step", "axial_strain", "axial_stress", "lateral_strain", "lateral_stress",
           "deviator", "volumetric_strain", "unbalanced_force_ratio", "inertial_number",
-          "normal_stress", "stress_ratio")
+          "normal_stress", "stress_ratio", "penetration", "indenter_force")
 
 
 def series(mon: dict) -> dict:
@@ -54,7 +56,9 @@ def series(mon: dict) -> dict:
 
 
 def load_key(sc: Scenario) -> str:
-    """The measure whose drop defines failure."""
+    """The measure whose drop defines failure (indentation: the largest force)."""
+    if sc.test == "indentation":
+        return "indenter_force"
     return "deviator" if sc.test in ("biaxial", "periodic_biaxial") else "axial_stress"
 
 
@@ -74,12 +78,15 @@ def update(mon: dict, m: dict, sc: Scenario, step: int) -> bool:
         mon["compaction"] = {"value": m["volumetric_strain"], "strain": strain,
                              "step": int(step)}
     if (mon["failure"] is None and broken > 0 and top["value"] > 0
-            and f <= (1.0 - sc.loading.failure_drop) * top["value"]):
+            and f <= (1.0 - sc.loading.failure_drop) * top["value"]
+            and sc.test != "indentation"):  # a hardness test: no failure, unloading
         mon["failure"] = {"step": int(step), "strain": strain, "load": f,
                           "strength": top["value"], "strain_at_strength": top["strain"],
                           "step_at_strength": top["step"], "broken": int(broken)}
     mon["series"]["rows"].append([float(step)] + [float(m.get(c, math.nan))
                                                   for c in SERIES[1:]])
+    if sc.test == "indentation":  # over once the indenter has left the sample
+        return bool(m.get("unloaded"))
     drop = sc.loading.stop_drop
     peak = mon["peak"]["stress"]
     after_peak = drop > 0 and peak > 0 and broken > 0 and s < (1.0 - drop) * peak

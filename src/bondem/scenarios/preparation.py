@@ -38,6 +38,7 @@ import numpy as np
 from .. import compaction, generation
 from ..io import atomic_write, checkpoint
 from ..validation import BondemInputError
+from .contact_match import hertz_twin
 from .schema import Scenario
 
 FORMAT = 1  # bump when the compaction changes what a key's packing is
@@ -72,9 +73,23 @@ def domain(sc: Scenario) -> dict:
     return {"kind": kind, "width": s.width, "height": height}
 
 
+def compaction_contact(sc: Scenario) -> dict:
+    """The ``[contact]`` keys the compaction of ``sc`` depends on, for ``packing_key``. A
+    ``match_hertz`` scenario is compacted as its Hertz twin (``contact_match.hertz_twin``):
+    the Hertz run's key. For Hertz the linear-only keys (kn, kt, damping_ratio: ignored by
+    the law) take their defaults, so the twin's key does not depend on them."""
+    if sc.contact.match_hertz:
+        sc = hertz_twin(sc)
+    contact = sc.contact.model_dump(exclude={"friction", "match_hertz"})
+    if contact["law"] == "hertz":
+        fields = type(sc.contact).model_fields
+        contact.update({k: fields[k].default for k in ("kn", "kt", "damping_ratio")})
+    return contact
+
+
 def packing_key(sc: Scenario) -> str:
     """The hash of everything the packing of ``sc`` depends on (hex, 64 characters)."""
-    contact = {k: v for k, v in sc.contact.model_dump().items() if k != "friction"}
+    contact = compaction_contact(sc)
     doc = {"format": FORMAT, "domain": domain(sc), "sample": sc.sample.model_dump(),
            "contact": contact, "seed": sc.seed}
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
@@ -194,7 +209,8 @@ def _bar(enabled: bool, proc):
 # ---------------------------------------------------------------------- checks
 def _cause(sc: Scenario) -> str:
     c, s = sc.contact, sc.sample
-    stiff = f"contact.young = {c.young:g} Pa" if c.law == "hertz" else f"contact.kn = {c.kn:g} N/m"
+    stiff = f"contact.young = {c.young:g} Pa" if c.law == "hertz" or c.match_hertz \
+        else f"contact.kn = {c.kn:g} N/m"
     return (f"the contact stiffness ({stiff}, sample.thickness = {s.thickness:g} m) is too low "
             f"for sample.compaction_pressure = {s.compaction_pressure:g} Pa: raise the "
             "stiffness or lower the pressure")

@@ -15,11 +15,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection, PatchCollection  # noqa: E402
+from matplotlib.colors import LinearSegmentedColormap  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Circle, Patch, Polygon  # noqa: E402
 from matplotlib.ticker import FuncFormatter  # noqa: E402
 
 from ..io import write_png  # noqa: E402
+from ..walls import Box  # noqa: E402
+from ..walls import Circle as RigidCircle  # noqa: E402
 
 # the figures of a run: each written as NAME.png (>= 200 dpi) and NAME.pdf beside it
 FIGURES = ("stress_strain", "broken_bonds", "sample")
@@ -155,9 +158,12 @@ def broken_bonds(path: Path, h: dict[str, np.ndarray]) -> None:
     _save(fig, path)
 
 
-def sample_picture(path: Path, sim, title: str = "") -> None:
-    """Disks (those moved by the boundary darker: grips, loading arcs), intact bonds (grey)
-    and broken bonds coloured by failure mode. A broken bond
+def sample_picture(path: Path, sim, title: str = "", damage: bool = False,
+                   frame: tuple[float, float, float, float] | None = None) -> None:
+    """Disks (those moved by the boundary darker: grips, loading arcs), intact bonds (grey;
+    with ``damage``, coloured by their damage η from 0 to 1: the damage map) and broken
+    bonds coloured by failure mode; ``frame`` = (x0, x1, y0, y1) [m]: the region drawn
+    (default: every disk's, or the cell's). A broken bond
     is drawn where it broke (its last break in ``sim.breaks``), along its pair's present
     direction with the length of the touching pair: a disk that flew away after the break
     does not draw a long line across the sample."""
@@ -201,8 +207,14 @@ def sample_picture(path: Path, sim, title: str = "") -> None:
             at = ~intact & np.isfinite(where[:, 0])
             seg[at, 0] = where[at] - half[at, None] * u[at]
             seg[at, 1] = where[at] + half[at, None] * u[at]
-        lines = [LineCollection(np.concatenate([seg[intact] + s for s in shifts]),
-                                colors="0.55", linewidths=0.3)]
+        if damage:  # grey (undamaged) to dark red (about to break)
+            lines = [LineCollection(np.concatenate([seg[intact] + s for s in shifts]),
+                                    array=np.tile(b.damage[intact], len(shifts)),
+                                    cmap=DAMAGE_COLOURS, linewidths=0.8)]
+            lines[0].set_clim(0.0, 1.0)
+        else:
+            lines = [LineCollection(np.concatenate([seg[intact] + s for s in shifts]),
+                                    colors="0.55", linewidths=0.3)]
         modes = b.mode
         for mode, col in MODE_COLOURS.items():
             sel = (~intact) & (modes == mode)
@@ -219,10 +231,13 @@ def sample_picture(path: Path, sim, title: str = "") -> None:
         ax.add_patch(Polygon(cell.outline(), closed=True, fill=False, edgecolor="k",
                              linewidth=0.8))
     rmax = float(p.radius.max())
+    region = frame
     frame = x if cell is None else cell.outline()
     pad = 3.0 * rmax if cell is None else 0.02 * float(np.ptp(frame[:, 0]))
     xlim = (float(frame[:, 0].min()) - pad, float(frame[:, 0].max()) + pad)
     ylim = (float(frame[:, 1].min()) - pad, float(frame[:, 1].max()) + pad)
+    if region is not None:
+        xlim, ylim = (region[0] - pad, region[1] + pad), (region[2] - pad, region[3] + pad)
     walls = _draw_walls(ax, sim.walls, 2.0 * rmax, max(np.ptp(xlim), np.ptp(ylim)))
     ax.set_xlim(*xlim)
     ax.set_ylim(*ylim)
@@ -235,9 +250,16 @@ def sample_picture(path: Path, sim, title: str = "") -> None:
         handles.append(Patch(facecolor="0.7", edgecolor="0.75",
                              label="disks moved with the grips / loading arcs"))
     if walls:
-        handles.append(Patch(facecolor=WALL_COLOUR, label="platens (walls)"))
+        rigid = any(isinstance(w, Box | RigidCircle) for w in sim.walls)
+        handles.append(Patch(facecolor=WALL_COLOUR, label="base and indenter (rigid)"
+                             if rigid else "platens (walls)"))
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0),
               borderaxespad=0.0, fontsize=7, frameon=False)
+    if damage and len(b):
+        bar = fig.colorbar(lines[0], ax=ax, orientation="horizontal", fraction=0.05,
+                           pad=0.12)
+        bar.set_label("damage η of the intact bonds [-]", fontsize=7)
+        bar.ax.tick_params(labelsize=7)
     ax.set_title(title, fontsize=9)
     mm = FuncFormatter(lambda v, _: f"{1e3 * v:.4g}")
     ax.xaxis.set_major_formatter(mm)
@@ -249,13 +271,19 @@ def sample_picture(path: Path, sim, title: str = "") -> None:
 
 
 WALL_COLOUR = "0.3"
+DAMAGE_COLOURS = LinearSegmentedColormap.from_list("damage", ["0.65", "tab:orange", "darkred"])
 
 
 def _draw_walls(ax, walls, thickness: float, span: float) -> int:
     """Each wall (``walls.Line``: a platen) as a dark band of ``thickness`` [m] behind its
     line (on the side away from its normal), ``span`` [m] long each way (the axes clip it);
-    returns how many were drawn."""
+    a rigid body (``Box``, ``Circle``) as its outline, filled; returns how many were
+    drawn."""
     for w in walls:
+        if isinstance(w, Box | RigidCircle):
+            ax.add_patch(Polygon(w.outline(), closed=True, facecolor=WALL_COLOUR,
+                                 edgecolor="none", alpha=0.8, zorder=3))
+            continue
         n = np.asarray(w.normal, float)
         t = np.array([-n[1], n[0]])
         a, c = w.point - span * t, w.point + span * t

@@ -83,6 +83,11 @@ CONVENTIONS = {
                     "sigma_n, volumetric_strain eps_v = 1 - A/A0 (compression-positive), "
                     "eps_xx = 0; strains from the start of loading; history sxx, syy, sxy: "
                     "tension-positive",
+    "indentation": "penetration h of the indenter from first touch (positive down), "
+                   "indenter_force F (the sample's push, positive up), contact_length L "
+                   "(projected), axial_stress = F / (L t) the mean contact pressure, "
+                   "axial_strain = h / H (H the sample height); history sxx, syy, sxy "
+                   "(Love-Weber of the disks' bounding box): tension-positive",
 }
 
 

@@ -48,10 +48,10 @@ from ..io import atomic_write, checkpoint, write_json
 from ..io.atomic import remove_stale_temporaries
 from ..validation import BondemInputError
 from . import failure as F
+from . import indentation_figures, monitor, report
 from . import lab as L
-from . import monitor, report
 from . import preparation as P
-from .results import CONVENTIONS, modulus_fit, test_results
+from .results import CONVENTIONS, modulus_fit
 from .schema import Scenario, validate
 
 CHECKPOINT = "checkpoint.npz"
@@ -184,7 +184,7 @@ def run(sc: Scenario, out: str | Path, progress: bool = True, resume: bool = Fal
                          json.dumps(sc.model_dump(), indent=1).encode())
         _log(out, event="resume" if resume else "start", phase="preparation")
         with _signals() as caught:
-            prep = P.prepare(sc, L.contact_model(sc), out, progress=progress,
+            prep = P.prepare(sc, L.compaction_model(sc), out, progress=progress,
                              cache=None if packings is None else Path(packings),
                              should_stop=lambda: bool(caught))
         if prep is None:
@@ -198,6 +198,8 @@ def run(sc: Scenario, out: str | Path, progress: bool = True, resume: bool = Fal
         t_build = time.perf_counter()
         sim, lab = L.build(sc, prep)
         phases["bonding_s"] = time.perf_counter() - t_build
+        if "contact_match" in lab:  # contact.match_hertz: the matched k_n, k_t, overlap
+            _log(out, event="contact_match", **lab["contact_match"])
         if lab["phase"] == "loading":
             L.start_loading(sim, sc, lab)
         sim.compute_forces()
@@ -219,7 +221,7 @@ def run(sc: Scenario, out: str | Path, progress: bool = True, resume: bool = Fal
             while state.status != "finished":
                 if sim.step % ctrl == 0:  # the boundaries, once per control period
                     L.control(sim, sc, lab, ctrl)
-                loading = lab["phase"] == "loading"
+                loading = lab["phase"] != "consolidation"  # (indentation: and unloading)
                 vtk_every = _vtk_period(sc, state, est)
                 periods = [ctrl, every] + ([vtk_every] if vtk_every and loading else []) \
                     + ([ck_every] if ck_every else [])
@@ -254,7 +256,7 @@ def run(sc: Scenario, out: str | Path, progress: bool = True, resume: bool = Fal
                         m = L.axial(sim, sc, lab)
                         m.update(L.quasi_static(sim, sc, lab, m["axial_stress"]))
                         done = monitor.update(state.mon, m, sc, step)
-                if lab["phase"] == "loading" and not started:
+                if lab["phase"] != "consolidation" and not started:
                     if step % every == 0 or done:  # a row at the last step too
                         row = _columns_row(sim, sc, lab)
                         state.add_row(row)
@@ -305,7 +307,9 @@ def run(sc: Scenario, out: str | Path, progress: bool = True, resume: bool = Fal
 
 # what a run writes in its folder (``--force`` clears these, and only these)
 OUTPUTS = ("scenario.json", "history.csv", "breaks.csv", "columns.json", "summary.json",
-           "run.log", CHECKPOINT, *(f"{f}.{x}" for f in report.FIGURES for x in ("png", "pdf")),
+           "run.log", CHECKPOINT, *(f"{f}.{x}" for f in dict.fromkeys((*report.FIGURES,
+                                                        *indentation_figures.FIGURES))
+                                    for x in ("png", "pdf")),
            "vtk")
 
 
@@ -327,7 +331,9 @@ def _loading_start(state: _Run) -> int:
 
 
 def _estimated_steps(sim, sc: Scenario, lab: dict) -> int:
-    t = (sc.loading.max_strain + 0.5 * sc.loading.ramp_strain) / sc.loading.strain_rate
+    strain = sc.loading.max_strain if sc.test != "indentation" else \
+        2.0 * lab["max_depth"] / lab["height0"] + 0.5 * sc.loading.ramp_strain  # down, up
+    t = (strain + 0.5 * sc.loading.ramp_strain) / sc.loading.strain_rate
     return int(t / sim.dt) + 1
 
 
@@ -428,7 +434,7 @@ def _summary(sim, state: _Run, lab: dict, message: str | None = None) -> dict:
     failure = F.describe(sc, lab, mon, sim.breaks, state.status == "finished")
     c = monitor.series(mon)  # one row per control period: independent of output.every
     if len(c["step"]) > 2:
-        if sc.test != "brazilian":  # the diametral test has no uniform strain: no modulus
+        if sc.test not in ("brazilian", "indentation"):  # no uniform strain: no modulus
             fit = modulus_fit(sc.test, mon) or {}  # the line the stress-strain figure draws
             if sc.test == "simple_shear":  # the slope of τ(γ): the shear modulus
                 loading = {"shear_modulus_Pa": fit.get("modulus")}
@@ -451,7 +457,7 @@ def _summary(sim, state: _Run, lab: dict, message: str | None = None) -> dict:
         "peak_stress_Pa": peak["stress"] if tracked else None,
         "strain_at_peak": peak["strain"],
         "final_strain": float(h["axial_strain"][-1]) if state.rows else 0.0,
-        **test_results(sc, mon, failure),
+        **L.test_results(sc, mon, failure, lab, sim),
         **loading,
         "failure": failure,
         "broken_bonds_by_mode": sim.bonds.counts_by_mode(),
@@ -461,6 +467,7 @@ def _summary(sim, state: _Run, lab: dict, message: str | None = None) -> dict:
                    "porosity": lab["porosity"], "coordination_initial": lab["coordination"],
                    "compaction_pressure_Pa": lab["compaction_pressure"],
                    "compaction_steps": lab["compaction_steps"]},
+        **({"contact_match": lab["contact_match"]} if "contact_match" in lab else {}),
         "conventions": CONVENTIONS[sc.test],
         "settings": sc.model_dump(),
     }
@@ -470,6 +477,8 @@ def _summary(sim, state: _Run, lab: dict, message: str | None = None) -> dict:
 def _figures(sim, state: _Run, lab: dict) -> None:
     h = state.history()
     out, test = state.out, state.sc.test
+    if test == "indentation":
+        return indentation_figures.figures(out, sim, h, lab)
     report.stress_strain(out / "stress_strain.png", test, h, failure=state.mon.get("failure"),
                          fit=modulus_fit(test, state.mon))
     report.broken_bonds(out / "broken_bonds.png", h)

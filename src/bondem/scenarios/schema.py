@@ -99,10 +99,17 @@ class Contact(_Section):
 
     law: Literal["linear", "hertz", "luding"] = "linear"
     kn: float = Field(1e8, gt=0, description="linear normal stiffness; Luding: the plastic "
-                      "loading slope k1 [N/m]")
-    kt: float | None = Field(None, ge=0, description="tangential stiffness [N/m] (kn/2)")
-    young: float | None = Field(None, gt=0, description="Hertz: particle modulus E [Pa]")
-    poisson: float | None = Field(None, gt=-1, lt=0.5, description="Hertz: ν [-]")
+                      "loading slope k1 [N/m] (not used with match_hertz: computed)")
+    kt: float | None = Field(None, ge=0, description="tangential stiffness [N/m] (kn/2; "
+                             "match_hertz: Mindlin's 8 G* sqrt(R* δ̄))")
+    young: float | None = Field(None, gt=0, description="Hertz, match_hertz: particle "
+                                "modulus E [Pa]")
+    poisson: float | None = Field(None, gt=-1, lt=0.5, description="Hertz, match_hertz: "
+                                  "ν [-]")
+    match_hertz: bool = Field(False, description="law='linear' only: compact with Hertz "
+                              "(young, poisson), the Hertz run's packing, then k_n = the "
+                              "Hertz secant stiffness 4/3 E* sqrt(R̄* δ̄) at the packing's "
+                              "mean overlap δ̄ [m] (scenarios.contact_match)")
     unloading_kn: float | None = Field(None, gt=0, description="Luding: elastic un/reloading "
                                        "slope k2 >= kn [N/m] (eq. 10)")
     adhesion_kn: float = Field(0.0, ge=0, description="Luding: adhesive slope kc [N/m]")
@@ -119,6 +126,17 @@ class Contact(_Section):
     def _law(self):
         if self.law == "hertz" and (self.young is None or self.poisson is None):
             raise ValueError("law='hertz' needs young and poisson")
+        if self.match_hertz:
+            if self.law != "linear":
+                raise ValueError(f"match_hertz=true with law={self.law!r}: allowed only with "
+                                 "law='linear' (the linear law matched to Hertz)")
+            if self.young is None or self.poisson is None:
+                raise ValueError(f"match_hertz=true needs young and poisson (the Hertz law "
+                                 f"matched; got young={self.young}, poisson={self.poisson})")
+            if self.damping_ratio is not None:
+                raise ValueError(f"match_hertz=true with damping_ratio={self.damping_ratio}: "
+                                 "not allowed (a scenario's Hertz law ignores it); give "
+                                 "restitution, the same for both laws, or neither")
         if self.law == "luding":
             if self.unloading_kn is None or self.unloading_kn < self.kn:
                 raise ValueError(f"law='luding' needs unloading_kn >= kn = {self.kn:g} "
@@ -217,6 +235,27 @@ class Loading(_Section):
                              "the flattened loading arcs (ISRM: 2α ≈ 20°) [degrees]")
 
 
+class Indenter(_Section):
+    """[indenter]: the rigid indenter of ``test = "indentation"`` (a hardness test): pushed
+    into the top of the sample at the centre, at v = loading.strain_rate × the sample's
+    height (ramped over loading.ramp_strain), to ``depth``, then withdrawn until it leaves
+    the sample."""
+
+    shape: Literal["flat", "circle"] = Field("circle", description="a flat punch (a "
+                                             "rectangle, sharp corners) or a circular "
+                                             "(Brinell-like) indenter")
+    size: float | None = Field(None, gt=0, description="punch width, or circle radius [m] "
+                               "(default: a fifth of the sample width)")
+    depth: float | None = Field(None, gt=0, description="largest penetration [m] (default: "
+                                "two mean disk diameters)")
+    friction: float = Field(0.0, ge=0, description="indenter / disk friction μ [-]")
+    base_friction: float = Field(0.5, ge=0, description="friction μ of the base the sample "
+                                 "rests on [-]")
+    confined: bool = Field(True, description="smooth fixed walls along the sample's sides "
+                             "(a sample held in a frame; false: free sides, which a small "
+                             "sample splits and spreads)")
+
+
 class Output(_Section):
     """[output]: what is written, and how often (in steps)."""
 
@@ -235,7 +274,7 @@ class Scenario(_Section):
     """A whole scenario file."""
 
     test: Literal["uniaxial", "tension", "brazilian", "biaxial", "periodic_biaxial",
-                  "simple_shear"] = "uniaxial"
+                  "simple_shear", "indentation"] = "uniaxial"
     seed: int = Field(1, ge=0, description="seed of the packing and the strength scatter")
     threads: int | None = Field(None, ge=1,
                                 description="numba threads (default: see bondem.parallel)")
@@ -243,6 +282,7 @@ class Scenario(_Section):
     contact: Contact = Field(default_factory=Contact)
     bond: Bond = Field(default_factory=Bond)
     loading: Loading = Field(default_factory=Loading)
+    indenter: Indenter = Field(default_factory=Indenter)
     output: Output = Field(default_factory=Output)
 
     @model_validator(mode="after")

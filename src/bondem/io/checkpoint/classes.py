@@ -14,7 +14,7 @@ from ...contact.model import Hertz, Linear, Luding
 from ...materials import Material
 from ...state import Particles
 from ...validation import BondemInputError
-from ...walls import Line
+from ...walls import Box, Circle, Line
 
 CLASSES: dict[str, type] = {}
 NAMES: dict[type, str] = {}
@@ -36,7 +36,7 @@ def register(name: str, cls: type) -> None:
 
 
 for _name, _cls in (("Particles", Particles), ("Bonds", Bonds), ("Material", Material),
-                    ("walls.Line", Line),
+                    ("walls.Line", Line), ("walls.Box", Box), ("walls.Circle", Circle),
                     ("contact.Linear", Linear), ("contact.Hertz", Hertz),
                     ("contact.Luding", Luding), ("bonds.BondModel", BondModel),
                     ("bonds.LinearElastic", LinearElastic), ("bonds.Damage", Damage),
