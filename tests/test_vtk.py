@@ -362,3 +362,31 @@ def test_a_scenario_run_has_20_to_42_frames_from_t0_whatever_its_length(tmp_path
         assert same(last.point_data["displacement"][:, :2], u[ids1])
         assert np.abs(u[:, 1]).max() > 0  # the platens moved the sample
     assert counts[0.0015][1] > 3 * counts[0.0003][1], counts  # quite different lengths
+
+
+def test_rigid_bodies_are_written_as_their_outlines(tmp_path):
+    # a Circle and a Box: closed loops of line cells on their outlines, with the force the
+    # particles exert on each (the Circle presses the disk: a force along the line of centres)
+    sim = bondem.Simulation(contact=bondem.contact.Linear(kn=1e6))
+    sim.add_particles(x=[[0.0, 0.0], [0.01, 0.0]], radius=[1e-3, 1e-3], density=2500.0)
+    circle = bondem.walls.Circle(point=(0.0, 2.9e-3), radius=2e-3)
+    box = bondem.walls.Box(point=(0.01, 3e-3), size=(4e-3, 2e-3), rounding=0.5e-3)
+    sim.add_wall(circle)
+    sim.add_wall(box)
+    sim.compute_forces()
+    files = vtk.write_frame(sim, tmp_path, 0)
+    mesh = meshio.read(next(f for f in files if f.name.startswith("bodies_")))
+    lines = np.concatenate([c.data for c in mesh.cells])
+    wall = np.concatenate(mesh.cell_data["wall"])
+    assert sorted(np.unique(wall).tolist()) == [0, 1]
+    for w, body in enumerate((circle, box)):
+        ring = lines[wall == w]
+        assert len(ring) == len(body.outline())
+        assert (np.sort(ring[:, 0]) == np.sort(ring[:, 1])).all()  # each point opens and closes
+        pts = mesh.points[ring[:, 0], :2]
+        gap = body.distance(pts, np.zeros(len(pts)))
+        assert np.abs(gap).max() < 1e-12  # on the surface
+    fy = np.concatenate(mesh.cell_data["fy"])
+    # 0.1 mm of overlap with the circle at k_n = 1e6: 100 N on it, pushing it up
+    assert fy[wall == 0] == pytest.approx(np.full((wall == 0).sum(), 100.0), rel=1e-9)
+    assert (fy[wall == 1] == 0.0).all()

@@ -37,12 +37,11 @@ class Wall:
     """
 
     def _init_motion(self, point, velocity: Velocity, material: Material | None) -> None:
-        name = type(self).__name__
-        self.point = finite_array(f"{name}.point", [point], (2,))[0]
+        self.point = finite_array(f"{self._name}.point", [point], (2,))[0]
         self.set_velocity(velocity)
         if material is not None and not isinstance(material, Material):
-            raise BondemInputError(f"{name}.material={material!r}: expected bondem.Material "
-                                   "or None")
+            raise BondemInputError(f"{self._name}.material={material!r}: expected "
+                                   "bondem.Material or None")
         self.material = material
         self.force = np.zeros(2)
 
@@ -138,7 +137,8 @@ class Box(Wall):
     """A rigid rectangle (a flat punch, a platen of finite width) centred at ``point`` [m],
     of ``size`` = (width, height) [m] along its axes (e1 at ``angle`` [rad] from x, e2
     normal to it), with its corners rounded by ``rounding`` [m] (0: sharp). Two-sided: a
-    particle touches whichever face or corner is nearest. Motion and material: ``Wall``."""
+    particle touches whichever face or corner is nearest. It translates and never rotates.
+    Motion and material: ``Wall``."""
 
     def __init__(self, point=(0.0, 0.0), size=(1.0, 1.0), angle: float = 0.0,
                  rounding: float = 0.0, velocity: Velocity = (0.0, 0.0),
