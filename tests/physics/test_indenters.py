@@ -46,7 +46,8 @@ def test_circle_indenter_is_the_disk_disk_law(law, ov):
     assert np.linalg.norm(f_ind - f_pair) <= 1e-9 * np.linalg.norm(f_pair)
     assert ind.walls[0].force == pytest.approx(-f_pair, rel=1e-9)
     # the force pushes the disk away from the indenter's centre
-    assert np.cross(f_ind, c) == pytest.approx(0.0, abs=1e-12 * np.linalg.norm(f_ind) * d)
+    cross = f_ind[0] * c[1] - f_ind[1] * c[0]
+    assert cross == pytest.approx(0.0, abs=1e-12 * np.linalg.norm(f_ind) * d)
     assert f_ind @ c < 0.0
     assert ind.energy()["elastic"] == pytest.approx(pair.energy()["elastic"], rel=1e-9)
     if law == "linear":  # the closed form f = k_n ov (eq. 3)
@@ -128,7 +129,8 @@ def test_flat_punch_oedometric_stiffness_of_a_bonded_lattice():
     # wider than the lattice pushes the top row. The affine field is then the exact static
     # solution of the interior; the strain is read between inner rows, the stress over the
     # (ncol - 1/2) d the bonds across a row span. Left: geometric nonlinearity, O(ε) = 1e-4,
-    # and the residual motion of the quasi-static load: 2 % is the tolerance.
+    # and the residual motion of the quasi-static load: measured 2.2e-4, 1e-3 allowed (the
+    # issue's tolerance is 2 %).
     ncol, nrow, kn, kt = 12, 10, 1e6, 4e5
     d = 2 * R
     contact = bondem.contact.Linear(kn=50 * kn, friction=0.0, damping_ratio=0.0)
@@ -155,7 +157,7 @@ def test_flat_punch_oedometric_stiffness_of_a_bonded_lattice():
     stress = punch.force[1] / ((ncol - 0.5) * d)  # per unit thickness [N/m]
     c22 = 3 * math.sqrt(3) / 4 * kn + math.sqrt(3) / 4 * kt
     assert eps == pytest.approx(strain, rel=0.3)  # the load reached the interior
-    assert stress / eps == pytest.approx(c22, rel=0.02)
+    assert stress / eps == pytest.approx(c22, rel=1e-3)
     assert sim.energy()["kinetic"] < 1e-6 * sim.energy()["elastic"]  # at rest
 
 
