@@ -84,18 +84,37 @@ class Parameter:
 @dataclass(frozen=True)
 class Target:
     """A target: ``value`` with its measured ``spread`` (> 0, same unit); ``test`` and
-    ``key`` say where a run reports it (a test and a key of its ``summary.json``)."""
+    ``key`` say where a run reports it (a test and a key of its ``summary.json``, or with
+    ``confining_stress``: ``c_Pa`` or ``phi_deg`` of the Mohr–Coulomb fit over the test at
+    those confinements, see ``calibrate_targets``)."""
 
     name: str
     value: float
     spread: float
     test: str | None = None
     key: str | None = None
+    confining_stress: tuple[float, ...] = ()  # [Pa] a Mohr–Coulomb target's confinements
+    state: str = "peak"  # its state: "peak" or "residual"
+    plane: str = "s1s3"  # its fit's plane: "s1s3" or "st" (``strength.fit``)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.value) and math.isfinite(self.spread) and self.spread > 0):
             raise BondemInputError(f"targets.{self.name}: value={self.value!r}, spread="
                                    f"{self.spread!r}: expected finite numbers, spread > 0")
+
+    @property
+    def fitted(self) -> bool:
+        """A Mohr–Coulomb target: c [Pa] or φ [deg] of a fit over its confinements."""
+        return bool(self.confining_stress)
+
+    @property
+    def where(self) -> str:
+        """Where a run reports it, in words."""
+        if not self.fitted:
+            return f"{self.test}: {self.key}"
+        return (f"{self.test}: {self.key} of the {self.state} Mohr–Coulomb fit ({self.plane}"
+                " plane) at confining_stress = "
+                + ", ".join(f"{p:.4g}" for p in self.confining_stress) + " Pa")
 
 
 @dataclass

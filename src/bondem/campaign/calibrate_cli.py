@@ -6,9 +6,9 @@ A calibration file (TOML) has the keys
 * ``name``, ``scenario`` (the base scenario file, relative to this file), ``[set]`` (every
   run), as a campaign file (``bondem.campaign.spec``);
 * ``seeds = N`` (packing seeds base, base + 1, ...) or a list: each parameter point runs
-  once per seed and test; a target's achieved value is the mean over the seeds, with their
-  scatter (sd);
-* ``budget``: the most runs (cases) the calibration may make (points × seeds × tests);
+  once per seed and test (and confinement of a (c, φ) target); a target's achieved value is
+  the mean over the seeds, with their scatter (sd);
+* ``budget``: the most runs (cases) the calibration may make (points × runs per point);
 * ``[parameters]``: ``"bond.kn" = {bounds = [low, high], log = true}`` per free parameter
   (any scenario key); without ``bounds``, the micro–macro relations give a decade either
   side of their estimate (``calibrate.suggest_bounds``: stiffnesses from an E target,
@@ -16,11 +16,12 @@ A calibration file (TOML) has the keys
   sets other keys to a factor times the parameter's value (scaling every bond strength
   together, as the relation σ ∝ f_c / (d t) supposes);
 * ``[targets.NAME]``: ``value`` and its measured ``spread`` (sd, same unit), ``test`` and
-  ``key`` (a key of that test's ``summary.json``, dotted for a nested one). The names
-  ``E``, ``nu``, ``UCS`` (uniaxial) and ``BTS`` (brazilian) need no test nor key. Brazilian
-  tests flagged invalid count for no target. A (c, φ) target would cost a whole strength
-  campaign per point: calibrate on E, ν, UCS, BTS, then check c and φ with
-  ``bondem strength``;
+  ``key`` (a key of that test's ``summary.json``, dotted for a nested one; the names ``E``,
+  ``nu``, ``UCS`` and ``BTS`` need neither), or the cohesion ``c`` [Pa] / friction angle
+  ``phi`` [deg] of a confined ``test`` with ``confining_stress = [...]`` [Pa] (and
+  ``state``, ``plane``): ``calibrate_targets``. A (c, φ) target costs a whole strength
+  campaign per evaluation (its test at every confinement × seed): the cheap targets are
+  E, ν, UCS and BTS;
 * ``[tests.NAME]``: scenario keys of one test's runs (may be omitted);
 * ``[settings]``: ``initial``, ``batch``, ``design``, ``seed``, ``kappa``, ``spacing``
   (``calibrate.Settings``).
@@ -50,19 +51,15 @@ import numpy as np
 from ..io import atomic_write, write_json
 from ..validation import BondemInputError
 from . import calibrate as CAL
-from . import case as C
+from . import calibrate_targets as T
 from . import spec
+from .calibrate_targets import achieved
 from .designs import flatten
 
 TOP_LEVEL = ("name", "scenario", "set", "seeds", "budget", "parameters", "targets", "tests",
              "settings")
-SHORT = {"E": ("uniaxial", "young_modulus_Pa"), "nu": ("uniaxial", "poisson_ratio"),
-         "UCS": ("uniaxial", "peak_stress_Pa"),
-         "BTS": ("brazilian", "splitting_tensile_strength_Pa")}
-TESTS = ("uniaxial", "tension", "brazilian", "biaxial", "periodic_biaxial", "simple_shear")
 SETTINGS = ("initial", "batch", "design", "seed", "kappa", "spacing")
 PARAM_KEYS = ("bounds", "log", "tied")
-TARGET_KEYS = ("value", "spread", "test", "key")
 
 
 class Calibration:
@@ -77,7 +74,7 @@ class Calibration:
         self.source, self.root = source, Path(root)
         self.data = data
         self.overrides = overrides
-        self.targets = _targets(data.get("targets"), source)
+        self.targets = T.parse(data.get("targets"), source)
         self.tests = list(dict.fromkeys(t.test for t in self.targets))
         self.test_keys = _test_keys(data.get("tests", {}), self.tests, source)
         camp = self._expand([])  # the base with [set] and the overrides: checks the scenario
@@ -89,18 +86,17 @@ class Calibration:
         self.ties: dict[str, dict[str, float]] = {}
         self.parameters = _parameters(data.get("parameters"), self.targets, base.scenario,
                                       source, self.ties)
-        self.budget = data.get("budget", 24 * len(self.seeds) * len(self.tests))
-        per = len(self.seeds) * len(self.tests)
+        T.check(self)
+        # the distinct cases of one point (a target's confinement may be the base's one)
+        mid = CAL.point(self.parameters, np.full(len(self.parameters), 0.5))
+        per = self.runs_per_point = len(self._expand([mid]).cases)
+        self.budget = data.get("budget", 24 * per)
         if not isinstance(self.budget, int) or isinstance(self.budget, bool) \
                 or self.budget < 2 * per:
             raise BondemInputError(f"{source}: budget={self.budget!r}: expected the most runs "
                                    f"(an integer >= 2 points x {per} runs per point)")
         self.settings = _settings(data.get("settings", {}), self.budget // per, source)
         self.settings.check(len(self.parameters))
-
-    @property
-    def runs_per_point(self) -> int:
-        return len(self.seeds) * len(self.tests)
 
     def with_ties(self, p: dict[str, float]) -> dict[str, float]:
         """A point's values and those of the keys tied to them."""
@@ -110,9 +106,8 @@ class Calibration:
         return out
 
     def cases(self, points: list[dict]) -> list[dict]:
-        """The case values of ``points``: each test × seed."""
-        return [{"test": t, **self.test_keys[t], **self.with_ties(p), "seed": s}
-                for p in points for t in self.tests for s in self.seeds]
+        """The case values of ``points``: each test (× confinement) × seed."""
+        return [v for p in points for _, _, v in T.point_cases(self, p)]
 
     def _expand(self, points: list[dict]) -> spec.Campaign:
         camp: dict[str, Any] = {"name": self.data.get("name", "calibration"),
@@ -143,31 +138,6 @@ def _number(x: Any, where: str) -> float:
     if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
         raise BondemInputError(f"{where}={x!r}: expected a finite number")
     return float(x)
-
-
-def _targets(table: Any, source: str) -> list[CAL.Target]:
-    out = []
-    for name, t in _table(table, f"{source}: targets").items():
-        where = f"{source}: targets.{name}"
-        t = _table(t, where)
-        extra = sorted(set(t) - set(TARGET_KEYS))
-        if extra:
-            raise BondemInputError(f"{where}: unknown key '{extra[0]}'; allowed here: "
-                                   f"{', '.join(TARGET_KEYS)}")
-        test, key = SHORT.get(name, (None, None))
-        test, key = t.get("test", test), t.get("key", key)
-        if test not in TESTS:
-            raise BondemInputError(f"{where}.test={test!r}: expected one of {', '.join(TESTS)}"
-                                   f" (the names {', '.join(SHORT)} have a default)")
-        if not isinstance(key, str) or not key:
-            raise BondemInputError(f"{where}.key={key!r}: expected a key of the test's "
-                                   "summary.json, e.g. young_modulus_Pa")
-        for k in ("value", "spread"):
-            if k not in t:
-                raise BondemInputError(f"{where}: missing '{k}'")
-        out.append(CAL.Target(name, _number(t["value"], f"{where}.value"),
-                              _number(t["spread"], f"{where}.spread"), test, key))
-    return out
 
 
 def _test_keys(table: Any, tests: list[str], source: str) -> dict[str, dict]:
@@ -277,49 +247,6 @@ def _settings(table: Any, points: int, source: str) -> CAL.Settings:
     return CAL.Settings(budget=points, **table)
 
 
-def achieved(cal: Calibration, camp: spec.Campaign, out: Path,
-             points: list[dict]) -> list[dict]:
-    """Per point: each target's (mean, sd) over its finished (valid) runs, the mean
-    coordination, the runs that gave nothing, and the case folders."""
-    by_key = {c.key: c for c in camp.cases}
-    results = []
-    for p in points:
-        vals: dict[str, list] = {t.name: [] for t in cal.targets}
-        z, folders, missing = [], [], 0
-        for values in cal.cases([p]):
-            c = by_key.get(spec.resolve(camp.base, values).key)
-            s = C.read_summary(out / c.folder) if c is not None else None
-            if c is not None:
-                folders.append(c.folder)
-            if not s or s.get("status") != "finished" or s.get("valid") is False:
-                missing += 1
-                continue
-            z.append((s.get("sample") or {}).get("coordination_initial"))
-            for t in cal.targets:
-                if t.test == values["test"]:
-                    v = _get(s, t.key)
-                    if isinstance(v, int | float) and not isinstance(v, bool):
-                        vals[t.name].append(float(v))
-        r: dict[str, Any] = {}
-        for name, v in vals.items():
-            if v:
-                r[name] = (float(np.mean(v)), float(np.std(v, ddof=1)) if len(v) > 1
-                           else math.nan)
-        z = [x for x in z if isinstance(x, int | float)]
-        r.update(coordination=float(np.mean(z)) if z else None, runs_without_result=missing,
-                 folders=folders)
-        results.append(r)
-    return results
-
-
-def _get(d: dict, key: str):
-    for part in key.split("."):
-        if not isinstance(d, dict):
-            return None
-        d = d.get(part)
-    return d
-
-
 def run(cal: Calibration, out: str | Path, options=None, progress: bool = True,
         echo=print) -> tuple[CAL.Result, dict]:
     """Calibrate into ``out``: the loop on campaigns (the module's text); writes
@@ -378,8 +305,7 @@ def write_report(cal: Calibration, res: CAL.Result, out: Path, runs: dict,
         "budget_runs": cal.budget, "runs_per_point": cal.runs_per_point,
         "parameters": [{"key": p.key, "bounds": [p.low, p.high], "log": p.log,
                         "tied": cal.ties.get(p.key, {})} for p in cal.parameters],
-        "targets": [{"name": t.name, "test": t.test, "key": t.key, "value": t.value,
-                     "spread": t.spread} for t in cal.targets],
+        "targets": [T.record(t) for t in cal.targets],
         "met": res.met, "wall_s": wall_s,
         "best": {"values": cal.with_ties(res.best_values), "misfit": res.misfit[res.best],
                  "iteration": int(res.iteration[res.best]), "achieved": ach(res.best),
@@ -480,7 +406,7 @@ def cli_calibrate(a: argparse.Namespace) -> int:
         for p in cal.parameters:
             print(f"  {p.key}: [{p.low:.4g}, {p.high:.4g}]{' log' if p.log else ''}")
         for t in cal.targets:
-            print(f"  target {t.name} = {t.value:.4g} ± {t.spread:.3g} ({t.test}: {t.key})")
+            print(f"  target {t.name} = {t.value:.4g} ± {t.spread:.3g} ({t.where})")
         return 0
     try:
         res, rep = run(cal, a.out, opts, progress=not a.no_progress)

@@ -7,7 +7,10 @@
   iteration, and the best so far;
 * ``calibration_best_curves.png``: the best point's stress–strain curves (every seed, one
   panel per test) against the targets (a strength: its value ± spread; E: the line σ = E ε
-  with its spread).
+  with its spread);
+* ``calibration_best_envelope.png``, with a (c, φ) target: per confined test and state, the
+  best point's (σ1, σ3) (compression-positive, every seed), its Mohr–Coulomb line, and the
+  target envelope (the targets' c and φ, the fit's where one is not a target).
 """
 
 from __future__ import annotations
@@ -35,9 +38,12 @@ def _save(fig, path: Path) -> Path:
 
 def figures(cal, res, report: dict, out: Path) -> list[Path]:
     """Write the three figures of ``res`` (a ``calibrate.Result``) into ``out``."""
-    return [sensitivity(res, out / "calibration_sensitivity.png"),
-            misfit_by_iteration(res, out / "calibration_misfit.png"),
-            best_curves(cal, res, out, out / "calibration_best_curves.png")]
+    paths = [sensitivity(res, out / "calibration_sensitivity.png"),
+             misfit_by_iteration(res, out / "calibration_misfit.png"),
+             best_curves(cal, res, out, out / "calibration_best_curves.png")]
+    if any(t.fitted for t in res.targets):
+        paths.append(best_envelope(res, out, out / "calibration_best_envelope.png"))
+    return paths
 
 
 def sensitivity(res, path: Path) -> Path:
@@ -142,5 +148,43 @@ def best_curves(cal, res, out: Path, path: Path) -> Path:
         ax.set_ylabel("axial stress [Pa] (compression +)" if test != "brazilian"
                       else "splitting stress 2F/(πDt) [Pa]")
         ax.set_title(f"best point: {test}", fontsize=9)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
+    return _save(fig, path)
+
+
+def best_envelope(res, out: Path, path: Path) -> Path:
+    from . import strength
+    from .calibrate_targets import CONFINEMENT, STATES
+
+    groups = list(dict.fromkeys((t.test, t.state) for t in res.targets if t.fitted))
+    fig, axes = plt.subplots(1, len(groups), figsize=(5.0 * len(groups), 4.0), squeeze=False)
+    folders = res.extras[res.best].get("folders") or []
+    for ax, (test, state) in zip(axes[0], groups, strict=True):
+        mine = [t for t in res.targets if t.fitted and (t.test, t.state) == (test, state)]
+        conf = {p for t in mine for p in t.confining_stress}
+        pts = []
+        for f in folders:
+            s = C.read_summary(out / f) or {}
+            values = (C.read_record(out / f) or {}).get("values") or {}
+            v = s.get(STATES[state])
+            if s.get("test") == test and values.get(CONFINEMENT) in conf and v:
+                pts.append(v)
+        if len(pts) < 2:
+            ax.set_title(f"best point: {test}, {state}: no fit", fontsize=9)
+            continue
+        s1, s3 = np.array(pts, float).T
+        ax.plot(s3, s1, "ko", ms=4, label="best point's runs")
+        fit = strength.fit(s1, s3)["s1s3"]
+        x = np.linspace(min(0.0, s3.min()), 1.1 * s3.max(), 20)
+        ax.plot(x, fit["slope"] * x + fit["intercept_Pa"], "k-", lw=1,
+                label=f"fit: c = {fit['c_Pa']:.3g} Pa, φ = {fit['phi_deg']:.3g}°")
+        c = next((t.value for t in mine if t.key == "c_Pa"), fit["c_Pa"])
+        phi = next((t.value for t in mine if t.key == "phi_deg"), fit["phi_deg"])
+        ax.plot(x, strength.envelope(c, phi, x), "C3--", lw=1,
+                label=f"target: c = {c:.3g} Pa, φ = {phi:.3g}°")
+        ax.set_xlabel("σ3 [Pa] (compression +)")
+        ax.set_ylabel(f"σ1 [Pa] at the {state}")
+        ax.set_title(f"best point: {test}, {state}", fontsize=9)
         ax.legend(fontsize=7)
     return _save(fig, path)
