@@ -22,8 +22,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.ticker import FuncFormatter, MaxNLocator  # noqa: E402
 
 from ..io import write_png  # noqa: E402
+from ..scenarios.report import stress_unit  # noqa: E402
 from . import case as C  # noqa: E402
 
 STRENGTHS = ("peak_stress_Pa", "splitting_tensile_strength_Pa")
@@ -144,9 +146,12 @@ def best_curves(cal, res, out: Path, path: Path) -> Path:
                 ax.plot(e, t.value * e, color=color, lw=1, label=f"{t.name} target")
                 ax.fill_between(e, (t.value - t.spread) * e, (t.value + t.spread) * e,
                                 color=color, alpha=0.2, lw=0)
+        scale, unit = stress_unit(np.array(ax.get_ylim()))  # plotted in Pa, shown in kPa...
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _, k=scale: f"{v / k:g}"))
+        ax.xaxis.set_major_locator(MaxNLocator(5))
         ax.set_xlabel("axial strain [-]")
-        ax.set_ylabel("axial stress [Pa] (compression +)" if test != "brazilian"
-                      else "splitting stress 2F/(πDt) [Pa]")
+        ax.set_ylabel(f"axial stress [{unit}] (compression +)" if test != "brazilian"
+                      else f"splitting stress 2F/(πDt) [{unit}]")
         ax.set_title(f"best point: {test}", fontsize=9)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7)
