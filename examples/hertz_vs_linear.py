@@ -7,7 +7,11 @@ contacts either Hertz (E, ν of the grains) or linear with k_n matched to Hertz 
 the packing's mean overlap: ``contact.match_hertz``, ``bondem.scenarios.contact_match``),
 then loaded in the periodic biaxial test at four confining stresses σ3, bonded and
 unbonded (every bond given thresholds of 1 µN: all break at the first steps and hand their
-pairs over to the contact law, so the sample is the same packing without cohesion).
+pairs over to the contact law, so the sample is the same packing without cohesion). The 16
+runs are the cases of the campaign ``examples/campaigns/hertz_vs_linear.toml``, run by
+``bondem sweep`` on a local Dask cluster (one numba thread per worker; the packing is one
+Dask task that the 16 cases wait for), then read from their case folders; the cases of a
+finished campaign in OUT_DIR are reused.
 
 It writes one figure: (a) the two force–overlap laws with the packing's overlaps, (b) the
 modulus E(σ3) with the exponent n of E ∝ σ3^n (effective-medium theory: 1/3 for an
@@ -18,16 +22,16 @@ stress–strain curves at 100 kPa; and prints a markdown table.
 E is the summary's ``young_modulus_Pa`` (the loading branch's slope between 10 % and
 50 % of the peak σ1), the peak the largest deviator q = σ1 − σ3.
 
-Run: python examples/hertz_vs_linear.py [OUT_DIR] [FIGURE]   (about 6 min on one core;
-defaults results/hertz_vs_linear and docs/img/hertz_vs_linear.png)
+Run: python examples/hertz_vs_linear.py [OUT_DIR] [FIGURE] [--workers N]
+(4 min 15 s on 2 cores other jobs were using; defaults results/hertz_vs_linear,
+docs/img/hertz_vs_linear.png and one worker per available CPU)
 """
 
 from __future__ import annotations
 
+import argparse
 import csv
 import json
-import shutil
-import sys
 import time
 from pathlib import Path
 
@@ -40,17 +44,15 @@ from matplotlib.collections import PatchCollection  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 from matplotlib.ticker import NullFormatter, ScalarFormatter  # noqa: E402
 
+from bondem.campaign import cluster, run, spec  # noqa: E402
 from bondem.io import write_png  # noqa: E402
-from bondem.scenarios import contact_match, preparation, runner, schema  # noqa: E402
+from bondem.scenarios import contact_match, preparation, schema  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
-FILES = {"hertz": HERE / "scenarios" / "hertz_vs_linear_hertz.toml",
-         "linear": HERE / "scenarios" / "hertz_vs_linear_linear.toml"}
-PRESSURES = (5e4, 1e5, 2e5, 4e5)  # confining stresses σ3 [Pa]
+# the 16 cases: Hertz / matched linear x bonded / unbonded (bond thresholds of 1 µN, 1 nN m:
+# every bond breaks at once) x the confining stresses σ3, one packing
+CAMPAIGN = HERE / "campaigns" / "hertz_vs_linear.toml"
 CRACKS_AT = 1e5  # σ3 [Pa] of the crack-pattern panels
-# no cohesion: thresholds of 1 µN (1 nN m) break every bond at once
-UNBONDED = ["bond.criterion='thresholds'", "bond.fn_c=1e-6", "bond.fc_c=1e-6",
-            "bond.ft_c=1e-6", "bond.m_c=1e-9", "bond.weibull_modulus=0.0"]
 MODES = ("tension", "compression", "shear", "moment", "mixed")
 COLOURS = {"tension": "tab:red", "compression": "k", "shear": "tab:blue",
            "moment": "tab:green", "mixed": "tab:purple"}
@@ -59,42 +61,47 @@ STYLE = {("hertz", True): ("tab:orange", "-", "o"), ("linear", True): ("tab:blue
 ACCEPT = 0.05  # the linear law is "acceptable" where E and the peak are within 5 %
 
 
-def scenario(law: str, p: float, bonded: bool):
-    return schema.load(FILES[law], [f"loading.confining_stress={p}", "output.plots=false"]
-                       + ([] if bonded else UNBONDED))
-
-
-def run_all(out: Path, pressures) -> dict:
-    """Every run (both laws, bonded and not, each σ3), the same packing for all."""
+def run_all(out: Path, workers: int | None = None) -> tuple[dict, tuple, str]:
+    """Every case of the campaign (both laws, bonded and not, each σ3), run by ``bondem
+    sweep`` into ``out`` (finished cases reused) and read from its case folders: the
+    results by (law, bonded, σ3), the confining stresses and the key of the one packing."""
+    camp = spec.load(CAMPAIGN)
+    keys = {preparation.packing_key(schema.validate(c.scenario, f"case {c.index}"))
+            for c in camp.cases}
+    if len(keys) != 1:
+        raise SystemExit(f"{CAMPAIGN}: {len(keys)} packings; the study needs one for all")
+    done = run.sweep(camp, out, cluster.Options(workers=workers, dashboard=None),
+                     progress=False)
+    if not done.complete:
+        raise SystemExit(f"{out}: not every case finished ({done.counts}); see "
+                         f"{out / 'results.csv'}")
     res = {}
-    packings = out / "packings"
-    for bonded in (True, False):
-        for p in pressures:
-            for law in ("hertz", "linear"):
-                folder = out / f"{law}_{'bonded' if bonded else 'unbonded'}_{p:.0f}"
-                shutil.rmtree(folder, ignore_errors=True)
-                s = runner.run(scenario(law, p, bonded), folder, progress=False,
-                               packings=packings)
-                log = [json.loads(x) for x in (folder / "run.log").read_text().splitlines()]
-                fin = next(e for e in log if e["event"] == "finished")
-                rows = list(csv.DictReader((folder / "history.csv").open()))
-                peak = max(rows, key=lambda r: float(r["deviator_Pa"]))
-                res[(law, bonded, p)] = {
-                    "E": s["young_modulus_Pa"], "q": s["peak_deviator_Pa"],
-                    "broken_at_peak": {m: int(float(peak[f"broken_{m}"])) for m in MODES},
-                    # the loading's steps at its steady rate: without the first chunk,
-                    # which compiles the kernels or loads them from numba's cache
-                    "n_bonds": s["n_bonds"], "loading_s": s["n_particles"]
-                    * fin["loading_steps"] / fin["particle_steps_per_s"],
-                    "steps": fin["loading_steps"],
-                    "us_per_disk_step": 1e6 / fin["particle_steps_per_s"],
-                    "curve": ([float(r["axial_strain"]) for r in rows],
-                              [float(r["deviator_Pa"]) for r in rows]),
-                    "match": s.get("contact_match"), "folder": folder}
-                print(f"{law:6s} {'bonded' if bonded else 'unbonded':8s} σ3={p:8.0f} Pa: "
-                      f"E={s['young_modulus_Pa']:.4g} Pa, q_peak={s['peak_deviator_Pa']:.4g} "
-                      f"Pa, loading {res[(law, bonded, p)]['loading_s']:.1f} s", flush=True)
-    return res
+    for c in camp.cases:
+        law, p = c.value("contact.law"), float(c.value("loading.confining_stress"))
+        bonded = c.value("bond.criterion") != "thresholds"
+        folder = out / c.folder
+        s = json.loads((folder / "summary.json").read_text())
+        log = [json.loads(x) for x in (folder / "run.log").read_text().splitlines()]
+        fin = next(e for e in log if e["event"] == "finished")
+        rows = list(csv.DictReader((folder / "history.csv").open()))
+        peak = max(rows, key=lambda r: float(r["deviator_Pa"]))
+        res[(law, bonded, p)] = {
+            "E": s["young_modulus_Pa"], "q": s["peak_deviator_Pa"],
+            "broken_at_peak": {m: int(float(peak[f"broken_{m}"])) for m in MODES},
+            # the loading's steps at its steady rate: without the first chunk, which
+            # compiles the kernels or loads them from numba's cache
+            "n_bonds": s["n_bonds"], "loading_s": s["n_particles"]
+            * fin["loading_steps"] / fin["particle_steps_per_s"],
+            "steps": fin["loading_steps"],
+            "us_per_disk_step": 1e6 / fin["particle_steps_per_s"],
+            "curve": ([float(r["axial_strain"]) for r in rows],
+                      [float(r["deviator_Pa"]) for r in rows]),
+            "match": s.get("contact_match"), "folder": folder}
+        print(f"{law:6s} {'bonded' if bonded else 'unbonded':8s} σ3={p:8.0f} Pa: "
+              f"E={s['young_modulus_Pa']:.4g} Pa, q_peak={s['peak_deviator_Pa']:.4g} "
+              f"Pa, loading {res[(law, bonded, p)]['loading_s']:.1f} s ({c.folder})",
+              flush=True)
+    return res, tuple(sorted({p for _, _, p in res})), keys.pop()
 
 
 def exponent(res, law, bonded, pressures) -> float:
@@ -264,13 +271,12 @@ def figure(res, pressures, path: Path, packing) -> None:
     write_png(path, fig, dpi=200, vector=None)
 
 
-def main(out: Path, fig_path: Path | None = None, pressures=PRESSURES) -> dict:
+def main(out: Path, fig_path: Path | None = None, workers: int | None = None) -> dict:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    res = run_all(out, pressures)
-    sc = scenario("hertz", pressures[0], True)
-    packing, _ = preparation.read(out / "packings", preparation.packing_key(sc))
+    res, pressures, key = run_all(out, workers)
+    packing, _ = preparation.read(out / run.PACKINGS, key)
     figure(res, pressures, Path(fig_path or out / "hertz_vs_linear.png"), packing)
     text = table(res, pressures)
     wall = time.perf_counter() - t0
@@ -281,5 +287,11 @@ def main(out: Path, fig_path: Path | None = None, pressures=PRESSURES) -> dict:
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]) if len(sys.argv) > 1 else Path("results/hertz_vs_linear"),
-         Path(sys.argv[2]) if len(sys.argv) > 2 else HERE.parent / "docs/img/hertz_vs_linear.png")
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("out", nargs="?", type=Path, default=Path("results/hertz_vs_linear"))
+    ap.add_argument("figure", nargs="?", type=Path,
+                    default=HERE.parent / "docs/img/hertz_vs_linear.png")
+    ap.add_argument("--workers", type=int, default=None,
+                    help="Dask workers (default: one per available CPU)")
+    a = ap.parse_args()
+    main(a.out, a.figure, a.workers)

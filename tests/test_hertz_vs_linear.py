@@ -1,10 +1,12 @@
 """Hertz vs linear (issue 20, part 1): the linear contact matched to Hertz
 (``contact.match_hertz``, ``bondem.scenarios.contact_match``) gives Hertz's force at the
 matching overlap, is matched on the packing's contacts (periodic images included), and a
-matched run bonds the Hertz run's packing with the k_n it reports."""
+matched run bonds the Hertz run's packing with the k_n it reports; the study's campaign holds
+its 16 runs on one packing."""
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from pathlib import Path
@@ -14,6 +16,7 @@ import pytest
 
 import bondem
 from bondem import BondemInputError
+from bondem.campaign import run, spec
 from bondem.contact import Hertz, Linear
 from bondem.generation import Packing
 from bondem.io import checkpoint
@@ -22,6 +25,7 @@ from bondem.scenarios import contact_match, lab, preparation, runner, schema
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
 HERTZ, LINEAR = SCENARIOS / "hertz_vs_linear_hertz.toml", SCENARIOS / "hertz_vs_linear_linear.toml"
+CAMPAIGN = SCENARIOS.parent / "campaigns" / "hertz_vs_linear.toml"
 # the pair's forces are the same products of the same floats, up to the order of the
 # multiplications: a few ulps, far below 1e-12
 ROUND_OFF = 1e-12
@@ -184,3 +188,30 @@ def test_the_matched_law_needs_the_packing():
     sc = schema.load(LINEAR)
     with pytest.raises(BondemInputError, match=r"contact\.match_hertz=true.*packing"):
         lab.contact_model(sc)
+
+
+def test_the_campaign_is_the_16_runs_of_the_study_on_one_packing(tmp_path):
+    """examples/campaigns/hertz_vs_linear.toml (what examples/hertz_vs_linear.py sweeps):
+    Hertz and matched linear x bonded and unbonded x 4 confining stresses, each case the
+    scenario ``bondem run`` gets from the study's two files, and one packing key for all:
+    the sweep submits one packing task. Nothing runs."""
+    unbonded = ["bond.criterion='thresholds'", "bond.fn_c=1e-6", "bond.fc_c=1e-6",
+                "bond.ft_c=1e-6", "bond.m_c=1e-9", "bond.weibull_modulus=0.0"]
+    camp = spec.load(CAMPAIGN)
+    assert len(camp.cases) == 16 and camp.duplicates == 0
+    assert all(c.error is None for c in camp.cases)
+    seen = set()
+    for c in camp.cases:
+        law, p = c.value("contact.law"), c.value("loading.confining_stress")
+        bonded = c.value("bond.criterion") != "thresholds"
+        seen.add((law, bonded, p))
+        over = [f"loading.confining_stress={p}", "output.plots=false"]
+        expected = schema.load(HERTZ if law == "hertz" else LINEAR,
+                               over + ([] if bonded else unbonded))
+        assert c.scenario == expected.model_dump(), (law, bonded, p)
+    assert seen == set(itertools.product(("hertz", "linear"), (True, False),
+                                         (5e4, 1e5, 2e5, 4e5)))
+    keys = {preparation.packing_key(schema.validate(c.scenario, "case")) for c in camp.cases}
+    assert len(keys) == 1
+    need = run._packings(camp.cases, tmp_path)  # case -> the packing it waits for
+    assert len(need) == 16 and set(need.values()) == keys

@@ -173,11 +173,13 @@ def _execute(task: dict, folder: Path, facts: dict, fresh: bool) -> tuple[str, s
 def prepare_packing(scenario: dict, packings: str) -> str:
     """Compact the packing of ``scenario`` (resolved) into the folder ``packings`` unless it
     is there; returns its key. The compaction checkpoints into ``packings/KEY.work`` (held
-    locked), so a killed worker's successor resumes it."""
+    locked), so a killed worker's successor resumes it; the task's wall time goes to
+    ``packings/KEY.task.json`` (not into the packing's own files)."""
     import shutil
 
     from ..scenarios import lab, preparation, schema
 
+    t0 = time.perf_counter()
     sc = schema.validate(scenario, "packing")
     cache, key = Path(packings), preparation.packing_key(sc)
     if preparation.read(cache, key) is not None:
@@ -186,7 +188,11 @@ def prepare_packing(scenario: dict, packings: str) -> str:
     with locked(work, wait=True):
         if preparation.read(cache, key) is None:  # not made meanwhile by another process
             remove_stale_temporaries(work)
-            preparation.prepare(sc, lab.compaction_model(sc), out=work, cache=cache)
+            prep = preparation.prepare(sc, lab.compaction_model(sc), out=work, cache=cache)
+            # the task's wall time (this attempt's), apart from the packing: KEY.task.json
+            write_json(cache / f"{key}.task.json", {
+                "key": key, "source": prep.source, "compaction_s": prep.wall_s,
+                "wall_s": time.perf_counter() - t0, "worker": worker_facts()})
     shutil.rmtree(work, ignore_errors=True)
     return key
 
