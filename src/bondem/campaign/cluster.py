@@ -186,10 +186,12 @@ def connect(opts: Options, out: str | Path, echo=print):
             cluster.close()
 
 
-# True when numba was loaded already; else sets NUMBA_NUM_THREADS (a builtin's eval: no
-# bondem module is unpickled in the worker to do it)
-_REMOTE = ("[m := 'numba' in __import__('sys').modules, m or "
-           "__import__('os').environ.__setitem__('NUMBA_NUM_THREADS', '{n}')][0]")
+# True when numba was loaded already with another thread count (too late to change it);
+# else sets NUMBA_NUM_THREADS, and is falsy (a builtin's eval: no bondem module is unpickled
+# in the worker to do it). A worker that loaded numba with the count asked for is fine.
+_REMOTE = ("[m := __import__('sys').modules.get('numba'), "
+           "m.config.NUMBA_NUM_THREADS != {n} if m is not None else "
+           "__import__('os').environ.__setitem__('NUMBA_NUM_THREADS', '{n}')][-1]")
 
 
 def _set_remote_env(client, threads: int, echo) -> None:
