@@ -42,9 +42,9 @@ def test_indentation_reports_hardness_recovery_and_works(tmp_path, shape):
     # the cycle's work from the force-penetration series (trapezoid per control period)
     # against the engine's books of the walls' work (the base and sides are fixed: the
     # indenter's alone): the trapezoid of a force that jumps at breaks errs by at most
-    # F_max × one period's motion per jump; 5 % covers the few large drops of this sample
+    # F_max × one period's motion per jump (measured 3e-4 with the circle; 1 % allowed)
     hist = columns.read_csv(tmp_path / "history.csv")
-    assert s["irreversible_work_J"] == pytest.approx(hist["energy_work"][-1], rel=0.05)
+    assert s["irreversible_work_J"] == pytest.approx(hist["energy_work"][-1], rel=0.01)
     assert hist["indenter_force"][-1] <= 0.0  # over when the indenter carries nothing
     assert hist["penetration"].max() == pytest.approx(s["max_penetration_m"], rel=0.02)
     heads = (tmp_path / "history.csv").read_text().splitlines()[0].split(",")

@@ -83,8 +83,9 @@ def update(mon: dict, m: dict, sc: Scenario, step: int) -> bool:
         mon["failure"] = {"step": int(step), "strain": strain, "load": f,
                           "strength": top["value"], "strain_at_strength": top["strain"],
                           "step_at_strength": top["step"], "broken": int(broken)}
+    # the checkpoint's own columns: a run resumed from an older layout keeps its layout
     mon["series"]["rows"].append([float(step)] + [float(m.get(c, math.nan))
-                                                  for c in SERIES[1:]])
+                                                  for c in mon["series"]["columns"][1:]])
     if sc.test == "indentation":  # over once the indenter has left the sample
         return bool(m.get("unloaded"))
     drop = sc.loading.stop_drop
