@@ -182,14 +182,17 @@ def best_envelope(res, out: Path, path: Path) -> Path:
         ax.plot(s3, s1, "ko", ms=4, label="best point's runs")
         fit = strength.fit(s1, s3)["s1s3"]
         x = np.linspace(min(0.0, s3.min()), 1.1 * s3.max(), 20)
+        k, unit = stress_unit(s1)  # plotted in Pa, shown in kPa or MPa
         ax.plot(x, fit["slope"] * x + fit["intercept_Pa"], "k-", lw=1,
-                label=f"fit: c = {fit['c_Pa']:.3g} Pa, φ = {fit['phi_deg']:.3g}°")
+                label=f"fit: c = {fit['c_Pa'] / k:.3g} {unit}, φ = {fit['phi_deg']:.3g}°")
         c = next((t.value for t in mine if t.key == "c_Pa"), fit["c_Pa"])
         phi = next((t.value for t in mine if t.key == "phi_deg"), fit["phi_deg"])
         ax.plot(x, strength.envelope(c, phi, x), "C3--", lw=1,
-                label=f"target: c = {c:.3g} Pa, φ = {phi:.3g}°")
-        ax.set_xlabel("σ3 [Pa] (compression +)")
-        ax.set_ylabel(f"σ1 [Pa] at the {state}")
+                label=f"target: c = {c / k:.3g} {unit}, φ = {phi:.3g}°")
+        for axis in (ax.xaxis, ax.yaxis):
+            axis.set_major_formatter(FuncFormatter(lambda v, _, k=k: f"{v / k:g}"))
+        ax.set_xlabel(f"σ3 [{unit}] (compression +)")
+        ax.set_ylabel(f"σ1 [{unit}] at the {state}")
         ax.set_title(f"best point: {test}, {state}", fontsize=9)
         ax.legend(fontsize=7)
     return _save(fig, path)
