@@ -160,7 +160,7 @@ def test_a_matched_linear_run_bonds_the_hertz_packing_with_the_reported_stiffnes
 
 def test_the_hertz_packing_key_ignores_the_linear_only_keys():
     sc = schema.load(HERTZ)
-    for same in ("contact.kn=2e8", "contact.kt=1e7", "contact.damping_ratio=0.3"):
+    for same in ("contact.kn=2e8", "contact.kt=1e7"):
         assert preparation.packing_key(schema.load(HERTZ, [same])) == \
             preparation.packing_key(sc), same
     for change in ("contact.young=1e12", "contact.restitution=0.5"):
@@ -169,6 +169,10 @@ def test_the_hertz_packing_key_ignores_the_linear_only_keys():
         assert preparation.packing_key(schema.load(LINEAR, [change])) == \
             preparation.packing_key(schema.load(HERTZ, [change])), change
     assert isinstance(lab.compaction_model(schema.load(LINEAR)), Hertz)
+    # Hertz's own dashpot (ζ on the tangent stiffness): the law takes it, the packing too
+    damped = schema.load(HERTZ, ["contact.damping_ratio=0.3"])
+    assert lab.contact_model(damped).damping_ratio == 0.3
+    assert preparation.packing_key(damped) != preparation.packing_key(sc)
 
 
 @pytest.mark.parametrize("over,message", [

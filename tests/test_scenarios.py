@@ -246,3 +246,18 @@ def test_luding_contacts_in_a_scenario_file(tmp_path):
                      (["contact.adhesion_kn=1e7"], "Luding's keys")):
         with pytest.raises(BondemInputError, match=msg):
             schema.load(SCENARIOS / "uniaxial.toml", bad)
+
+
+def test_the_servo_reads_luding_walls_without_a_contact():
+    """The biaxial servo's stiffness estimate on a Luding wall that touches nothing: one
+    contact's un/reloading slope k2 (eq. 10; it once read the Hertz modulus, None here)."""
+    import bondem
+    from bondem.scenarios import lab
+
+    sc = schema.load(SCENARIOS / "biaxial.toml", ["contact.law='luding'", "contact.kn=1e8",
+                                                  "contact.unloading_kn=3e8"])
+    sim = bondem.Simulation(contact=lab.contact_model(sc))
+    sim.add_particles(x=[[0.0, 0.01]], radius=[1e-3], density=2600.0)
+    wall = bondem.walls.Line(point=(0.0, 0.0), normal=(0.0, 1.0))
+    sim.add_wall(wall)
+    assert lab._wall_stiffness(sim, wall, sc) == 3e8  # exact: one slope, no arithmetic

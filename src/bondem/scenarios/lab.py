@@ -71,7 +71,7 @@ def contact_model(sc: Scenario, packing=None):
         return contact_match.linear_law(sc, contact_match.match(sc, packing))
     if c.law == "hertz":
         return C.Hertz(young=c.young, poisson=c.poisson, restitution=c.restitution,
-                       rolling_stiffness=c.rolling_stiffness,
+                       damping_ratio=c.damping_ratio, rolling_stiffness=c.rolling_stiffness,
                        rolling_friction=c.rolling_friction)
     zeta = DEFAULT_DAMPING_RATIO if c.damping_ratio is None and c.restitution is None \
         else c.damping_ratio
@@ -285,6 +285,8 @@ def _wall_stiffness(sim, wall, sc) -> float:
     touching = ov > 0
     if isinstance(sim.contact, C.Linear):  # a match_hertz scenario's k_n is computed
         return max(int(touching.sum()), 1) * sim.contact.kn
+    if isinstance(sim.contact, C.Luding):  # the un/reloading slope k2, the stiffer (eq. 10)
+        return max(int(touching.sum()), 1) * sim.contact.k2
     f = abs(float(wall.force @ wall.normal))
     if touching.sum() == 0 or f == 0.0:
         r = float(p.radius.mean())

@@ -76,14 +76,14 @@ def domain(sc: Scenario) -> dict:
 def compaction_contact(sc: Scenario) -> dict:
     """The ``[contact]`` keys the compaction of ``sc`` depends on, for ``packing_key``. A
     ``match_hertz`` scenario is compacted as its Hertz twin (``contact_match.hertz_twin``):
-    the Hertz run's key. For Hertz the linear-only keys (kn, kt, damping_ratio: ignored by
-    the law) take their defaults, so the twin's key does not depend on them."""
+    the Hertz run's key. For Hertz the linear-only keys (kn, kt: ignored by the law) take
+    their defaults, so the twin's key does not depend on them."""
     if sc.contact.match_hertz:
         sc = hertz_twin(sc)
     contact = sc.contact.model_dump(exclude={"friction", "match_hertz"})
     if contact["law"] == "hertz":
         fields = type(sc.contact).model_fields
-        contact.update({k: fields[k].default for k in ("kn", "kt", "damping_ratio")})
+        contact.update({k: fields[k].default for k in ("kn", "kt")})
     return contact
 
 

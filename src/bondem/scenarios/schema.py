@@ -116,8 +116,10 @@ class Contact(_Section):
     plastic_limit: float | None = Field(None, gt=0, description="Luding: flow limit φ_f of "
                                         "the k2(δmax) option [-] (none: k2 constant)")
     friction: float = Field(0.5, ge=0, description="Coulomb μ [-]")
-    damping_ratio: float | None = Field(None, ge=0, lt=1, description="linear: ζ [-] "
-                                        "(0.1 when neither it nor restitution is given)")
+    damping_ratio: float | None = Field(None, ge=0, lt=1, description="ζ [-]; linear, "
+                                        "Luding: 0.1 when neither it nor restitution is "
+                                        "given; Hertz: on the tangent stiffness (Tsuji), "
+                                        "none when neither is given")
     restitution: float | None = Field(None, ge=0, le=1, description="target e [-]")
     rolling_stiffness: float = Field(0.0, ge=0, description="k_r [N m/rad]")
     rolling_friction: float = Field(0.0, ge=0, description="μ_r [-]")
@@ -135,7 +137,8 @@ class Contact(_Section):
                                  f"matched; got young={self.young}, poisson={self.poisson})")
             if self.damping_ratio is not None:
                 raise ValueError(f"match_hertz=true with damping_ratio={self.damping_ratio}: "
-                                 "not allowed (a scenario's Hertz law ignores it); give "
+                                 "not allowed (the same ζ damps Hertz, on its tangent "
+                                 "stiffness, and the linear law differently); give "
                                  "restitution, the same for both laws, or neither")
         if self.law == "luding":
             if self.unloading_kn is None or self.unloading_kn < self.kn:
