@@ -147,3 +147,30 @@ def test_every_summary_says_which_failure_it_saw(tmp_path, test):
     if test == "tension":
         assert f["seen"] and f["valid"] is True and f["kind"] == \
             "a crack across the gauge length"
+
+
+def test_a_drop_of_the_isotropic_start_s_noise_is_no_failure():
+    """Seen on a Hertz periodic biaxial at σ3 = 400 kPa: q peaked at 0.066 Pa, fell to −53 Pa
+    as 34 bonds broke, and a 'failure' at strain 4e-6 was reported. Under confinement the
+    maximum must first exceed failure_drop × σ3 (here 80 kPa); a real peak still fails."""
+    from bondem.scenarios import monitor
+
+    sc = schema.load(SCENARIOS / "biaxial.toml", ["loading.confining_stress=4e5"])
+    mon = monitor.new()
+
+    def period(step, q, broken):
+        m = {"axial_stress": 4e5 + q, "axial_strain": step * 4e-9, "broken": broken,
+             "deviator": q}
+        monitor.update(mon, m, sc, step)
+
+    period(250, 0.066, 0)
+    period(1125, -52.7, 34)  # the noise's drop, with bonds broken: not a failure
+    assert mon["failure"] is None
+    period(1250, 0.5 * 0.2 * 4e5, 34)  # 40 kPa: still below the 80 kPa floor
+    period(1375, 0.0, 35)
+    assert mon["failure"] is None
+    period(2000, 6e5, 40)  # a peak of 600 kPa, then a drop of exactly 20 %: failure
+    period(2125, 0.8 * 6e5, 50)
+    assert mon["failure"]["strength"] == 6e5 and mon["failure"]["step"] == 2125
+    # unconfined: no floor (σ1 from 0), the rule as before
+    assert monitor.failure_floor(schema.load(SCENARIOS / "uniaxial.toml")) == 0.0

@@ -3,8 +3,9 @@ of summary.json, from the per-control-period tracking (``monitor``) and the brea
 
 Failure is the first drop of the load (biaxial: of the deviator q = σ1 − σ3; Brazilian: of
 the platen force) by ``loading.failure_drop`` (20 %) of its maximum so far, with a bond
-broken (``monitor``); the strength is that maximum. The bonds that broke up to the failure
-step (the break log's positions at failure) say where it started:
+broken (``monitor``), once that maximum exceeds ``monitor.failure_floor`` (under a
+confining stress σ: failure_drop × σ); the strength is that maximum. The bonds that broke
+up to the failure step (the break log's positions at failure) say where it started:
 
 * Brazilian (D the diameter, (xc, yc) the centre, y along the loaded diameter): the
   central band is |x − xc| ≤ D/6 (width D/3 along the loaded diameter) without its ends,
@@ -28,6 +29,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import monitor
 from .schema import Scenario
 
 LOAD_NAME = {"uniaxial": "the axial stress σ1", "biaxial": "the deviator q = σ1 − σ3",
@@ -45,8 +47,11 @@ def describe(sc: Scenario, lab: dict, mon: dict, breaks: dict, finished: bool) -
                 "works of the cycle)"}
     f = mon.get("failure")
     drop = sc.loading.failure_drop
+    floor = monitor.failure_floor(sc)
     rule = (f"failure: the first drop of {LOAD_NAME[sc.test]} by >= {drop:.0%} of its "
-            "maximum so far with a bond broken, checked every loading.control_every steps")
+            "maximum so far with a bond broken, checked every loading.control_every steps"
+            + (f", once that maximum exceeds {drop:.0%} of the confining stress "
+               f"({floor:.6g} Pa)" if floor > 0 else ""))
     out: dict = {"seen": f is not None, "rule": rule}
     if f is None:
         state = "by the end of the run" if finished else "so far"

@@ -14,8 +14,11 @@ rows, so they do not depend on ``output.every`` (nor on checkpoints or VTK frame
   which the sample dilates.
 * ``failure``: the first control period at which the load measure is at or below
   (1 − ``loading.failure_drop``) × its maximum so far, with at least one bond broken (a
-  drop without a break is a vibration, not a failure); None while there is none. It holds
-  the step, the strain, the load then, and the maximum before it (the strength).
+  drop without a break is a vibration, not a failure), once that maximum exceeds
+  ``failure_floor`` (under a confining or normal stress σ: failure_drop × σ; the deviator
+  of an isotropic start is the servo's noise, of either sign, and 20 % of a 0.07 Pa
+  maximum is no failure); None while there is none. It holds the step, the strain, the
+  load then, and the maximum before it (the strength).
 * the end: the axial strain reached ``loading.max_strain``, or the axial stress fell below
   (1 − ``loading.stop_drop``) × ``peak`` after a bond broke (as before); an indentation
   ends when the indenter, withdrawn, carries no force (``load_peak`` is then the largest
@@ -62,6 +65,13 @@ def load_key(sc: Scenario) -> str:
     return "deviator" if sc.test in ("biaxial", "periodic_biaxial") else "axial_stress"
 
 
+def failure_floor(sc: Scenario) -> float:
+    """The load [Pa] its maximum must exceed before a drop counts as a failure (``failure``
+    in the module docstring): failure_drop × the confining (simple shear: normal) stress."""
+    confined = sc.test in ("biaxial", "periodic_biaxial", "simple_shear")
+    return sc.loading.failure_drop * sc.loading.confining_stress if confined else 0.0
+
+
 def update(mon: dict, m: dict, sc: Scenario, step: int) -> bool:
     """Track one control period's measures ``m`` (``lab.axial``) at ``step``; True once the
     test is over."""
@@ -77,7 +87,7 @@ def update(mon: dict, m: dict, sc: Scenario, step: int) -> bool:
             "compaction", {}).get("value", -math.inf):
         mon["compaction"] = {"value": m["volumetric_strain"], "strain": strain,
                              "step": int(step)}
-    if (mon["failure"] is None and broken > 0 and top["value"] > 0
+    if (mon["failure"] is None and broken > 0 and top["value"] > failure_floor(sc)
             and f <= (1.0 - sc.loading.failure_drop) * top["value"]
             and sc.test != "indentation"):  # a hardness test: no failure, unloading
         mon["failure"] = {"step": int(step), "strain": strain, "load": f,
