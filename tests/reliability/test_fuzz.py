@@ -131,12 +131,12 @@ def ok_pair(v) -> bool:
 @st.composite
 def _mixed(draw, spec):
     names = [k for k, v in spec.items() if isinstance(v, tuple)]
-    corrupt = draw(st.sets(st.sampled_from(names), max_size=2), label="corrupted")
+    corrupt = draw(st.sets(st.sampled_from(names), max_size=2))
     out = {}
     for k, v in spec.items():
         if isinstance(v, tuple):
             v = v[1] if k in corrupt else v[0]
-        out[k] = draw(v, label=k)
+        out[k] = draw(v)  # (hypothesis 6.177 dropped draw's private ``label``)
     return out
 
 
