@@ -4,16 +4,11 @@ Writes ``summary.json`` (settings, final energies, wall forces vs weight), ``his
 (time series) and ``pile.png`` (the pile coloured by contact-force magnitude) into ``out``.
 Files are written atomically (temporary file, then rename).
 
-``energy_balance_error_rel`` (|balance| / work of gravity) is about 4 % here, against 0.2 %
-for the demo: the pile dissipates its whole potential energy in damped, frictional
-collisions, and the engine books the contact dashpot's dissipation with the end-of-step
-force (a rectangle rule) where velocity Verlet's kinetic energy follows the trapezoid of the
-step's forces. The difference is first order in dt and grows with the damping ratio; it is
-in the bookkeeping only (the trajectory is exact to the integrator's order). The Coulomb
-slip and the walls' work are booked with the trapezoid (the slip's rectangle error, of the
-other sign, used to cancel part of the dashpot's: 3.2 % before, 3.8 % now). Booking the
-dashpot with the trapezoid too (it needs the last step's dashpot force of each contact in
-its history) brings the pile to -0.16 % (measured on a patched copy); that is still to land.
+``energy_balance_error_rel`` (|balance| / work of gravity) is about 0.2 % here, as for the
+demo, although the pile dissipates its whole potential energy in damped, frictional
+collisions: the contact dashpot, the Coulomb slip and the walls' work are booked with the
+trapezoid of the step's old and new forces, as velocity Verlet books the kinetic energy.
+(With the end-of-step dashpot force alone, a first-order error in dt, it was 3.8 %.)
 
 Run: python examples/settle_pile.py [OUT_DIR]
 """

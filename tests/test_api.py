@@ -242,18 +242,19 @@ def test_state_digest_notices_any_change():
 
 
 def test_contact_history_has_a_rolling_column_only_with_rolling_resistance():
-    # without rolling resistance the list keeps (f_t, bond flag) per contact; a model with
-    # rolling resistance set between runs gets its rolling-moment column, starting at zero
+    # without rolling resistance the list keeps (f_t, bond flag, dashpot force) per contact;
+    # a model with rolling resistance set between runs gets its rolling-moment column,
+    # starting at zero
     x = np.array([[0.0, 0.0], [1.99e-3, 0.0]])
     sim = bondem.Simulation(contact=bondem.contact.Linear(kn=1e5, friction=0.5), dt=1e-6)
     sim.add_particles(x=x, radius=[1e-3, 1e-3], density=2500.0, omega=[50.0, 0.0])
     sim.run(10)
-    assert sim._hist.shape[1] == 2 and sim._wall_hist.shape[2] == 2
+    assert sim._hist.shape[1] == 3 and sim._wall_hist.shape[2] == 3
     assert (sim.contacts()["moment"] == 0.0).all()
     sim.contact = bondem.contact.Linear(kn=1e5, friction=0.5, rolling_stiffness=1e-3,
                                         rolling_friction=0.5)
     sim.run(10)
-    assert sim._hist.shape[1] == 3
+    assert sim._hist.shape[1] == 4
     # the rolling spring wound up by the relative spin over the 10 steps: |M| <= k_r Δθ
     m = sim.contacts()["moment"]
     assert m.size == 1 and 0.0 < abs(m[0]) <= 1e-3 * 50.0 * 10 * 1e-6 * (1 + 1e-9)

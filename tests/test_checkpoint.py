@@ -310,38 +310,65 @@ def test_corrupt_or_truncated_file_gives_a_clear_error(saved, tmp_path):
         checkpoint.load(tmp_path / "lost.npz")
 
 
-def test_version_1_checkpoint_is_read_with_its_history_columns_moved(tmp_path, rng):
-    # version 1 kept the contact history as (f_t, rolling moment, bond flag, δmax); the same
-    # state written that way must load into the same simulation and continue bitwise
+# the columns of a version-3 history (f_t, bond flag, dashpot force, rolling moment, δmax)
+# that older versions kept, in their order: 1 had (f_t, rolling moment, bond flag, δmax), 2
+# (f_t, bond flag, rolling moment, δmax); neither had the dashpot force
+OLD_COLUMNS = {1: [0, 3, 1, 4], 2: [0, 1, 3, 4]}
+
+
+@pytest.mark.parametrize("version", [1, 2])
+def test_older_checkpoints_are_read_with_their_history_columns_moved(tmp_path, rng, version):
+    # the same state written the old way loads into the same simulation, its dashpot column
+    # 0, and continues bitwise (the dashpot force of the last step is in the books only; the
+    # state is still the one the last run left: no new neighbour list, no new sum order)
     sim = luding_box(rng)
-    sim.run(1500)  # contacts with friction and rolling history
+    sim.run(1500)  # contacts with friction, dashpot and rolling history
     saved = checkpoint.save(tmp_path / "ck.npz", sim)
     with np.load(saved) as z:
         arrays = {k: z[k] for k in z.files}
     for k in ("sim/_hist_flip", "sim/_hist", "sim/_hist2", "sim/_wall_hist"):
-        arrays[k] = np.ascontiguousarray(arrays[k][..., [0, 2, 1, 3]])
+        arrays[k] = np.ascontiguousarray(arrays[k][..., OLD_COLUMNS[version]])
     doc = json.loads(arrays["manifest"].tobytes())
-    doc["version"] = 1
+    doc["version"] = version
+    doc["simulation"]["state"]["_nhist"] = 4
+    wall_hist = sim._wall_hist  # the old bondem fingerprinted the state in its own layout
+    sim._wall_hist = np.ascontiguousarray(wall_hist[..., OLD_COLUMNS[version]])
+    doc["simulation"]["state"]["_fingerprint"] = sim._fingerprint_now()
+    sim._wall_hist = wall_hist
+
+    def reshape(node):  # the manifest's shapes of the arrays rewritten above
+        if isinstance(node, dict):
+            if node.get("$type") == "ndarray" and node["key"] in arrays:
+                node["shape"] = list(arrays[node["key"]].shape)
+            for v in node.values():
+                reshape(v)
+        elif isinstance(node, list):
+            for v in node:
+                reshape(v)
+    reshape(doc)
     arrays["manifest"] = np.frombuffer(json.dumps(doc).encode(), np.uint8)
-    old = tmp_path / "v1.npz"
+    old = tmp_path / f"v{version}.npz"
     with open(old, "wb") as f:
         np.savez(f, **arrays)
     a, b = checkpoint.load(saved)[0], checkpoint.load(old)[0]
-    assert all(np.abs(a._hist[:, c]).max() > 0 for c in (0, 2, 3))
+    assert all(np.abs(a._hist[:, c]).max() > 0 for c in (0, 2, 3, 4))
+    kept = [0, 1, 3, 4]
     for name in ("_hist", "_hist2", "_wall_hist", "_hist_flip"):
-        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+        assert np.array_equal(getattr(a, name)[..., kept], getattr(b, name)[..., kept]), name
+    assert (b._hist[:, 2] == 0).all() and b._hist_flip[2] == 1.0 and b._nhist == a._nhist
     a.run(30)
     b.run(30)
     assert np.array_equal(a.particles.x, b.particles.x)
+    assert np.array_equal(a._hist[:, 2], b._hist[:, 2])  # the next step's dashpot forces
 
 
 def test_wrong_format_or_version_gives_a_clear_error(saved, tmp_path):
     def version(v):
         return lambda d: d.update(version=v)
 
-    newer = rewrite(saved, tmp_path / "v3.npz", version(3))
+    newer = rewrite(saved, tmp_path / "v4.npz", version(4))
     with pytest.raises(BondemInputError,
-                       match=r"format version 3 .*reads versions \(1, 2\).*upgrade"):
+                       match=r"format version 4 .*reads versions \(1, 2, 3\).*upgrade"):
         checkpoint.load(newer)
     for bad in (0, "1", None, 1.0):
         with pytest.raises(BondemInputError, match="format version .* not supported"):

@@ -35,6 +35,7 @@ def test_settle_pile_writes_results(tmp_path):
     assert json.loads((tmp_path / "summary.json").read_text())["n_particles"] == 300
     assert (tmp_path / "history.csv").read_text().count("\n") == 6  # header + 5 rows
     assert (tmp_path / "pile.png").stat().st_size > 10_000
-    # the demo runs at 0.2 x the critical step: the first-order error of the dissipation
-    # terms (half-step velocity) is a few % of the work of gravity, never 10 %
-    assert s["energy_balance_error_rel"] < 0.1
+    # at 0.2 x the critical step, with the dashpot, slip and walls booked with the trapezoid
+    # of the step's forces, the books close to 0.85 % of the work of gravity on this short
+    # run (5.6 % when the dashpot took the end-of-step force alone, a first-order error)
+    assert s["energy_balance_error_rel"] < 0.02

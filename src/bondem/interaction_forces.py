@@ -82,7 +82,8 @@ def pair_force(x, v, omega, radius, mass, mat, hist, idx, partner, pshift, img, 
     mr = hist[k, H_MR] if hist.shape[1] > H_MR else 0.0
     fn = contact_force(law, coef[mat[i], mat[j]], ov, vn, vt, omega[i] - omega[j],
                        mi * mj / (mi + mj), radius[i] * radius[j] / rs,
-                       hist[k, H_FT], mr, hist[k, H_DMAX] if law == LUDING else 0.0, 0.0)[0]
+                       hist[k, H_FT], mr, hist[k, H_DMAX] if law == LUDING else 0.0, 0.0,
+                       0.0)[0]
     ft = hist[k, H_FT]
     return True, i, j, dx, dy, nx, ny, ai, aj, fn, ft, mr, fn * nx - ft * ny, fn * ny + ft * nx
 
@@ -131,6 +132,6 @@ def wall_contact(x, v, omega, radius, mass, mat, law, coef, wall_p, wall_geo, wa
     mr = wall_hist[i, w, H_MR] if wall_hist.shape[2] > H_MR else 0.0
     fn = contact_force(law, coef[mat[i], wm], ov, vn, vt, omega[i], mass[i], r_eff,
                        wall_hist[i, w, H_FT], mr,
-                       wall_hist[i, w, H_DMAX] if law == LUDING else 0.0, 0.0)[0]
+                       wall_hist[i, w, H_DMAX] if law == LUDING else 0.0, 0.0, 0.0)[0]
     ft = wall_hist[i, w, H_FT]
     return ov, nx, ny, dist, fn, ft, mr, fn * nx - ft * ny, fn * ny + ft * nx

@@ -20,9 +20,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bonds"))
 from test_sample import glued_sample  # noqa: E402
 
 # recorded at commit d2dbcf9 (+ this test); the energy terms changed on purpose when slip
-# and the walls' work were booked with the trapezoid (issue 20): the trajectory itself
-# (positions, velocities, forces, bond state) digests to 0x8A2DD87E4F2D970D before and after
-EXPECTED = 0xFC45A2DF254A13D7
+# and the walls' work (issue 20), then the contact dashpots, were booked with the trapezoid:
+# the trajectory itself (positions, velocities, forces, bond state) digests to
+# 0x8A2DD87E4F2D970D before and after both
+EXPECTED = 0x543E7A369CBE6449
 
 
 def trajectory_digest(threads: int = 1) -> int:

@@ -14,7 +14,7 @@ from numba import njit
 
 from ..cell import CV_L, CV_VIRB, NO_SHIFT, image_code
 from ..contact.normal import elastic_normal_energy
-from ..contact.pair import BONDED, C_KN, H_BOND, contact_reach
+from ..contact.pair import BONDED, C_KN, H_BOND, H_FD, contact_reach
 from ..trig import cos_sin_all
 from . import layout as L
 from .conjugates import conjugate_loads, conjugate_rates, lever_factor
@@ -330,6 +330,9 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
             if bint[b, L.I_SLOT] >= 0:
                 hist[bint[b, L.I_SLOT], H_BOND] = broken_offset(radius[i], radius[j],
                                                                 bref[b, L.R_D0])
+                # the contact's dashpot did not act while the bond stood: its trapezoid
+                # starts from 0 (a value from before the bond was made is stale)
+                hist[bint[b, L.I_SLOT], H_FD] = 0.0
             # the bond's energy leaves the bond; what the contact stores at once stays stored
             # (a stiffer or softer contact makes this negative or larger: the force jump)
             benergy[L.B_BREAK] += e_release - handover_energy(

@@ -86,7 +86,8 @@ class ContactModel:
 
     @property
     def nhist(self) -> int:
-        """History columns per contact: H_FT, H_BOND, and H_MR with rolling resistance."""
+        """History columns per contact: H_FT, H_BOND, H_FD, and H_MR with rolling
+        resistance."""
         return NHIST + 1 if self.rolling_stiffness > 0.0 else NHIST
 
     @property

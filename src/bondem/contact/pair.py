@@ -44,16 +44,21 @@ def contact_reach(ri, rj, off):
     the reference overlap of a broken bond (column H_BOND). The one place of that rule for
     the engine, the energy bookkeeping and the measurements."""
     return (ri + rj) - off
-NHIST = 2  # the columns every law has
+# H_FD: the normal dashpot force f_d [N] the contact applied at the end of the last step
+# (f_n - f_e - f_c, the clip at 0 included), so that the step's dissipation is booked with
+# the trapezoid of the old and new forces, as velocity Verlet books the kinetic energy
+H_FD = 2
+NHIST = 3  # the columns every law has
 # H_MR only with rolling resistance (and in Luding's layout): a contact list without it is a
-# third lighter, and the pair loop is bound by memory traffic on large systems
-H_MR = 2  # rolling moment [N m]
-H_DMAX = 3  # Luding only: largest overlap δmax reached (memory of plastic deformation) [m]
-HIST_FLIP = (1.0, 1.0, -1.0, 1.0)  # sign change of each column under i <-> j
+# quarter lighter, and the pair loop is bound by memory traffic on large systems
+H_MR = 3  # rolling moment [N m]
+H_DMAX = 4  # Luding only: largest overlap δmax reached (memory of plastic deformation) [m]
+HIST_FLIP = (1.0, 1.0, 1.0, -1.0, 1.0)  # sign change of each column under i <-> j
 
 
 @njit(cache=True, inline="always")
-def contact_force(law, c, ov, vn, vt, wrel, m_eff, r_eff, ft_old, mr_old, dmax_old, dt):
+def contact_force(law, c, ov, vn, vt, wrel, m_eff, r_eff, ft_old, mr_old, dmax_old, fd_old,
+                  dt):
     """Forces of a non-bonded contact with overlap ``ov`` = -δn > 0 [m].
 
     ``c`` is the pair's coefficient row (columns C_*); ``r_eff`` = R* [m] (only read by
@@ -61,11 +66,15 @@ def contact_force(law, c, ov, vn, vt, wrel, m_eff, r_eff, ft_old, mr_old, dmax_o
 
     vn: normal relative velocity [m/s] (> 0 separating); vt: tangential relative velocity of
     the contact point [m/s]; wrel: ω_i - ω_j [rad/s]. ``dt`` = 0 evaluates without advancing
-    the springs (a probe). Returns (f_n, f_t, M_r, δmax, dissipated by dashpot, by slip, by
-    rolling, by plastic hysteresis) with f_n repulsive positive: f_n = f_e + f_d + f_c
-    (eq. 1). Linear and Hertz contacts never attract: f_c = 0 and the sum is clipped at 0.
-    Luding's law splits its hysteretic force into f_e = max(f, 0) and f_c = min(f, 0) and may
-    attract; its friction limit is μ (f_n + k_c ov) (Luding 2008).
+    the springs (a probe). ``fd_old``: the dashpot force of the last step (column H_FD).
+    Returns (f_n, f_t, M_r, δmax, f_d, dissipated by dashpot, by slip, by rolling, by plastic
+    hysteresis) with f_n repulsive positive: f_n = f_e + f_d + f_c (eq. 1). The dashpot
+    dissipates -(f_d,old + f_d)/2 v_n dt over the step (v_n dt: the step's normal
+    displacement, the half-step velocities'); the end-of-step force alone is first order in
+    dt (+4 % on a settling pile at dt = 0.2 t_crit). Linear and Hertz contacts never
+    attract: f_c = 0 and the sum is clipped at 0. Luding's law splits its hysteretic force
+    into f_e = max(f, 0) and f_c = min(f, 0) and may attract; its friction limit is
+    μ (f_n + k_c ov) (Luding 2008).
     """
     e_hyst = 0.0
     dmax = dmax_old
@@ -88,11 +97,12 @@ def contact_force(law, c, ov, vn, vt, wrel, m_eff, r_eff, ft_old, mr_old, dmax_o
         if fn < 0.0:
             fn = 0.0
         limit = c[C_MU] * fn
-    e_damp = -(fn - fe - fc) * vn * dt
+    fd = fn - fe - fc  # the dashpot force applied (after the clip)
+    e_damp = -0.5 * (fd_old + fd) * vn * dt
     ft, e_slip = coulomb_spring(ft_old, c[C_KT] * s, vt, dt, limit)
     if c[C_KR] > 0.0:
         mr, e_roll = rolling_spring(mr_old, c[C_KR], wrel, dt,
                                     c[C_MUR] * r_eff * max(fn, 0.0))
     else:
         mr, e_roll = 0.0, 0.0
-    return fn, ft, mr, dmax, e_damp, e_slip, e_roll, e_hyst
+    return fn, ft, mr, dmax, fd, e_damp, e_slip, e_roll, e_hyst

@@ -10,7 +10,7 @@ from numba import njit, prange
 
 from ..cell import CV_AFFINE, CV_L
 from ..contact.normal import LUDING
-from ..contact.pair import H_BOND, H_DMAX, H_FT, H_MR, contact_force, contact_reach
+from ..contact.pair import H_BOND, H_DMAX, H_FD, H_FT, H_MR, contact_force, contact_reach
 from .cache import keyed
 
 
@@ -74,8 +74,9 @@ def make_pair_forces(LAW: int, PERIODIC: bool = False):
                         rc = contact_reach(ri, rj, off)
                         d2 = dx * dx + dy * dy
                         if d2 >= rc * rc:
-                            if hist[k, H_FT] != 0.0:
+                            if hist[k, H_FT] != 0.0 or hist[k, H_FD] != 0.0:
                                 hist[k, H_FT] = 0.0  # the contact opened: forget its history
+                                hist[k, H_FD] = 0.0
                             if rolling and hist[k, H_MR] != 0.0:
                                 hist[k, H_MR] = 0.0
                             if luding:
@@ -99,12 +100,13 @@ def make_pair_forces(LAW: int, PERIODIC: bool = False):
                         vn = dvx * nx + dvy * ny
                         vt = -dvx * ny + dvy * nx - ai * wi - aj * wj
                         mj = mass[j]
-                        fn, ft, mr, dm, ed, es, er, eh = contact_force(
+                        fn, ft, mr, dm, fd, ed, es, er, eh = contact_force(
                             LAW, coef[mati, 0 if single else mat[j]], ov, vn, vt, wi - wj,
                             mi * mj / (mi + mj),
                             ri * rj / rs, hist[k, H_FT], hist[k, H_MR] if rolling else 0.0,
-                            hist[k, H_DMAX] if luding else 0.0, dt)
+                            hist[k, H_DMAX] if luding else 0.0, hist[k, H_FD], dt)
                         hist[k, H_FT] = ft
+                        hist[k, H_FD] = fd
                         if rolling:
                             hist[k, H_MR] = mr
                         if luding:

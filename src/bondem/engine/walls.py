@@ -14,7 +14,7 @@ import math
 from numba import njit, prange
 
 from ..contact.normal import LUDING
-from ..contact.pair import H_DMAX, H_FT, H_MR, contact_force
+from ..contact.pair import H_DMAX, H_FD, H_FT, H_MR, contact_force
 from ..shapes import box_near, wall_gap
 from .cache import keyed
 
@@ -108,8 +108,9 @@ def wall_chunk(LAW, cull, b, c, i0, i1, x, v, omega, force, torque, radius, mass
         for i in range(i0, i1):
             nx, ny, dist, ov, r_eff = wall_gap(x, radius, wall_p, wall_geo, i, w)
             if ov <= 0.0:
-                if wall_hist[i, w, H_FT] != 0.0:
+                if wall_hist[i, w, H_FT] != 0.0 or wall_hist[i, w, H_FD] != 0.0:
                     wall_hist[i, w, H_FT] = 0.0
+                    wall_hist[i, w, H_FD] = 0.0
                 if rolling and wall_hist[i, w, H_MR] != 0.0:
                     wall_hist[i, w, H_MR] = 0.0
                 if luding:
@@ -125,11 +126,12 @@ def wall_chunk(LAW, cull, b, c, i0, i1, x, v, omega, force, torque, radius, mass
             vn = dvx * nx + dvy * ny
             vt = -dvx * ny + dvy * nx - dist * omega[i]
             wm = wall_mat[w] if wall_mat[w] >= 0 else mat[i]
-            fn, ft, mr, dm, ed, es, er, eh = contact_force(
+            fn, ft, mr, dm, fd, ed, es, er, eh = contact_force(
                 LAW, coef[mat[i], wm], ov, vn, vt, omega[i], mass[i], r_eff,
                 wall_hist[i, w, H_FT], wall_hist[i, w, H_MR] if rolling else 0.0,
-                wall_hist[i, w, H_DMAX] if luding else 0.0, dt)
+                wall_hist[i, w, H_DMAX] if luding else 0.0, wall_hist[i, w, H_FD], dt)
             wall_hist[i, w, H_FT] = ft
+            wall_hist[i, w, H_FD] = fd
             if rolling:
                 wall_hist[i, w, H_MR] = mr
             if luding:

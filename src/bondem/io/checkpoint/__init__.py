@@ -5,8 +5,8 @@
 simulation and gets back bitwise: NumPy arrays, numbers, strings, None, lists, tuples and
 (nested) dicts.
 
-File format (format name ``bondem-checkpoint``, version 2; version 1 is read too)
------------------------------------------------------------
+File format (format name ``bondem-checkpoint``, version 3; versions 1 and 2 are read too)
+------------------------------------------------------------------------------------------
 An uncompressed NumPy ``.npz`` archive (a zip of ``.npy`` files), written exactly at the path
 given (no suffix is added; ``.npz`` is the convention). Its entries are
 
@@ -15,7 +15,7 @@ given (no suffix is added; ``.npz`` is the convention). Its entries are
   ``sim/walls/3/point`` or ``extra/<key>``; dtype, shape and bytes are the
   simulation's own (``np.save``), so floats are exact.
 
-The manifest is ``{"format": "bondem-checkpoint", "version": 2, "bondem": "<version>",
+The manifest is ``{"format": "bondem-checkpoint", "version": 3, "bondem": "<version>",
 "numpy": "<version>", "simulation": <value>, "extra": <value>}`` where a value is encoded as
 
 * JSON ``null``, ``true``/``false``, an integer, a string, or a finite float (written with
@@ -100,11 +100,12 @@ if TYPE_CHECKING:
     from ...simulation import Simulation
 
 FORMAT = "bondem-checkpoint"
-# 2: contact history columns (tangential force, bond flag / reference overlap, rolling moment,
-# Luding's δmax), the rolling moment only with rolling resistance; 1 had (tangential force,
-# rolling moment, bond flag, δmax), read by moving its columns
-VERSION = 2
-READABLE = (1, 2)
+# 3: contact history columns (tangential force, bond flag / reference overlap, last dashpot
+# force, rolling moment, Luding's δmax), the rolling moment only with rolling resistance;
+# 2 had no dashpot column (read with it 0); 1 had (tangential force, rolling moment, bond
+# flag, δmax), read by moving its columns
+VERSION = 3
+READABLE = (1, 2, 3)
 
 
 def save(path: str | os.PathLike, sim: Simulation, extra: dict | None = None) -> Path:

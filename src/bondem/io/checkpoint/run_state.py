@@ -54,6 +54,21 @@ def history_columns_from_version_1(sim: Simulation) -> None:
             setattr(sim, name, np.ascontiguousarray(a[..., cols]))
 
 
+def history_columns_from_version_2(sim: Simulation) -> None:
+    """Version 2 kept (tangential force, bond flag[, rolling moment[, δmax]]) per contact;
+    version 3 adds the last dashpot force H_FD as the third column, 0 here (the first step
+    after the resume books its dashpot with the end-of-step force alone; the trajectory
+    does not depend on it)."""
+    for name in ("_hist", "_hist2", "_wall_hist", "_hist_flip"):
+        a = getattr(sim, name, None)
+        if isinstance(a, np.ndarray) and a.shape[-1] >= 2:
+            fill = 1.0 if name == "_hist_flip" else 0.0  # f_d is the same seen from j
+            b = np.insert(a, 2, fill, axis=a.ndim - 1)
+            setattr(sim, name, np.ascontiguousarray(b))
+    if isinstance(getattr(sim, "_nhist", None), int):
+        sim._nhist += 1
+
+
 def upgrade_state(sim: Simulation) -> None:
     """Attributes a checkpoint written before the periodic cell lacks: no cell, no image
     codes, no controller, the cell's energy term 0."""
@@ -77,8 +92,15 @@ def finish(path: Path, sim: Simulation, doc: dict) -> None:
     import numba
 
     sim_from_file(sim)
-    if doc.get("version") == 1:
-        history_columns_from_version_1(sim)
+    if doc.get("version") in (1, 2):
+        # a state saved as the last run left it stays so (its fingerprint is renewed in the
+        # new layout): the next run reuses its neighbour list and continues bitwise
+        left = sim._fingerprint is not None and sim._fingerprint == sim._fingerprint_now()
+        if doc.get("version") == 1:
+            history_columns_from_version_1(sim)
+        history_columns_from_version_2(sim)
+        if left:
+            sim._fingerprint = sim._fingerprint_now()
     upgrade_state(sim)
     fresh = type(sim)(contact=sim.contact).__getstate__()
     missing = sorted(set(fresh) - set(sim.__dict__))
