@@ -25,6 +25,7 @@ from .contact.pair import (
     H_MR,
     contact_reach,
 )
+from .engine.cache import keyed
 from .shapes import wall_gap
 
 if TYPE_CHECKING:
@@ -44,6 +45,7 @@ def _spring_energies(law, c, ov, r_eff, ft, mr, dmax):
     return en, et, er
 
 
+@keyed  # compiles in other files' code and constants (engine/cache.py)
 @njit(cache=True)
 def elastic_energy(x, radius, mat, start, partner, hist, idx, law, coef, wall_p, wall_geo,
                    wall_mat, wall_hist, pshift, img):
@@ -94,6 +96,7 @@ def elastic_energy(x, radius, mat, start, partner, hist, idx, law, coef, wall_p,
     return en, et, er
 
 
+@keyed  # compiles in other files' code and constants (engine/cache.py)
 @njit(cache=True)
 def _touching(x, radius, start, partner, hist, idx, pid, pshift, img):
     n = idx.shape[0]

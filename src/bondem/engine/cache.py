@@ -7,8 +7,12 @@ other files (``second_half`` inlines ``walls.wall_chunk``, ``run_steps`` calls
 ``pair_forces``, every kernel reads ``layout``), which that stamp does not cover: the key
 therefore holds a digest of all of them, so that editing any file of the engine recompiles
 it all, as when the engine was one file. The files of the other modules the kernels compile
-in (``contact``, ``bonds``, ``neighbors``, ``cell``, ``trig``) are in the digest too: an
-edit there recompiles the engine as well.
+in (``contact``, ``bonds``, ``neighbors``, ``cell``, ``trig``, ``shapes``, and
+``interaction_forces`` for the measures) are in the digest too: an edit there recompiles
+the engine as well. The kernels of ``energy``, ``measure``, ``measure_particles`` and
+``cell_control`` compile in the history columns of ``contact.pair`` and the measures' inline
+functions, so they are ``keyed`` too (numba's own stamp of their file missed an edit of
+those: a new history column once left ``sim.energy()`` reading the old layout).
 
 The contact-law closures (``step.kernels``) need a key of their own anyway: the cells of
 ``run_steps`` / ``probe_forces`` hold the law's dispatchers, whose pickles carry a random
@@ -51,7 +55,8 @@ def _sources_digest() -> str:
     here = Path(__file__).resolve().parent
     pkg = here.parent
     files = [*here.glob("*.py"), *pkg.glob("contact/*.py"), *pkg.glob("bonds/*.py"),
-             *pkg.glob("neighbors*.py"), pkg / "cell.py", pkg / "trig.py"]
+             *pkg.glob("neighbors*.py"), pkg / "cell.py", pkg / "trig.py", pkg / "shapes.py",
+             pkg / "interaction_forces.py"]
     for path in sorted(files):
         h.update(path.name.encode())
         h.update(path.read_bytes())
