@@ -249,11 +249,12 @@ RADIUS = st.one_of(st.floats(1e-4, 3e-3),
                    st.sampled_from([0.0, -1e-3, NAN, INF, 1e200, 1e-200, "1e-3", None, True]))
 
 
-def per_particle_ok(v, n) -> bool:
-    """A finite number, or n of them."""
+def per_particle_ok(v, n, check=None) -> bool:
+    """A finite number, or n of them (``check``: the test of each, default ok_real)."""
+    check = check or ok_real
     if isinstance(v, list | np.ndarray) and np.ndim(v) == 1:
-        return len(v) == n and all(ok_real(c) for c in v)
-    return ok_real(v)
+        return n is not None and len(v) == n and all(check(c) for c in v)
+    return check(v)
 
 
 def x_ok(x) -> bool:
@@ -289,9 +290,11 @@ def test_add_particles(x, radius, density, v, omega, data):
         good_r = ok_real(radius, 0.0, lo_open=True)
     if good_r and n:
         r = np.broadcast_to(np.asarray(radius, float), (n,))
-        if ok_pos(density):  # mass and inertia must be finite numbers > 0 in float64
+        if per_particle_ok(density, n, ok_pos):  # mass, inertia: finite and > 0 in float64
+            each = np.ndim(density) == 1 and isinstance(density, list | np.ndarray)
+            dens = np.array([num(c) for c in density]) if each else num(density)
             with np.errstate(over="ignore", under="ignore"):
-                mass = num(density) * math.pi * r**2
+                mass = dens * math.pi * r**2
                 inertia = 0.5 * mass * r**2
             good_r = bool(np.all(np.isfinite(mass) & (mass > 0) & np.isfinite(inertia)
                                  & (inertia > 0)))
@@ -299,7 +302,7 @@ def test_add_particles(x, radius, density, v, omega, data):
             bad.append("x")  # too far for float64 to resolve the radii
     if not good_r:
         bad.append("radius")
-    if not ok_pos(density):
+    if not per_particle_ok(density, n, ok_pos):  # a scalar or one per particle
         bad.append("density")
     if v is not None and not ok_pair(v):
         bad.append("v")
