@@ -72,9 +72,42 @@ def test_energy_balance_with_all_dissipation(rng):
     for term in ("dissipated_damping", "dissipated_friction", "dissipated_rolling",
                  "dissipated_local_damping", "work_gravity"):
         assert e[term] > 1e-3 * k0, term  # every term is active
-    # dissipation uses the half-step velocity: first-order error, ~ ζ ω dt of each collision's
-    # energy; measured 0.3 % at ω dt = 0.1, so a 1 % bound
-    assert abs(e["balance"] - b0) < 1e-2 * (k0 + e["work_gravity"])
+    # dashpot, slip and rolling booked with the trapezoid of the step's forces: measured
+    # 0.046 % at ω dt = 0.1 (0.3 % when the dashpot took the end-of-step force, first order),
+    # so a 0.2 % bound
+    assert abs(e["balance"] - b0) < 2e-3 * (k0 + e["work_gravity"])
+
+
+@pytest.mark.parametrize("zeta", [0.1, 0.3])
+@pytest.mark.parametrize("against", ["disk", "wall"])
+def test_dashpot_books_close_at_second_order(zeta, against):
+    """A damped head-on collision (a disk on a disk, or on a wall), run until it is over:
+    kinetic energy lost = dissipated_damping. The dashpot is booked with the trapezoid of its
+    last and new forces, as velocity Verlet moves the kinetic energy, so what is left is the
+    spring's first and last steps in contact (its force is 0 on the step before contact,
+    though the overlap is not): O((ω0 dt)²) of the dissipation. Measured at ω0 dt = π/100:
+    5.6e-4 and 1.9e-4 (disk, ζ = 0.1, 0.3), 4.4e-4 and 1.4e-4 (wall); the end-of-step force
+    alone gave ζ ω0 dt: 3.4e-3 and 9.6e-3, on the disk and on the wall alike."""
+    kn, r, rho = 1e5, 1e-3, 2500.0
+    m = rho * np.pi * r**2
+    m_eff = m / 2 if against == "disk" else m
+    w0 = np.sqrt(kn / m_eff)
+    dt = np.pi / w0 / 100
+    sim = bondem.Simulation(contact=bondem.contact.Linear(kn=kn, kt=0.0, damping_ratio=zeta),
+                            dt=dt)
+    if against == "disk":
+        sim.add_particles(x=[[0.0, 0.0], [2 * r + 1e-6, 0.0]], radius=r, density=rho,
+                          v=[[0.5, 0.0], [-0.5, 0.0]])
+    else:
+        sim.add_particles(x=[[0.0, r + 1e-6]], radius=r, density=rho, v=[[0.0, -1.0]])
+        sim.add_wall(bondem.walls.Line(point=(0, 0), normal=(0, 1)))
+    k0 = sim.energy()["kinetic"]
+    sim.run(400)  # the contact lasts about 100 steps
+    e = sim.energy()
+    assert e["elastic"] == 0.0 and e["work_external"] == 0.0  # over; a wall at rest
+    assert e["dissipated_damping"] > 0.3 * k0  # e = 0.73 (ζ = 0.1), 0.37 (ζ = 0.3)
+    err = abs(e["kinetic"] + e["dissipated_damping"] - k0) / e["dissipated_damping"]
+    assert err < (w0 * dt) ** 2
 
 
 def test_prescribed_particle_and_moving_wall_work():
