@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test fuzz lint bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -19,6 +19,11 @@ test: $(STAMP)
 	$(PY) -m ruff check src tests benchmarks examples
 	$(PY) -m pytest -q tests/test_layout.py  # import cycles, module sizes: seconds, first
 	$(PY) -m pytest -q
+
+# new random draws of the fuzz tests (make test replays fixed ones): BONDEM_FUZZ_SCALE x cases
+fuzz: $(STAMP)
+	BONDEM_HYPOTHESIS_PROFILE=fuzz BONDEM_FUZZ_SCALE=$${BONDEM_FUZZ_SCALE:-5} \
+		$(PY) -m pytest -q tests/reliability/test_fuzz.py
 
 bench: $(STAMP)
 	$(PY) benchmarks/settle2d.py

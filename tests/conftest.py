@@ -2,10 +2,21 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
+from hypothesis import settings
 
 import bondem
+
+# Hypothesis profiles. ``make test`` (CI) draws the same cases on every run (derandomize: a
+# seed from each test's own source), so a new draw never turns an unrelated commit red;
+# ``make fuzz`` (BONDEM_HYPOTHESIS_PROFILE=fuzz) draws new ones and keeps the failures it
+# finds in the example database (.hypothesis/), to be replayed until fixed.
+settings.register_profile("ci", derandomize=True, database=None, print_blob=True)
+settings.register_profile("fuzz", derandomize=False, print_blob=True)
+settings.load_profile(os.environ.get("BONDEM_HYPOTHESIS_PROFILE", "ci"))
 
 
 def pair_sim(model, r=1e-3, density=2500.0, gap=1e-6, v=1.0, **kw):

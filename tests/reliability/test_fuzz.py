@@ -1147,3 +1147,13 @@ def test_scenario_good_data_validates(scratch, data):
     path = scratch / "good.toml"
     path.write_text(to_toml(data))
     assert schema.load(path) == sc
+
+
+def test_make_test_replays_the_same_draws():
+    """CI's profile is derandomised (a fixed seed per test, no example database), so the
+    same commit draws the same cases on every run; ``make fuzz`` loads the random one."""
+    from hypothesis import settings as current
+
+    profile = os.environ.get("BONDEM_HYPOTHESIS_PROFILE", "ci")
+    assert current.default.derandomize is (profile == "ci")
+    assert FAST.derandomize is (profile == "ci") and SIMS.derandomize is (profile == "ci")
