@@ -393,7 +393,7 @@ def test_manifest_cannot_name_arbitrary_classes_or_code(saved, tmp_path):
 
     with pytest.raises(BondemInputError, match="not a Python function"):
         checkpoint.load(rewrite(saved, tmp_path / "f.npz", set_function("os:system")))
-    with pytest.raises(BondemInputError, match="cannot be imported"):
+    with pytest.raises(BondemInputError, match="no_such_mod:f.*never imports code"):
         checkpoint.load(rewrite(saved, tmp_path / "g.npz", set_function("no_such_mod:f")))
 
     def unknown_tag(d):

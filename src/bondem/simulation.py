@@ -434,16 +434,16 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
         plain NumPy, no pickle; written at exactly ``path`` (``.npz`` by convention). A wall
         moving with a Python function is stored by its ``module:qualname``: it must be a
         module-level function (not a lambda or closure). ``bondem.io.checkpoint.save`` also
-        stores a caller's ``extra`` dict.
-        """
+        stores a caller's ``extra`` dict."""
         checkpoint.save(path, self)
 
     @staticmethod
-    def load_checkpoint(path) -> Simulation:
-        """Read a checkpoint written by ``save_checkpoint`` (or ``bondem.io.checkpoint.save``,
-        whose ``extra`` ``bondem.io.checkpoint.load`` returns). A corrupt or truncated file,
-        or an unknown format version, raises ``BondemInputError``."""
-        return checkpoint.load(path)[0]
+    def load_checkpoint(path, *, functions=None) -> Simulation:
+        """Read a checkpoint written by ``save_checkpoint`` (``extra``: through
+        ``bondem.io.checkpoint.load``). Nothing is imported: a wall velocity function resolves
+        from ``functions`` ({"module:qualname": f}) or a module already imported. A corrupt
+        or truncated file, or an unknown format version, raises ``BondemInputError``."""
+        return checkpoint.load(path, functions=functions)[0]
 
     def __getstate__(self):
         """The state saved by checkpoints (and pickle, copy): everything but scratch."""

@@ -11,12 +11,15 @@ from it next), so a cached or resumed packing gives bitwise the run a fresh one 
   continues from there (``bondem resume``, or a campaign's next attempt);
 * the packing is written to ``out`` as ``packing.csv`` (``x_m, y_m, radius_m``: floats
   written exactly) and ``packing.json`` (box, pressure, porosity, coordination, the
-  random generator's state, the key), open formats a user can read or feed elsewhere;
+  random generator's state, the key, and ``sha256``: a checksum of the content, see
+  ``checksum``), open formats a user can read or feed elsewhere;
 * with a ``cache`` folder it is first looked up there under its ``packing_key`` — the hash
   of everything it depends on (``[sample]``, the contact law it is compacted with, the
   seed, walls or periodic cell, and this module's ``FORMAT``), not the test nor the bonds —
   and stored there once made (``bondem run --packings DIR``; campaigns use
-  ``DIR/packings``);
+  ``DIR/packings``); a cached packing whose checksum does not match its content, or that
+  is unreadable, has wrong types, no checksum (an older bondem's) or leads out of the
+  folder, is named in a warning and compacted again (``read``);
 * the prepared packing is checked before anything is bonded (``check``): porosity in
   (0, 1), largest overlap at most ``MAX_OVERLAP`` of the smaller radius, unbalanced force
   ratio at most ``MAX_UNBALANCED``, each refusal naming its likely cause.
@@ -29,6 +32,7 @@ import json
 import math
 import sys
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,6 +41,7 @@ import numpy as np
 
 from .. import compaction, generation
 from ..io import atomic_write, checkpoint
+from ..io.paths import inside, plain_name
 from ..validation import BondemInputError
 from .contact_match import hertz_twin
 from .schema import Scenario
@@ -260,21 +265,81 @@ def write(folder: Path, packing: generation.Packing, rng: np.random.Generator, k
            "steps": packing.steps, "info": packing.info,
            "rng_state": rng.bit_generator.state,
            "columns": {"x_m": "centre x [m]", "y_m": "centre y [m]", "radius_m": "radius [m]"}}
+    doc = json.loads(json.dumps(doc))  # as read back (tuples as lists), for the checksum
+    doc["sha256"] = checksum(packing.x, packing.radius, doc)
     atomic_write(folder / f"{stem}.json", json.dumps(doc, indent=1).encode())
 
 
-def read(folder: Path, key: str) -> tuple[generation.Packing, np.random.Generator] | None:
-    """The packing stored under ``key`` in ``folder`` (None: not there, or unreadable)."""
-    try:
-        doc = json.loads((folder / f"{key}.json").read_text())
-        a = np.loadtxt(folder / f"{key}.csv", delimiter=",", skiprows=1, ndmin=2)
-    except (OSError, ValueError):
-        return None
-    if doc.get("key") != key or doc.get("format") != FORMAT or a.shape != (doc["n"], 3):
-        return None
+def checksum(x: np.ndarray, radius: np.ndarray, doc: dict) -> str:
+    """SHA-256 (hex) of a packing file's content: the centres then the radii as little-endian
+    float64 in row order, then the JSON document's other fields as canonical JSON (sorted
+    keys, no spaces). Apart from the key (which hashes the inputs): a content checksum."""
+    h = hashlib.sha256()
+    h.update(np.ascontiguousarray(x, "<f8").tobytes())
+    h.update(np.ascontiguousarray(radius, "<f8").tobytes())
+    rest = {k: v for k, v in doc.items() if k != "sha256"}
+    h.update(json.dumps(rest, sort_keys=True, separators=(",", ":")).encode())
+    return h.hexdigest()
+
+
+def _number(doc: dict, k: str, kind: type | tuple = (int, float)):
+    v = doc[k]
+    if not isinstance(v, kind) or isinstance(v, bool):
+        raise TypeError(f"{k} = {v!r}")
+    return v
+
+
+def _from_file(doc, a: np.ndarray, key: str
+               ) -> tuple[generation.Packing, np.random.Generator]:
+    """The packing of a file's ``doc`` and ``a`` (its CSV rows); ``ValueError`` (or
+    ``TypeError``, ``KeyError``) saying what is wrong when they are not one bondem wrote."""
+    if not isinstance(doc, dict):
+        raise TypeError(f"the JSON document is a {type(doc).__name__}, not an object")
+    if doc.get("key") != key or doc.get("format") != FORMAT:
+        raise ValueError(f"key {doc.get('key')!r}, format {doc.get('format')!r} (expected "
+                         f"{key!r}, {FORMAT})")
+    n = _number(doc, "n", int)
+    if a.shape != (n, 3):
+        raise ValueError(f"{a.shape[0]} rows of {a.shape[1]} columns, n = {n}")
+    box = doc["box_m"]
+    if not (isinstance(box, list) and len(box) == 4
+            and all(isinstance(b, int | float) and not isinstance(b, bool) for b in box)):
+        raise TypeError(f"box_m = {box!r}")
+    if not isinstance(doc["info"], dict) or not isinstance(doc["rng_state"], dict):
+        raise TypeError("info and rng_state must be objects")
+    if "sha256" not in doc:
+        raise ValueError("no checksum (sha256): written by an older bondem")
+    x, radius = np.ascontiguousarray(a[:, :2]), np.ascontiguousarray(a[:, 2])
+    if doc["sha256"] != checksum(x, radius, doc):
+        raise ValueError("checksum mismatch (sha256): its content changed after bondem "
+                         "wrote it")
     packing = generation.Packing(
-        x=np.ascontiguousarray(a[:, :2]), radius=np.ascontiguousarray(a[:, 2]),
-        box=tuple(doc["box_m"]), pressure=doc["pressure_Pa"], porosity=doc["porosity"],
-        coordination=doc["coordination"], stages=doc["stages"], steps=doc["steps"],
-        info=doc["info"])
+        x=x, radius=radius, box=tuple(float(b) for b in box),
+        pressure=_number(doc, "pressure_Pa"), porosity=_number(doc, "porosity"),
+        coordination=_number(doc, "coordination"), stages=_number(doc, "stages", int),
+        steps=_number(doc, "steps", int), info=doc["info"])
     return packing, _generator(doc["rng_state"])
+
+
+def read(folder: Path, key: str) -> tuple[generation.Packing, np.random.Generator] | None:
+    """The packing stored under ``key`` in ``folder``; None when it is not there, or when
+    its files are unusable: unreadable, wrong types, a checksum that does not match its
+    content (``checksum``), no checksum (written by a bondem before checksums), or a file
+    that leads outside ``folder`` (a symbolic link). An unusable packing is named in a
+    warning and treated as absent: it is compacted again (bitwise the same packing) and
+    rewritten."""
+    folder = Path(folder)
+    plain_name(key, "packing key")
+    meta, rows = folder / f"{key}.json", folder / f"{key}.csv"
+    if not meta.exists() and not meta.is_symlink():
+        return None
+    try:
+        for f in (meta, rows):
+            inside(folder, f.name, "packing cache")
+        doc = json.loads(meta.read_text())
+        a = np.loadtxt(rows, delimiter=",", skiprows=1, ndmin=2)
+        return _from_file(doc, a, key)
+    except (BondemInputError, OSError, ValueError, TypeError, KeyError, IndexError) as e:
+        warnings.warn(f"packing cache: {meta} is unusable ({type(e).__name__}: {e}); "
+                      "treated as absent: the packing is compacted again", stacklevel=2)
+        return None

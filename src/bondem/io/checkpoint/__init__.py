@@ -38,7 +38,7 @@ The manifest is ``{"format": "bondem-checkpoint", "version": 3, "bondem": "<vers
               ``state`` its attributes; ``ref`` numbers it for later references
   ref         ``{"ref"}``: the same object as an earlier ``object`` (shared references,
               e.g. a wall's material and the same entry of ``materials``, stay shared)
-  function    ``{"ref": "module:qualname"}``: a wall's velocity function, imported on load
+  function    ``{"ref": "module:qualname"}``: a wall's velocity function (never imported)
   ==========  ===============================================================================
 
 Registered classes (stable names independent of the module layout): ``Simulation``,
@@ -48,9 +48,11 @@ Registered classes (stable names independent of the module layout): ``Simulation
 ``Elliptic`` / ``Paraboloid`` / ``Unbreakable`` (``Simulation`` registers itself, in
 ``bondem.simulation``: this package does not import it). ``register(name, cls)`` adds one. Nothing
 else is ever instantiated: the reader uses no pickle and no eval; the only code a checkpoint
-can name is a wall velocity function (a module-level function, re-imported by
-``module:qualname`` and called by the next run: load checkpoints whose velocity functions you
-trust).
+can name is a wall velocity function (a module-level function, saved as ``module:qualname``).
+Loading never imports a module a file names: the function is found in ``load``'s
+``functions={"module:qualname": f}`` mapping, or in a module already in ``sys.modules``
+(import it before loading; ``bondem resume --import MODULE``); any other name is a
+``BondemInputError`` naming it. The function found is called by the next run.
 
 The simulation state is the object's ``__getstate__`` (its ``__dict__`` less scratch arrays):
 particles in id order, the Verlet list (``_start``, ``_partner``) with the contact history
@@ -82,6 +84,7 @@ import os
 import struct
 import zipfile
 import zlib
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -93,7 +96,7 @@ from ..atomic import atomic_file
 from .classes import register, simulation_class
 from .decode import Decoder
 from .encode import Encoder
-from .names import MANIFEST
+from .names import MANIFEST, check_functions
 from .run_state import finish
 
 if TYPE_CHECKING:
@@ -135,10 +138,36 @@ def _refuse_constant(name):
     raise ValueError(f"non-standard JSON constant {name}")
 
 
-def load(path: str | os.PathLike) -> tuple[Simulation, dict]:
-    """Read a checkpoint written by ``save``: returns ``(sim, extra)`` (``extra`` is ``{}``
-    if none was saved). A file that is not a bondem checkpoint, is corrupt or truncated, or
-    has an unknown format version raises ``BondemInputError``."""
+def load(path: str | os.PathLike, *, functions: Mapping[str, Callable] | None = None
+         ) -> tuple[Simulation, dict]:
+    """Read a checkpoint written by ``save``.
+
+    Loading imports nothing: a wall velocity function, stored as ``"module:qualname"``, is
+    taken from ``functions`` or from a module already imported (in ``sys.modules``).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The checkpoint file.
+    functions : mapping of str to callable, optional
+        Velocity functions by ``"module:qualname"`` (as the checkpoint names them) or by
+        bare ``"qualname"`` (for any module), looked up before ``sys.modules``; e.g.
+        ``{"mymod:ramp": ramp}``.
+
+    Returns
+    -------
+    sim : Simulation
+    extra : dict
+        The caller's ``extra`` (``{}`` if none was saved).
+
+    Raises
+    ------
+    BondemInputError
+        A file that is not a bondem checkpoint, is corrupt or truncated, has an unknown
+        format version, or names a velocity function that is neither in ``functions`` nor
+        in an imported module (the message names it and how to make it resolvable).
+    """
+    fns = check_functions(functions)
     path = Path(path)
     with open(path, "rb") as f:
         head = f.read(4)
@@ -158,7 +187,7 @@ def load(path: str | os.PathLike) -> tuple[Simulation, dict]:
                                        f"{raw.dtype} {raw.shape}, not UTF-8 bytes")
             doc = json.loads(raw.tobytes().decode("utf-8"), parse_constant=_refuse_constant)
             _check_header(path, doc)
-            dec = Decoder(npz)
+            dec = Decoder(npz, fns)
             sim = dec.decode(doc["simulation"], ("sim",))
             extra = dec.decode(doc["extra"], ("extra",))
     except BondemInputError as e:

@@ -1,5 +1,5 @@
 """Reading: the manifest's JSON values and the archive's arrays back to Python values; only
-registered classes are instantiated, no pickle, no eval."""
+registered classes are instantiated, no pickle, no eval, no import."""
 
 from __future__ import annotations
 
@@ -10,15 +10,18 @@ import numpy as np
 
 from ...validation import BondemInputError
 from .classes import CLASSES
-from .names import MANIFEST, import_function, plain_key, where
+from .names import MANIFEST, plain_key, resolve_function, where
 
 
 class Decoder:
     """One load from the open archive ``npz``: ``decode`` returns the Python value of a JSON
-    value (arrays read once per key, shared objects rebuilt once)."""
+    value (arrays read once per key, shared objects rebuilt once). A function entry is
+    looked up in ``functions`` or in the modules already imported (``names.resolve_function``),
+    never imported."""
 
-    def __init__(self, npz):
+    def __init__(self, npz, functions: dict | None = None):
         self.npz = npz
+        self.functions = {} if functions is None else functions
         self._arrays: dict[str, np.ndarray] = {}
         self._objects: dict[int, object] = {}
 
@@ -77,7 +80,7 @@ class Decoder:
                     raise BondemInputError(f"{where(path)}: reference to unknown object {ref}")
                 return self._objects[ref]
             if t == "function":
-                return import_function(j["ref"], path)
+                return resolve_function(j["ref"], path, self.functions)
         except (KeyError, TypeError, ValueError) as e:
             if isinstance(e, BondemInputError):
                 raise
