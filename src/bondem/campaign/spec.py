@@ -42,7 +42,7 @@ TOP_LEVEL = ("name", "scenario", "set", "vary", "replicas")
 # keys of a resolved scenario that change no result: left out of the case key
 NOT_HASHED = ("threads", "output.vtk_every", "output.checkpoint_every", "output.plots")
 # keys added to the schema after campaigns were keyed, and the value that means "as before"
-ADDED_OFF = {"contact.match_hertz": False}
+ADDED_OFF = {"contact.match_hertz": False, "sample.compaction_contact": None}
 CASES = "cases"  # the folder of the case folders, in the campaign's output folder
 KEY_CHARS = 16  # a case folder is named by the first characters of its key
 

@@ -34,6 +34,7 @@ stayed. The tests in a periodic cell (``periodic_biaxial``, ``simple_shear``) ar
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -47,7 +48,7 @@ from ..simulation import Simulation
 from ..validation import BondemInputError
 from ..walls import Line
 from . import cell_lab, contact_match, indentation, preparation, results
-from .schema import Scenario
+from .schema import ContactLaw, Scenario
 
 DEFAULT_DAMPING_RATIO = 0.1  # contacts of a scenario that sets neither ζ nor e
 CONSOLIDATION_TOLERANCE = 0.02  # biaxial: |σ/σ3 - 1| below which loading starts
@@ -69,6 +70,13 @@ def contact_model(sc: Scenario, packing=None):
                                    "packing: give contact_model(sc, packing) (the compaction"
                                    "'s law is compaction_model(sc))")
         return contact_match.linear_law(sc, contact_match.match(sc, packing))
+    return law_model(c)
+
+
+def law_model(c: ContactLaw):
+    """The contact model of the law keys ``c`` (``[contact]`` or
+    ``[sample.compaction_contact]``); its friction comes from the materials (the grains'
+    ``contact.friction``, the platens' ``loading.platen_friction``)."""
     if c.law == "hertz":
         return C.Hertz(young=c.young, poisson=c.poisson, restitution=c.restitution,
                        damping_ratio=c.damping_ratio, rolling_stiffness=c.rolling_stiffness,
@@ -84,8 +92,12 @@ def contact_model(sc: Scenario, packing=None):
 
 
 def compaction_model(sc: Scenario):
-    """The contact law the sample of ``sc`` is compacted with: the test's, or Hertz's for
-    a ``contact.match_hertz`` scenario (the packing of its Hertz twin)."""
+    """The contact law the sample of ``sc`` is compacted with: ``[sample.compaction_contact]``
+    when given, else the test's, or Hertz's for a ``contact.match_hertz`` scenario (the
+    packing of its Hertz twin). (The compaction sets its friction to
+    ``sample.compaction_friction`` in any case.)"""
+    if sc.sample.compaction_contact is not None:
+        return law_model(sc.sample.compaction_contact)
     return contact_model(contact_match.hertz_twin(sc) if sc.contact.match_hertz else sc)
 
 
@@ -120,11 +132,20 @@ def build(sc: Scenario, prepared: preparation.Prepared | None = None
         prepared = preparation.prepare(sc, compaction_model(sc))
     matched = contact_match.match(sc, prepared.packing) if sc.contact.match_hertz else None
     contact = contact_model(sc) if matched is None else contact_match.linear_law(sc, matched)
+    facts = {"packing_key": prepared.key, "reequilibrated": None}
+    if preparation.needs_reequilibration(sc):  # another stiffness than the compaction's
+        before = prepared.packing
+        prepared = dataclasses.replace(prepared, packing=preparation.reequilibrate(
+            sc, before, contact))
+        facts["reequilibrated"] = {
+            "why": "the test's contact stiffness differs from sample.compaction_contact's",
+            "steps": prepared.packing.steps, "pressure_Pa": prepared.packing.pressure,
+            "porosity_before": before.porosity, "porosity": prepared.packing.porosity}
     if sc.test in cell_lab.TESTS:
         sim, lab = cell_lab.build(sc, contact, bond_model(sc), prepared)
         if matched is not None:
             lab["contact_match"] = matched.report()
-        return sim, lab
+        return sim, {**lab, **facts}
     packing, rng = prepared.packing, prepared.rng
     s = sc.sample
     if sc.test == "brazilian":
@@ -147,6 +168,7 @@ def build(sc: Scenario, prepared: preparation.Prepared | None = None
            "porosity": packing.porosity, "coordination": packing.coordination,
            "mean_diameter": 2.0 * float(r.mean()), "max_diameter": 2.0 * float(r.max()),
            "x0": x0, "y0": y0, "y1": y1}
+    lab.update(facts)
     if matched is not None:
         lab["contact_match"] = matched.report()
     if sc.test == "tension":

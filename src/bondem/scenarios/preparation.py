@@ -83,9 +83,12 @@ def compaction_contact(sc: Scenario) -> dict:
     ``match_hertz`` scenario is compacted as its Hertz twin (``contact_match.hertz_twin``):
     the Hertz run's key. For Hertz the linear-only keys (kn, kt: ignored by the law) take
     their defaults, so the twin's key does not depend on them."""
-    if sc.contact.match_hertz:
-        sc = hertz_twin(sc)
-    contact = sc.contact.model_dump(exclude={"friction", "match_hertz"})
+    if sc.sample.compaction_contact is not None:  # the compaction's own law
+        contact = sc.sample.compaction_contact.model_dump()
+    else:
+        if sc.contact.match_hertz:
+            sc = hertz_twin(sc)
+        contact = sc.contact.model_dump(exclude={"friction", "match_hertz"})
     if contact["law"] == "hertz":
         fields = type(sc.contact).model_fields
         contact.update({k: fields[k].default for k in ("kn", "kt")})
@@ -93,9 +96,12 @@ def compaction_contact(sc: Scenario) -> dict:
 
 
 def packing_key(sc: Scenario) -> str:
-    """The hash of everything the packing of ``sc`` depends on (hex, 64 characters)."""
+    """The hash of everything the packing of ``sc`` depends on (hex, 64 characters). The
+    compaction's law enters as ``compaction_contact`` gives it: the same law given in
+    ``[sample.compaction_contact]`` or taken from ``[contact]`` is the same packing."""
     contact = compaction_contact(sc)
-    doc = {"format": FORMAT, "domain": domain(sc), "sample": sc.sample.model_dump(),
+    sample = sc.sample.model_dump(exclude={"compaction_contact"})
+    doc = {"format": FORMAT, "domain": domain(sc), "sample": sample,
            "contact": contact, "seed": sc.seed}
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
@@ -228,6 +234,44 @@ def _check_overlap(proc, sc: Scenario) -> None:
         raise BondemInputError(f"sample preparation: overlaps beyond {2 * MAX_OVERLAP:.0%} of "
                                f"the radii at {st['pressure']:.3g} Pa during compaction: "
                                + _cause(sc))
+
+
+# the keys of a contact law that set an unbonded packing's overlaps at a given pressure (its
+# static state: the tangential and rolling springs and the dashpots start from rest when the
+# test starts, whatever their keys)
+STIFFNESS_KEYS = ("law", "kn", "young", "poisson", "unloading_kn", "adhesion_kn",
+                  "plastic_limit")
+
+
+def needs_reequilibration(sc: Scenario) -> bool:
+    """True when ``sc`` compacts with its own ``[sample.compaction_contact]`` whose
+    stiffness (``STIFFNESS_KEYS``) differs from the test's ``[contact]``."""
+    if sc.sample.compaction_contact is None:
+        return False
+    own = compaction_contact(sc)
+    test = compaction_contact(sc.model_copy(update={
+        "sample": sc.sample.model_copy(update={"compaction_contact": None})}))
+    return any(own[k] != test[k] for k in STIFFNESS_KEYS)
+
+
+def reequilibrate(sc: Scenario, packing: generation.Packing, contact) -> generation.Packing:
+    """``packing`` brought to equilibrium under the test's law ``contact`` at the
+    compaction's target (``sample.compaction_pressure``, or ``compaction_porosity``): the
+    compaction process started from the packing as it is (radius scale 1), with the
+    compaction's friction, so that a stiffer or softer test law starts its test from rest
+    at the pressure the sample was made at, not at the overlaps of another stiffness."""
+    s, kind = sc.sample, domain(sc)["kind"]
+    common = {"friction": s.compaction_friction, "thickness": s.thickness,
+              "threads": sc.threads}
+    if kind == "cell":
+        proc = compaction.CellCompaction(packing.x, packing.radius, packing.box[1],
+                                         packing.box[3], contact, s.density,
+                                         s.compaction_pressure, **common)
+    else:
+        proc = compaction.WallCompaction(packing.x, 1.0, packing.radius, packing.box,
+                                         contact, s.density, s.compaction_pressure,
+                                         porosity=s.compaction_porosity, **common)
+    return proc.run_to_end()
 
 
 def check(packing: generation.Packing, sc: Scenario) -> None:

@@ -12,6 +12,7 @@ errors into one ``BondemInputError``.
 
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
 from pathlib import Path
@@ -32,6 +33,66 @@ class _Section(BaseModel):
                               allow_inf_nan=False)
 
 
+class ContactLaw(_Section):
+    """A contact law's keys: ``[contact]`` (which adds friction and match_hertz) and
+    ``[sample.compaction_contact]`` (the compaction's own law; its friction is
+    ``sample.compaction_friction``)."""
+
+    law: Literal["linear", "hertz", "luding"] = "linear"
+    kn: float = Field(1e8, gt=0, description="linear normal stiffness; Luding: the plastic "
+                      "loading slope k1 [N/m] (not used with match_hertz: computed)")
+    kt: float | None = Field(None, ge=0, description="tangential stiffness [N/m] (kn/2; "
+                             "match_hertz: Mindlin's 8 G* sqrt(R* δ̄))")
+    young: float | None = Field(None, gt=0, description="Hertz, match_hertz: particle "
+                                "modulus E [Pa]")
+    poisson: float | None = Field(None, gt=-1, lt=0.5, description="Hertz, match_hertz: "
+                                  "ν [-]")
+    unloading_kn: float | None = Field(None, gt=0, description="Luding: elastic un/reloading "
+                                       "slope k2 >= kn [N/m] (eq. 10)")
+    adhesion_kn: float = Field(0.0, ge=0, description="Luding: adhesive slope kc [N/m]")
+    plastic_limit: float | None = Field(None, gt=0, description="Luding: flow limit φ_f of "
+                                        "the k2(δmax) option [-] (none: k2 constant)")
+    damping_ratio: float | None = Field(None, ge=0, lt=1, description="ζ [-]; linear, "
+                                        "Luding: 0.1 when neither it nor restitution is "
+                                        "given; Hertz: on the tangent stiffness (Tsuji), "
+                                        "none when neither is given")
+    restitution: float | None = Field(None, ge=0, le=1, description="target e [-]")
+    rolling_stiffness: float = Field(0.0, ge=0, description="k_r [N m/rad]")
+    rolling_friction: float = Field(0.0, ge=0, description="μ_r [-]")
+
+    @model_validator(mode="after")
+    def _law(self):
+        if self.law == "hertz" and (self.young is None or self.poisson is None):
+            raise ValueError("law='hertz' needs young and poisson")
+        if self.law == "luding":
+            if self.unloading_kn is None or self.unloading_kn < self.kn:
+                raise ValueError(f"law='luding' needs unloading_kn >= kn = {self.kn:g} "
+                                 f"(got {self.unloading_kn})")
+            if self.restitution is not None:
+                raise ValueError("law='luding': give damping_ratio, not restitution (the "
+                                 "plastic loading sets the restitution)")
+        elif self.unloading_kn is not None or self.adhesion_kn or self.plastic_limit:
+            raise ValueError(f"unloading_kn, adhesion_kn, plastic_limit: Luding's keys, "
+                             f"not of law={self.law!r}")
+        if self.damping_ratio is not None and self.restitution is not None:
+            raise ValueError(f"damping_ratio={self.damping_ratio} and restitution="
+                             f"{self.restitution}: give one of them, not both")
+        return self
+
+
+class CompactionContact(ContactLaw):
+    """[sample.compaction_contact]: the compaction's contact law (its friction is
+    ``sample.compaction_friction``)."""
+
+    @model_validator(mode="before")
+    @classmethod
+    def _no_friction(cls, data):
+        if isinstance(data, dict) and "friction" in data:
+            raise ValueError(f"friction={data['friction']!r}: the compaction's friction is "
+                             "sample.compaction_friction, not a key of compaction_contact")
+        return data
+
+
 class Sample(_Section):
     """[sample]: the packing (rectangle W × H; for the Brazilian test a disk of diameter W)."""
 
@@ -50,6 +111,9 @@ class Sample(_Section):
     compaction_friction: float = Field(0.0, ge=0, description="friction during compaction")
     compaction_porosity: float | None = Field(None, gt=0, lt=0.6, description="compact to "
                                               "this porosity instead of the pressure [-]")
+    compaction_contact: CompactionContact | None = Field(
+        None, description="the compaction's own contact law (default: the test's [contact]); "
+        "given, a study of contact keys shares one packing per seed")
 
     @model_validator(mode="after")
     def _sizes(self):
@@ -94,40 +158,17 @@ class Sample(_Section):
         return {"values": self.radii}
 
 
-class Contact(_Section):
+class Contact(ContactLaw):
     """[contact]: the contact law of touching disks without (or after) a bond."""
 
-    law: Literal["linear", "hertz", "luding"] = "linear"
-    kn: float = Field(1e8, gt=0, description="linear normal stiffness; Luding: the plastic "
-                      "loading slope k1 [N/m] (not used with match_hertz: computed)")
-    kt: float | None = Field(None, ge=0, description="tangential stiffness [N/m] (kn/2; "
-                             "match_hertz: Mindlin's 8 G* sqrt(R* δ̄))")
-    young: float | None = Field(None, gt=0, description="Hertz, match_hertz: particle "
-                                "modulus E [Pa]")
-    poisson: float | None = Field(None, gt=-1, lt=0.5, description="Hertz, match_hertz: "
-                                  "ν [-]")
     match_hertz: bool = Field(False, description="law='linear' only: compact with Hertz "
                               "(young, poisson), the Hertz run's packing, then k_n = the "
                               "Hertz secant stiffness 4/3 E* sqrt(R̄* δ̄) at the packing's "
                               "mean overlap δ̄ [m] (scenarios.contact_match)")
-    unloading_kn: float | None = Field(None, gt=0, description="Luding: elastic un/reloading "
-                                       "slope k2 >= kn [N/m] (eq. 10)")
-    adhesion_kn: float = Field(0.0, ge=0, description="Luding: adhesive slope kc [N/m]")
-    plastic_limit: float | None = Field(None, gt=0, description="Luding: flow limit φ_f of "
-                                        "the k2(δmax) option [-] (none: k2 constant)")
     friction: float = Field(0.5, ge=0, description="Coulomb μ [-]")
-    damping_ratio: float | None = Field(None, ge=0, lt=1, description="ζ [-]; linear, "
-                                        "Luding: 0.1 when neither it nor restitution is "
-                                        "given; Hertz: on the tangent stiffness (Tsuji), "
-                                        "none when neither is given")
-    restitution: float | None = Field(None, ge=0, le=1, description="target e [-]")
-    rolling_stiffness: float = Field(0.0, ge=0, description="k_r [N m/rad]")
-    rolling_friction: float = Field(0.0, ge=0, description="μ_r [-]")
 
     @model_validator(mode="after")
-    def _law(self):
-        if self.law == "hertz" and (self.young is None or self.poisson is None):
-            raise ValueError("law='hertz' needs young and poisson")
+    def _match(self):
         if self.match_hertz:
             if self.law != "linear":
                 raise ValueError(f"match_hertz=true with law={self.law!r}: allowed only with "
@@ -140,19 +181,6 @@ class Contact(_Section):
                                  "not allowed (the same ζ damps Hertz, on its tangent "
                                  "stiffness, and the linear law differently); give "
                                  "restitution, the same for both laws, or neither")
-        if self.law == "luding":
-            if self.unloading_kn is None or self.unloading_kn < self.kn:
-                raise ValueError(f"law='luding' needs unloading_kn >= kn = {self.kn:g} "
-                                 f"(got {self.unloading_kn})")
-            if self.restitution is not None:
-                raise ValueError("law='luding': give damping_ratio, not restitution (the "
-                                 "plastic loading sets the restitution)")
-        elif self.unloading_kn is not None or self.adhesion_kn or self.plastic_limit:
-            raise ValueError(f"unloading_kn, adhesion_kn, plastic_limit: Luding's keys, "
-                             f"not of law={self.law!r}")
-        if self.damping_ratio is not None and self.restitution is not None:
-            raise ValueError(f"damping_ratio={self.damping_ratio} and restitution="
-                             f"{self.restitution}: give one of them, not both")
         return self
 
 
@@ -293,6 +321,9 @@ class Scenario(_Section):
         # threads is checked against the machine when a run starts (a resumed run on a
         # smaller machine uses what it has: trajectories do not depend on it)
         s = self.sample
+        if s.compaction_contact is not None and self.contact.match_hertz:
+            raise ValueError("sample.compaction_contact with contact.match_hertz=true: give "
+                             "one (match_hertz compacts with its Hertz twin's law)")
         height = s.width if self.test == "brazilian" else s.height
         sample_area = s.width * height
         area = s.mean_disk_area()
@@ -325,7 +356,9 @@ def _format_errors(source: str, err: ValidationError, cls=Scenario) -> str:
                 if section is None:
                     break
             allowed = sorted(section.model_fields) if section else []
-            lines.append(f"unknown key '{key}'; allowed here: {', '.join(allowed)}")
+            close = difflib.get_close_matches(str(e["loc"][-1]), allowed, n=1, cutoff=0.6)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            lines.append(f"unknown key '{key}'{hint}; allowed here: {', '.join(allowed)}")
         else:
             value = e.get("input")
             msg = e["msg"]
