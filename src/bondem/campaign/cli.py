@@ -1,9 +1,21 @@
 """``bondem sweep CAMPAIGN.toml --out DIR``: the command line of campaigns.
 
-Exit codes: 0 every case finished; 2 bad input (the campaign file, an option); 4 the
-campaign ran but some cases did not finish (failed, blown up, or locked by another process:
-the table says which and why); 128 + signal after SIGINT/SIGTERM (the cases that were
-running resume from their checkpoints when the same command runs again).
+Exit codes:
+
+* 0: every case finished;
+* 2: bad input: the campaign file, an option, a campaign larger than ``--max-cases``, a case
+  folder that is a symbolic link out of ``--out``; nothing is run;
+* 4: the campaign ran but some cases did not finish: failed, blown up, interrupted by an I/O
+  fault (a full disk...: the next sweep resumes them from their checkpoints), or locked by
+  another process; the table says which and why;
+* 5: the campaign's own files (``campaign.json``, the results table, the ``cases`` and
+  ``packings`` folders, a packing) cannot be written: a one-line message says which and
+  why (a read-only or full ``--out``); what finished is kept;
+* 128 + signal after SIGINT/SIGTERM (the cases that were running resume from their
+  checkpoints when the same command runs again).
+
+On every exit after the campaign is read (0, 4, 5, 128 + signal), the results table is
+written again from the case folders (where the disk lets it: else 5).
 """
 
 from __future__ import annotations
@@ -18,6 +30,7 @@ from .cluster_cli import add_arguments as cluster_arguments
 from .cluster_cli import options
 
 EXIT_INCOMPLETE = 4
+EXIT_WRITE = 5
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -28,7 +41,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     cluster_arguments(p)
     r = p.add_argument_group("run")
     r.add_argument("--retry-failed", action="store_true",
-                   help="run failed and blown-up cases again (from their start)")
+                   help="run failed and blown-up cases again (from their start; a case "
+                        "failed by I/O faults resumes from its checkpoint)")
+    r.add_argument("--max-cases", type=int, default=None, metavar="N",
+                   help="refuse a campaign of more than N cases, counted before anything "
+                        "is expanded (default 100000)")
     r.add_argument("--dry-run", action="store_true",
                    help="list the cases and their status; run nothing")
     r.add_argument("--no-warmup", action="store_true",
@@ -73,13 +90,17 @@ def cli_sweep(a: argparse.Namespace, loader=None) -> int:
     if a.print_job:
         print(cluster.job_script(opts, a.out))
         return 0
-    camp = (loader or spec.load)(a.campaign, a.set)
+    most = getattr(a, "max_cases", None)
+    camp = (loader or spec.load)(a.campaign, a.set,
+                                 max_cases=spec.MAX_CASES if most is None else most)
     if a.dry_run:
+        run.check_folders(camp, a.out)
         for c in camp.cases:
-            status = (C.read_record(a.out / c.folder) or {}).get("status", "pending")
+            status, _, problem = C.state(a.out / c.folder, c.key)
             print(json.dumps({"case": c.index, "key": c.key[:spec.KEY_CHARS],
-                              "status": status, "values": c.values, "seed": c.seed,
-                              **({"error": c.error} if c.error else {})}))
+                              "status": status or "pending", "values": c.values,
+                              "seed": c.seed, **({"error": c.error} if c.error else {}),
+                              **({"problem": problem} if problem else {})}))
         return 0
 
     def terminate(signum, frame):
@@ -94,6 +115,15 @@ def cli_sweep(a: argparse.Namespace, loader=None) -> int:
         print(f"bondem sweep: interrupted; the table holds the cases finished so far, and "
               f"the same command goes on from there ({a.out})", file=sys.stderr)
         return 128 + int(signum)
+    except OSError as e:  # the campaign's own files (CampaignWriteError), or an I/O fault
+        if not isinstance(e, run.CampaignWriteError) and C.fault(e) is None:
+            raise
+        print(f"bondem sweep: {e}; the cases finished so far are kept, and the same "
+              f"command goes on from there once {a.out} can be written", file=sys.stderr)
+        return EXIT_WRITE
     finally:
         signal.signal(signal.SIGTERM, old)
+    if outcome.write_error:
+        print(f"bondem sweep: {outcome.write_error}", file=sys.stderr)
+        return EXIT_WRITE
     return 0 if outcome.complete else EXIT_INCOMPLETE

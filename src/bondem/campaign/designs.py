@@ -52,8 +52,29 @@ def flatten(table: dict, prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def expand(block: Any, where: str) -> list[dict[str, Any]]:
-    """The assignments of one ``[[vary]]`` block (``where`` names it in messages)."""
+def size(block: Any, where: str) -> int:
+    """The number of assignments of one ``[[vary]]`` block, from its lists' lengths and its
+    counts, without expanding it (a block that ``expand`` would refuse is refused here when
+    its size cannot be counted: a count that is not an integer >= 1, a value that is not a
+    list)."""
+    kind = _kind(block, where)
+    if kind == "cases":
+        cases = block["cases"]
+        return len(cases) if isinstance(cases, list) else 1  # expand names the error
+    if kind in DRAWS:
+        return _count(block[kind], f"{where}.{kind}")
+    lengths = [len(v) for v in _lists(block[kind], f"{where}.{kind}").values()]
+    return math.prod(lengths) if kind == "grid" else max(lengths)
+
+
+def _count(n: Any, where: str) -> int:
+    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
+        raise BondemInputError(f"{where}={n!r}: expected the number of points "
+                               "(an integer >= 1)")
+    return n
+
+
+def _kind(block: Any, where: str) -> str:
     if not isinstance(block, dict):
         raise BondemInputError(f"{where}: expected a table with one of {', '.join(KINDS)}")
     kinds = [k for k in KINDS if k in block]
@@ -67,6 +88,12 @@ def expand(block: Any, where: str) -> list[dict[str, Any]]:
     if extra:
         raise BondemInputError(f"{where}: unknown key '{extra[0]}' in a '{kind}' block; "
                                f"allowed here: {', '.join(sorted(allowed))}")
+    return kind
+
+
+def expand(block: Any, where: str) -> list[dict[str, Any]]:
+    """The assignments of one ``[[vary]]`` block (``where`` names it in messages)."""
+    kind = _kind(block, where)
     if kind == "cases":
         return _cases(block["cases"], where)
     if kind in DRAWS:
@@ -102,10 +129,7 @@ def _cases(cases: Any, where: str) -> list[dict[str, Any]]:
 
 
 def _draws(kind: str, block: dict, where: str) -> list[dict[str, Any]]:
-    n = block[kind]
-    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
-        raise BondemInputError(f"{where}.{kind}={n!r}: expected the number of points "
-                               "(an integer >= 1)")
+    n = _count(block[kind], f"{where}.{kind}")
     bounds = _bounds(block.get("bounds"), f"{where}.bounds")
     log = block.get("log", [])
     if not isinstance(log, list) or any(k not in bounds for k in log):

@@ -19,6 +19,11 @@ result: ``threads`` (the campaign's: one numba thread per worker by default) and
 know is an error before anything runs; a value the schema refuses makes that case *failed*
 (with the schema's message) and the others run. Cases that resolve to one scenario are run
 once (the first is kept).
+
+A campaign of more than ``max_cases`` cases (``MAX_CASES`` by default; ``bondem sweep
+--max-cases``) is refused before anything is expanded: its size is the product of the
+blocks' sizes (``designs.size``: a grid's is the product of its lists' lengths, a draw's its
+count) and the replica count, computed from the counts as written.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ import copy
 import hashlib
 import itertools
 import json
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,6 +51,7 @@ NOT_HASHED = ("threads", "output.vtk_every", "output.checkpoint_every", "output.
 ADDED_OFF = {"contact.match_hertz": False, "sample.compaction_contact": None}
 CASES = "cases"  # the folder of the case folders, in the campaign's output folder
 KEY_CHARS = 16  # a case folder is named by the first characters of its key
+MAX_CASES = 100_000  # the largest campaign expanded unless asked (bondem sweep --max-cases)
 
 
 @dataclass
@@ -107,18 +114,24 @@ def read_toml(path: str | Path, what: str = "campaign") -> dict:
         raise BondemInputError(f"{path}: cannot read the {what} file ({e})") from None
 
 
-def load(path: str | Path, overrides: list[str] | None = None) -> Campaign:
+def load(path: str | Path, overrides: list[str] | None = None,
+         max_cases: int = MAX_CASES) -> Campaign:
     """Read a campaign file and expand it; ``overrides`` (``key=value`` strings, as
-    ``--set``) change the base of every case after the file's ``[set]``."""
+    ``--set``) change the base of every case after the file's ``[set]``; a campaign of more
+    than ``max_cases`` cases is refused (``BondemInputError``) before it is expanded."""
     path = Path(path)
     data = read_toml(path)
     return expand(data, source=str(path), root=path.parent, name=path.stem,
-                  overrides=overrides)
+                  overrides=overrides, max_cases=max_cases)
 
 
 def expand(data: dict, source: str = "campaign", root: str | Path = ".",
-           name: str = "campaign", overrides: list[str] | None = None) -> Campaign:
-    """Expand campaign data (the parsed TOML) into its cases."""
+           name: str = "campaign", overrides: list[str] | None = None,
+           max_cases: int = MAX_CASES) -> Campaign:
+    """Expand campaign data (the parsed TOML) into its cases (at most ``max_cases``: see
+    the module's text)."""
+    if not isinstance(max_cases, int) or isinstance(max_cases, bool) or max_cases < 1:
+        raise BondemInputError(f"--max-cases {max_cases!r}: expected an integer >= 1")
     unknown = sorted(set(data) - set(TOP_LEVEL))
     if unknown:
         raise BondemInputError(f"{source}: unknown key '{unknown[0]}'; allowed here: "
@@ -142,6 +155,7 @@ def expand(data: dict, source: str = "campaign", root: str | Path = ".",
         vary = [vary]
     if not isinstance(vary, list):
         raise BondemInputError(f"{source}: vary: expected [[vary]] blocks")
+    check_size(vary, data.get("replicas"), source, max_cases)
     blocks = [designs.expand(b, f"{source}: vary[{i}]") for i, b in enumerate(vary)]
     varied: list[str] = []
     for b in blocks:
@@ -170,6 +184,28 @@ def expand(data: dict, source: str = "campaign", root: str | Path = ".",
             seen.add(case.key)
             camp.cases.append(case)
     return camp
+
+
+def check_size(vary: list, replicas: Any, source: str, max_cases: int) -> int:
+    """The number of cases of the blocks ``vary`` times the replicas (before duplicates are
+    dropped), counted without expanding anything; refused above ``max_cases``."""
+    sizes = [designs.size(b, f"{source}: vary[{i}]") for i, b in enumerate(vary)]
+    n_rep = 1
+    if isinstance(replicas, dict) and "count" in replicas:
+        n_rep = replicas["count"]
+        if not isinstance(n_rep, int) or isinstance(n_rep, bool) or n_rep < 1:
+            raise BondemInputError(f"{source}: replicas.count={n_rep!r}: expected an "
+                                   "integer >= 1")
+    elif isinstance(replicas, dict) and isinstance(replicas.get("seeds"), list):
+        n_rep = max(1, len(replicas["seeds"]))
+    total = math.prod(sizes) * n_rep
+    if total > max_cases:
+        parts = [f"vary[{i}]: {n:,}" for i, n in enumerate(sizes)]
+        parts += [f"replicas: {n_rep:,}"] if n_rep > 1 else []
+        raise BondemInputError(f"{source}: the campaign has {total:,} cases "
+                               f"({' x '.join(parts)}), more than --max-cases "
+                               f"{max_cases:,}; make it smaller or raise --max-cases")
+    return total
 
 
 class _Seeds(list):

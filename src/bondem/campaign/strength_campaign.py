@@ -46,15 +46,18 @@ TOP_LEVEL = ("name", "scenario", "set", "confining_stress", "seeds", "tests", "u
 BEND_TOLERANCE = 0.1  # relative: a secant friction angle this close to the fit's is "straight"
 
 
-def load(path: str | Path, overrides: list[str] | None = None) -> spec.Campaign:
-    """The campaign of a strength file (module doc)."""
+def load(path: str | Path, overrides: list[str] | None = None,
+         max_cases: int = spec.MAX_CASES) -> spec.Campaign:
+    """The campaign of a strength file (module doc); more than ``max_cases`` cases are
+    refused (``spec.expand``)."""
     path = Path(path)
     return expand(spec.read_toml(path, "strength"), str(path), path.parent, path.stem,
-                  overrides)
+                  overrides, max_cases)
 
 
 def expand(data: dict, source: str = "strength", root: str | Path = ".",
-           name: str = "strength", overrides: list[str] | None = None) -> spec.Campaign:
+           name: str = "strength", overrides: list[str] | None = None,
+           max_cases: int = spec.MAX_CASES) -> spec.Campaign:
     unknown = sorted(set(data) - set(TOP_LEVEL))
     if unknown:
         raise BondemInputError(f"{source}: unknown key '{unknown[0]}'; allowed here: "
@@ -78,7 +81,7 @@ def expand(data: dict, source: str = "strength", root: str | Path = ".",
                 "vary": [{"cases": cases}], "replicas": replicas}
     if "scenario" in data:
         campaign["scenario"] = data["scenario"]
-    return spec.expand(campaign, source, root, name, overrides)
+    return spec.expand(campaign, source, root, name, overrides, max_cases)
 
 
 def _tests(table: Any, allowed: tuple, what: str, source: str) -> dict[str, dict]:

@@ -9,10 +9,15 @@ the table again. Columns, in order:
   ``bondem.campaign.spec``), ``folder`` (relative to the output folder);
 * the varied keys (dotted names, e.g. ``bond.fn_c``: the resolved values), ``seed`` and
   ``replica`` (None without ``[replicas]``);
-* ``status`` (``finished``, ``failed``, ``blown_up``, ``running`` — killed or still running —
-  or ``pending``: not started), ``message``, ``wall_s`` (summed over the attempts: a resumed
-  case counts the time of each), ``attempts``;
-* the summary figures (``SUMMARY``; None where the case has no summary).
+* ``status`` (``finished``, ``failed``, ``blown_up``, ``interrupted`` — an I/O fault: the
+  next sweep resumes it —, ``running`` — killed or still running — or ``pending``: not
+  started, or its ``case.json`` / ``summary.json`` were refused: the message says which and
+  why, and the next sweep runs it), ``message``, ``wall_s`` (summed over the attempts: a
+  resumed case counts the time of each), ``attempts``;
+* the summary figures (``SUMMARY``; None where the case has no valid summary).
+
+The state files are read back checked (``case.state``); a case folder that is a symbolic
+link out of the output folder is not read (``pending``, the message says so).
 
 A varied value that is not a number, a string or a boolean (a list of radii) is written as
 its JSON text; so is a column whose values mix such types.
@@ -28,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from ..io import atomic_write
+from ..validation import BondemInputError
 from . import case as C
 from .spec import Campaign
 
@@ -62,13 +68,18 @@ def rows(camp: Campaign, out: str | Path) -> list[dict[str, Any]]:
     varied = [k for k in camp.varied if k != "seed"]
     table = []
     for c in camp.cases:
-        rec = C.read_record(out / c.folder) or {}
-        summ = C.read_summary(out / c.folder) if rec.get("status") else None
-        status = rec.get("status", "pending")
+        try:
+            folder = C.case_folder(out, c.folder)
+        except BondemInputError as e:
+            status, rec, problem = None, None, str(e)
+        else:
+            status, rec, problem = C.state(folder, c.key)
+        summ = C.read_summary(folder) if status in ("finished", "blown_up") else None
+        rec = rec or {}
         row: dict[str, Any] = {"case": c.index, "key": c.key, "folder": c.folder}
         row.update({k: c.value(k) for k in varied})
-        row.update(seed=c.seed, replica=c.replica, status=status,
-                   message=rec.get("message"), wall_s=rec.get("wall_s"),
+        row.update(seed=c.seed, replica=c.replica, status=status or "pending",
+                   message=problem or rec.get("message"), wall_s=rec.get("wall_s"),
                    attempts=rec.get("attempts", 0))
         for col, path in SUMMARY.items():
             row[col] = _get(summ, path) if status in ("finished", "blown_up") else None
