@@ -166,20 +166,28 @@ def test_campaign_errors_name_the_key(tmp_path, text, expected):
 
 
 def test_slurm_and_pbs_job_scripts(tmp_path, capsys):
+    import psutil
+
+    lo = next(n for n, addrs in psutil.net_if_addrs().items()
+              if any(a.address == "127.0.0.1" for a in addrs))
     path = campaign(tmp_path, FOUR)
     code = cli(["sweep", str(path), "--out", str(tmp_path / "out"), "--cluster", "slurm",
                 "--queue", "short", "--account", "geo42", "--walltime", "02:00:00",
-                "--processes-per-job", "4", "--threads-per-worker", "2", "--print-job"])
+                "--processes-per-job", "4", "--threads-per-worker", "2", "--interface", lo,
+                "--print-job"])
     job = capsys.readouterr().out
     assert code == 0
     for line in ("#SBATCH -p short", "#SBATCH -A geo42", "#SBATCH -t 02:00:00",
                  "#SBATCH --cpus-per-task=8", "export NUMBA_NUM_THREADS=2",
-                 "--nthreads 1", "--nworkers 4"):
+                 "--nthreads 1", "--nworkers 4", "tls://SCHEDULER:8786",
+                 f"--interface {lo}", "--protocol tls://", "--tls-key", "--no-dashboard"):
         assert line in job
+    assert "0.0.0.0" not in job and "tcp://" not in job
     assert cli(["sweep", str(path), "--out", str(tmp_path / "out"), "--cluster", "pbs",
-                "--print-job"]) == 0
+                "--interface", lo, "--print-job"]) == 0
     job = capsys.readouterr().out
     assert "#PBS -l select=1:ncpus=1" in job and "export NUMBA_NUM_THREADS=1" in job
+    assert "--tls-cert" in job and "0.0.0.0" not in job
 
 
 # ---------------------------------------------------------------- sweeps
@@ -188,14 +196,14 @@ def reference(tmp_path_factory):
     """The 4-case campaign run straight through: (campaign file, output folder, output)."""
     root = tmp_path_factory.mktemp("reference")
     path = campaign(root, FOUR)
-    r = sweep(path, root / "out")
+    r = sweep(path, root / "out", "--dashboard", "127.0.0.1:0")
     assert r.returncode == 0, r.stdout + r.stderr
     return path, root / "out", r.stdout
 
 
 def test_sweep_runs_four_cases_on_two_workers_then_none(reference):
     path, out, stdout = reference
-    assert "4 to run" in stdout and "dashboard: http" in stdout
+    assert "4 to run" in stdout and "dashboard: http://127.0.0.1:" in stdout
     assert "2 worker(s)" in stdout and "numba threads per worker: 1" in stdout
     rows = T.read(out / T.PARQUET)
     assert len(rows) == 4

@@ -262,8 +262,7 @@ def run(cal: Calibration, out: str | Path, options=None, progress: bool = True,
     points: list[dict] = []
     t0 = time.perf_counter()
     with K.connect(options, out, echo) as (client, _threads):
-        here = K.Options(scheduler=client.scheduler.address, threads=options.threads,
-                         dashboard=None)
+        here = K.reuse(client, options)  # the same scheduler, with the same credentials
 
         def quiet(line: str) -> None:
             # the workers of this cluster loaded numba in an earlier batch, with the right

@@ -1,6 +1,6 @@
 """The command-line options of where a campaign runs (``bondem sweep``, ``bondem strength``,
-``bondem calibrate``): workers, an existing scheduler, SLURM / PBS jobs; and the
-``cluster.Options`` they make."""
+``bondem calibrate``): workers, an existing scheduler, TLS credentials, SLURM / PBS jobs;
+and the ``cluster.Options`` they make."""
 
 from __future__ import annotations
 
@@ -18,11 +18,25 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--threads-per-worker", type=int, default=1, metavar="N",
                    help="numba threads per worker (default 1)")
     g.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="run on an existing Dask scheduler, e.g. tcp://host:8786")
+                   help="run on an existing Dask scheduler, tls://HOST:PORT (with the "
+                   "--tls-* files, or Dask's distributed.comm.tls configuration)")
     g.add_argument("--cluster", choices=KINDS, default="local",
                    help="local (a LocalCluster, default), slurm or pbs (dask-jobqueue)")
-    g.add_argument("--dashboard", default=":8787", metavar="ADDRESS",
-                   help="the Dask dashboard's address (default :8787; none: no dashboard)")
+    g.add_argument("--dashboard", default=None, metavar="ADDRESS",
+                   help="start the Dask dashboard (plain HTTP, no authentication) on "
+                   "PORT or :PORT (127.0.0.1:PORT), 127.0.0.1:PORT or INTERFACE_IP:PORT; "
+                   "default: none")
+    t = p.add_argument_group("security", "every cluster bondem starts speaks TLS with a "
+                             "temporary certificate, unless these files are given")
+    t.add_argument("--tls-ca-file", default=None, metavar="FILE",
+                   help="the certificate authority's certificate (PEM)")
+    t.add_argument("--tls-cert", default=None, metavar="FILE",
+                   help="this campaign's certificate (PEM), signed by that authority")
+    t.add_argument("--tls-key", default=None, metavar="FILE",
+                   help="its private key (PEM; keep it 0600)")
+    t.add_argument("--insecure", action="store_true",
+                   help="accept a --scheduler address that is not tls:// (anyone who can "
+                   "reach that scheduler runs code as you)")
     j = p.add_argument_group("slurm / pbs jobs")
     j.add_argument("--queue", default=None, help="partition (SLURM) or queue (PBS)")
     j.add_argument("--account", default=None, help="account to charge")
@@ -34,16 +48,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="an extra #SBATCH / #PBS directive, e.g. --job-extra=--qos=long")
     j.add_argument("--prologue", action="append", default=[], metavar="LINE",
                    help="a shell line run before the worker starts, e.g. 'module load gcc'")
-    j.add_argument("--interface", default=None, help="network interface, e.g. ib0")
+    j.add_argument("--interface", default=None,
+                   help="network interface the scheduler and the workers listen on, and "
+                   "only that one, e.g. ib0 (required with --cluster slurm|pbs)")
     j.add_argument("--print-job", action="store_true",
                    help="print the job script and exit (submits nothing)")
 
 
 def options(a: argparse.Namespace) -> Options:
+    """The ``cluster.Options`` of parsed arguments, checked (``BondemInputError``)."""
     opts = Options(cluster=a.cluster, scheduler=a.scheduler, workers=a.workers,
-                   threads=a.threads_per_worker,
-                   dashboard=None if a.dashboard.lower() in ("", "none", "off") else a.dashboard,
-                   queue=a.queue,
+                   threads=a.threads_per_worker, dashboard=a.dashboard,
+                   tls_ca_file=a.tls_ca_file, tls_cert=a.tls_cert, tls_key=a.tls_key,
+                   insecure=a.insecure, queue=a.queue,
                    account=a.account, walltime=a.walltime, memory=a.memory,
                    processes=a.processes_per_job, job_extra=list(a.job_extra),
                    prologue=list(a.prologue), interface=a.interface)
