@@ -15,6 +15,8 @@
 
 from __future__ import annotations
 
+import math
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -32,7 +34,7 @@ STRENGTHS = ("peak_stress_Pa", "splitting_tensile_strength_Pa")
 
 
 def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
+    fig.tight_layout()  # the suptitle included (its own row above the panels)
     write_png(path, fig, dpi=110)
     plt.close(fig)
     return path
@@ -49,9 +51,16 @@ def figures(cal, res, report: dict, out: Path) -> list[Path]:
 
 
 def sensitivity(res, path: Path) -> Path:
+    """Write ``sensitivity_figure(res)`` to ``path``."""
+    return _save(sensitivity_figure(res), path)
+
+
+def sensitivity_figure(res):
+    """Each target against each free parameter (module docstring); the title wrapped to
+    the figure's width, a log parameter's axis labelled by ``log_ticks``."""
     P, T = res.parameters, res.targets
-    fig, axes = plt.subplots(len(T), len(P), figsize=(3.2 * len(P), 2.6 * len(T)),
-                             squeeze=False)
+    fig, axes = plt.subplots(len(T), len(P), figsize=(3.2 * len(P), 2.6 * len(T) + 0.4),
+                             squeeze=False, sharex="col", sharey="row")
     vals = np.array([[v[p.key] for p in P] for v in res.values]).reshape(-1, len(P))
     cmap = plt.get_cmap("viridis", max(int(res.iteration.max()) + 1, 2))
     for j, t in enumerate(T):
@@ -76,17 +85,98 @@ def sensitivity(res, path: Path) -> Path:
                                 color="C3", alpha=0.15, lw=0)
             if p.log:
                 ax.set_xscale("log")
+                log_ticks(ax.xaxis, *_span(p, vals[:, k]))
             if j == len(T) - 1:
-                ax.set_xlabel(p.key)
+                ax.set_xlabel(f"{p.key} [{key_unit(p.key)}]")
             if k == 0:
-                ax.set_ylabel(f"{t.name} ({t.key})", fontsize=8)
+                unit = target_unit(t.key)
+                if unit == "Pa":  # plotted in Pa, shown in kPa, MPa...
+                    scale, unit = stress_unit(res.mean[:, j], np.array([t.value]))
+                    ax.yaxis.set_major_formatter(FuncFormatter(
+                        lambda v, _, s=scale: f"{v / s:g}"))
+                ax.set_ylabel(f"{t.name} [{unit}]\n({t.key})", fontsize=8)
             ax.tick_params(labelsize=7)
-    fig.suptitle("targets vs parameters: points run (colour: iteration), target ± spread "
-                 "(grey), best (star), surrogate through the best (red, ± 2 sd)", fontsize=8)
-    return _save(fig, path)
+    # wrapped to the figure's width: one parameter makes a figure 3.2 in wide
+    fig.suptitle(textwrap.fill("targets vs parameters: points run (colour: iteration), target "
+                               "± spread (grey), best (star), surrogate through the best "
+                               "(red, ± 2 sd)", max(30, int(16 * 3.2 * len(P)))), fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def key_unit(key: str) -> str:
+    """The unit of a scenario key, as its description in the schema gives it in brackets
+    (``bondem keys``); "-" when it gives none."""
+    import re
+
+    from ..scenarios import keys
+
+    try:
+        desc = next((r["description"] for r in keys.rows() if r["key"] == key), "")
+    except Exception:  # noqa: BLE001 - a label never stops a figure
+        desc = ""
+    found = re.findall(r"\[([^\]]+)\]", desc)
+    return found[-1] if found else "-"
+
+
+def target_unit(key: str) -> str:
+    """The unit of a summary key from its suffix (``peak_stress_Pa``: Pa, ``phi_deg``: °)."""
+    for suffix, unit in (("_Pa", "Pa"), ("_deg", "°"), ("_N", "N"), ("_m", "m"), ("_J", "J")):
+        if key.endswith(suffix):
+            return unit
+    return "-"
+
+
+def _span(p, values) -> tuple[float, float]:
+    """The positive range of a log parameter: its bounds when it has them, else its values."""
+    lo, hi = getattr(p, "low", None), getattr(p, "high", None)
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v) & (v > 0)]
+    if lo is None or hi is None or not (0 < lo < hi):
+        lo, hi = (float(v.min()), float(v.max())) if v.size else (1.0, 10.0)
+    return float(lo), float(hi)
+
+
+# the tick sets of a log axis, sparsest first: decades, then 1-2-5, then every digit
+_LOG_SUBS = ((1.0,), (1.0, 2.0, 5.0), (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0))
+
+
+def log_ticks(axis, lo: float, hi: float, most: int = 4) -> list[float]:
+    """Label a log ``axis`` spanning [lo, hi] with at most ``most`` ticks, the densest of
+    decades, 1-2-5 and every digit that has two or more in the range (matplotlib labels the
+    minor ticks of a short log axis, which then overlap), minor labels off; values printed
+    with 3 significant digits (2e+05, 0.03). Returns the ticks."""
+    from matplotlib.ticker import FixedLocator, NullFormatter
+
+    if not (0 < lo < hi):
+        return []
+    chosen: list[float] = []
+    for subs in _LOG_SUBS:
+        ticks = [s * 10.0 ** e for e in range(math.floor(math.log10(lo)) - 1,
+                                               math.ceil(math.log10(hi)) + 1) for s in subs]
+        ticks = [t for t in ticks if lo * (1 - 1e-9) <= t <= hi * (1 + 1e-9)]
+        if len(ticks) > most and subs == _LOG_SUBS[0]:  # many decades: every k-th
+            ticks = ticks[::math.ceil(len(ticks) / most)]
+        elif len(ticks) > most:  # this set is too dense: keep the sparser one
+            break
+        chosen = ticks
+        if len(ticks) >= 2:
+            break
+    if len(chosen) < 2:  # less than a digit step: the ends
+        chosen = [lo, hi]
+    axis.set_major_locator(FixedLocator(chosen))
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.3g}"))
+    axis.set_minor_formatter(NullFormatter())
+    return chosen
 
 
 def misfit_by_iteration(res, path: Path) -> Path:
+    """Write ``misfit_figure(res)`` to ``path``."""
+    return _save(misfit_figure(res), path)
+
+
+def misfit_figure(res):
+    """The misfit of every point by evaluation (log scale), the best so far."""
     fig, ax = plt.subplots(figsize=(6.0, 3.8))
     n = np.arange(1, len(res.misfit) + 1)
     finite = np.isfinite(res.misfit)
@@ -97,11 +187,12 @@ def misfit_by_iteration(res, path: Path) -> Path:
     ax.axhline(1.0, color="C3", lw=0.8, ls="--", label="RMS misfit 1 (targets met: every "
                "|z| ≤ 1)")
     ax.set_yscale("log")
-    ax.set_xlabel("point (evaluation order)")
-    ax.set_ylabel("misfit sqrt(mean z²), z = (y − v)/spread")
-    fig.colorbar(sc, ax=ax, label="iteration")
+    ax.set_xlabel("point [-] (evaluation order)")
+    ax.set_ylabel("misfit sqrt(mean z²) [-]\nz = (y − v)/spread")
+    fig.colorbar(sc, ax=ax, label="iteration [-]")
     ax.legend(fontsize=7)
-    return _save(fig, path)
+    fig.tight_layout()
+    return fig
 
 
 def _history(path: Path) -> dict[str, np.ndarray] | None:

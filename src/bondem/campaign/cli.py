@@ -61,6 +61,7 @@ class _Terminated(KeyboardInterrupt):
 def cli_strength(a: argparse.Namespace) -> int:
     """Run ``bondem strength`` (``strength_campaign``): the sweep, then ``strength.json`` and
     its figures; prints the peak c and φ of each confined test."""
+    from . import strength
     from . import strength_campaign as S
 
     code = cli_sweep(a, S.load)
@@ -72,10 +73,7 @@ def cli_strength(a: argparse.Namespace) -> int:
     for test, block in result["tests"].items():
         for state, b in block.items():
             if isinstance(b, dict) and "fit" in b:
-                f = b["fit"]["s1s3"]
-                print(f"{test} {state}: c = {f['c_Pa']:.4g} Pa {f.get('c_interval_Pa')}, "
-                      f"phi = {f['phi_deg']:.3g} deg {f.get('phi_interval_deg')}, "
-                      f"R2 = {f['r2']:.3f}")
+                print(strength.format_fit(test, state, b["fit"]))
     print(f"strength written to {a.out / 'strength.json'} (and strength_*.png)")
     return code
 

@@ -150,3 +150,55 @@ def envelope(c: float, phi_deg: float, sigma3) -> np.ndarray:
     """σ1 [Pa] on the Mohr–Coulomb envelope (c [Pa], φ [deg]) at σ3 [Pa]."""
     k = math.tan(math.radians(45.0 + 0.5 * phi_deg))
     return np.asarray(sigma3, float) * k * k + 2.0 * c * k
+
+
+# fewer seeds than this: the bootstrap intervals over seeds mean little (t with k-1 = 1
+# degree of freedom is 12.7; two packings give one difference)
+MIN_SEEDS = 3
+
+
+def _stress_text(value: float, scale: float, unit: str, digits: int) -> str:
+    """``value`` [Pa] in ``unit`` (``scale`` Pa) with ``digits`` decimals."""
+    return f"{value / scale:.{digits}f}"
+
+
+def format_fit(test: str, state: str, fit: dict) -> str:
+    """One line (two with a warning) of the Mohr–Coulomb fit ``fit`` (``fit``'s result) of
+    ``test`` at ``state``: c in the SI prefix of its value (kPa, MPa) to 3 or 4 significant
+    digits (4 unless the interval's half-width, to 2 significant digits, needs fewer), φ to
+    0.1°, each interval rounded to the same decimals as its estimate, R² to 3 decimals,
+    the seeds; a warning line when fewer than MIN_SEEDS seeds make the intervals
+    meaningless."""
+    f = fit["s1s3"]
+    c, phi = float(f["c_Pa"]), float(f["phi_deg"])
+    ci, pi = f.get("c_interval_Pa"), f.get("phi_interval_deg")
+    scale, unit = 1.0, "Pa"
+    top = max([abs(c)] + [abs(v) for v in (ci or []) if math.isfinite(v)])
+    for s, u in ((1e9, "GPa"), (1e6, "MPa"), (1e3, "kPa")):
+        if top >= s:
+            scale, unit = s, u
+            break
+    # 3 to 4 significant digits of c: 4 unless its interval's half-width, to 2
+    # significant digits, asks fewer decimals
+    mag = math.floor(math.log10(abs(c) / scale)) if c != 0 and math.isfinite(c) else 0
+    digits = min(max(3 - mag, 0), 3)
+    if ci and all(math.isfinite(v) for v in ci) and ci[1] > ci[0]:
+        half = 0.5 * (ci[1] - ci[0]) / scale
+        digits = min(digits, max(max(2 - mag, 0), 1 - math.floor(math.log10(half)), 0))
+    level = f.get("interval_level", 0.95)
+    text = f"{test} {state}: c = {_stress_text(c, scale, unit, digits)} {unit}"
+    if ci and all(math.isfinite(v) for v in ci):
+        text += (f" ({100 * level:.0f} %: {_stress_text(ci[0], scale, unit, digits)} to "
+                 f"{_stress_text(ci[1], scale, unit, digits)} {unit})")
+    text += f", φ = {phi:.1f}°"
+    if pi and all(math.isfinite(v) for v in pi):
+        text += f" ({100 * level:.0f} %: {pi[0]:.1f}° to {pi[1]:.1f}°)"
+    seeds = fit.get("seeds")
+    text += f", R² = {f['r2']:.3f}" + (f", {seeds} seeds" if seeds is not None else "")
+    if seeds is not None and seeds < MIN_SEEDS:
+        text += (f"\nwarning: {test} {state}: only {seeds} seed(s): the intervals over seeds "
+                 f"are not meaningful below {MIN_SEEDS} seeds (5 or more recommended; "
+                 "set seeds in the campaign)")
+    elif seeds is None:
+        text += f"\nwarning: {test} {state}: no seeds given: no interval"
+    return text

@@ -39,16 +39,22 @@ def _history(path: Path) -> dict[str, np.ndarray] | None:
 
 
 def figures(rows: list[dict], result: dict, out: Path) -> list[Path]:
+    """Write the figures of ``bondem strength`` into ``out``; returns their paths. Each
+    drawing function returns its figure (closed once saved: for inspection)."""
     made = []
     for test, block in result["tests"].items():
         if "peak" in block:
-            made.append(_mohr(test, block, out / f"strength_{test}_mohr.png"))
-            made.append(_qp(test, block, out / f"strength_{test}_qp.png"))
-        made.append(_curves(test, rows, out, out / f"strength_{test}_curves.png"))
+            for name, draw in (("mohr", _mohr), ("qp", _qp)):
+                draw(test, block, out / f"strength_{test}_{name}.png")
+                made.append(out / f"strength_{test}_{name}.png")
+        _curves(test, rows, out, out / f"strength_{test}_curves.png")
+        made.append(out / f"strength_{test}_curves.png")
     return made
 
 
-def _mohr(test: str, block: dict, path: Path) -> Path:
+def _mohr(test: str, block: dict, path: Path):
+    """The Mohr circles at the peak (upper halves, τ >= 0: the convention) framed on the
+    circles, with equal scales on both axes, and the envelopes over that frame."""
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     pts = block["peak"]["points"]
     conf = sorted({p["confining_stress_Pa"] for p in pts})
@@ -59,8 +65,8 @@ def _mohr(test: str, block: dict, path: Path) -> Path:
         ax.plot(c + r * np.cos(th), r * np.sin(th), lw=0.8,
                 color=cmap(conf.index(p["confining_stress_Pa"])))
     f = block["peak"]["fit"]["s1s3"]
-    smax = max(p["sigma1_Pa"] for p in pts)
-    sn = np.linspace(0.0, smax, 50)
+    x0, x1, top = mohr_frame(pts)
+    sn = np.linspace(x0, x1, 50)
     tan = math.tan(math.radians(f["phi_deg"]))
     ci = f.get("c_interval_Pa")
     label = (f"peak: c = {si_text(f['c_Pa'], 'Pa')}, φ = {f['phi_deg']:.1f}°"
@@ -71,20 +77,41 @@ def _mohr(test: str, block: dict, path: Path) -> Path:
         g = block["residual"]["fit"]["s1s3"]
         ax.plot(sn, g["c_Pa"] + sn * math.tan(math.radians(g["phi_deg"])), "k--", lw=1,
                 label=f"residual: c = {si_text(g['c_Pa'], 'Pa')}, φ = {g['phi_deg']:.1f}°")
+    smax = max(abs(x0), abs(x1))
     unit = si_axis(ax.xaxis, [smax])
     si_axis(ax.yaxis, [smax])
     ax.set_xlabel(f"normal stress σ [{unit}] (compression +)")
     ax.set_ylabel(f"shear stress τ [{unit}]")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_ylim(bottom=0.0)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(0.0, top)
+    ax.set_aspect("equal", adjustable="box")  # the frame fits the circles, not the reverse
     _legend(ax)
-    ax.set_title(f"{test}: Mohr circles at the peak, Mohr–Coulomb envelope", fontsize=9)
+    ax.set_title(f"{test}: Mohr circles at the peak,\nMohr–Coulomb envelope", fontsize=9)
     fig.tight_layout()
     _save(fig, path)
-    return path
+    return fig
 
 
-def _qp(test: str, block: dict, path: Path) -> Path:
+# the margin around the Mohr circles (a fraction of the largest diameter)
+MOHR_MARGIN = 0.05
+
+
+def mohr_frame(points: list[dict]) -> tuple[float, float, float]:
+    """(σ_min, σ_max, τ_max) [Pa] framing the Mohr circles of ``points`` (σ1, σ3): from the
+    smallest σ3 (or 0, the origin, when every σ3 is above 0 by less than the largest
+    diameter: the envelope's intercept c is then in view) to the largest σ1, up to the
+    largest radius, with a margin of MOHR_MARGIN × the largest diameter."""
+    s1 = np.array([p["sigma1_Pa"] for p in points], float)
+    s3 = np.array([p["sigma3_Pa"] for p in points], float)
+    d = float(np.max(s1 - s3)) if s1.size else 1.0
+    d = d if d > 0 else max(float(np.max(np.abs(s1))), 1.0)
+    lo = float(np.min(s3))
+    lo = min(lo, 0.0) if lo < d else lo
+    pad = MOHR_MARGIN * d
+    return lo - pad, float(np.max(s1)) + pad, 0.5 * d * (1.0 + 2.0 * MOHR_MARGIN)
+
+
+def _qp(test: str, block: dict, path: Path):
     fig, ax = plt.subplots(figsize=(6.0, 4.2))
     for state, mark in (("peak", "o"), ("residual", "s")):
         if state not in block:
@@ -105,12 +132,14 @@ def _qp(test: str, block: dict, path: Path) -> Path:
     ax.set_ylabel(f"q = σ1 − σ3 [{unit}]")
     _legend(ax)
     ax.set_title(f"{test}: q–p", fontsize=9)
+    ax.set_xlim(left=0.0)
+    ax.set_ylim(bottom=0.0)
     fig.tight_layout()
     _save(fig, path)
-    return path
+    return fig
 
 
-def _curves(test: str, rows: list[dict], out: Path, path: Path) -> Path:
+def _curves(test: str, rows: list[dict], out: Path, path: Path):
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     mine = [r for r in rows if r["test"] == test]
     conf = sorted({r["confining_stress_Pa"] for r in mine})
@@ -130,9 +159,10 @@ def _curves(test: str, rows: list[dict], out: Path, path: Path) -> Path:
     ax.set_ylabel(f"τ [{unit}]" if test == "simple_shear" else f"q = σ1 − σ3 [{unit}]")
     _legend(ax, title="confinement", title_fontsize=7)
     ax.set_title(f"{test}: every curve, coloured by confinement", fontsize=9)
+    ax.set_xlim(left=0.0)
     fig.tight_layout()
     _save(fig, path)
-    return path
+    return fig
 
 
 __all__ = ["figures", "strength"]

@@ -19,8 +19,17 @@ up to the failure step (the break log's positions at failure) say where it start
 * Direct tension: invalid ("failure at a grip") when more than half of the bonds broken by
   failure lie within one largest diameter of a grip (the layers that move with it);
   otherwise "a crack across the gauge length".
-* Uniaxial and biaxial: "brittle failure" when the load dropped, "none" when it did not by
-  the end of the run (hardening or a plateau: ductile); ``valid`` is null (no rule here).
+* Uniaxial, biaxial, periodic biaxial and simple shear: what the load did after its peak,
+  with Δε = ε_failure − ε_peak the strain from the peak to the first drop by
+  ``failure_drop`` (``post_peak``):
+
+  - "brittle failure": a sudden drop, Δε <= BRITTLE_STRAIN × ε_peak (the load lost
+    ``failure_drop`` of its peak within a fifth of the strain the peak took);
+  - "strain softening": the load dropped by ``failure_drop`` only gradually after its peak
+    (quasi-brittle, as a dense or cemented granular sample under confinement);
+  - "none" when it did not drop by the end of the run (hardening or a plateau: ductile).
+
+  ``valid`` is null (no rule here).
 
 Every block names the rule it applied (``rule``) and the counts it used.
 """
@@ -75,9 +84,35 @@ def describe(sc: Scenario, lab: dict, mon: dict, breaks: dict, finished: bool) -
     elif sc.test == "tension":
         out.update(_tension(lab, y))
     else:
-        out.update({"kind": f"brittle failure: {LOAD_NAME[sc.test]} dropped by {drop:.0%} "
-                            "after its peak", "valid": None})
+        out.update(post_peak(sc, f))
     return out
+
+
+# brittle: the drop to (1 - failure_drop) of the peak within this fraction of the strain at
+# the peak after it (module docstring)
+BRITTLE_STRAIN = 0.2
+
+
+def post_peak(sc: Scenario, f: dict) -> dict:
+    """``kind``, ``valid`` (null) and ``post_peak_strain`` (Δε = ε_failure − ε_peak) of a
+    failure ``f`` (``monitor``) of a compression or shear test: "brittle failure" when Δε is
+    at most BRITTLE_STRAIN × ε_peak, "strain softening" otherwise (module docstring)."""
+    drop = sc.loading.failure_drop
+    gap = float(f["strain"]) - float(f["strain_at_strength"])
+    peak = abs(float(f["strain_at_strength"]))
+    brittle = gap <= BRITTLE_STRAIN * peak
+    what = LOAD_NAME[sc.test]
+    if brittle:
+        kind = (f"brittle failure: {what} dropped by {drop:.0%} within Δε = {gap:.3g} of "
+                f"its peak at {peak:.3g} (<= {BRITTLE_STRAIN:g} × the strain at the peak)")
+    else:
+        kind = (f"strain softening: {what} fell gradually after its peak at {peak:.3g}, by "
+                f"{drop:.0%} only Δε = {gap:.3g} later (> {BRITTLE_STRAIN:g} × the strain "
+                "at the peak: not brittle)")
+    return {"kind": kind, "valid": None, "post_peak_strain": gap,
+            "brittle_rule": f"brittle when the drop by {drop:.0%} comes within "
+                            f"{BRITTLE_STRAIN:g} × the strain at the peak after it; strain "
+                            "softening otherwise"}
 
 
 def _brazilian(lab: dict, x: np.ndarray, y: np.ndarray) -> dict:

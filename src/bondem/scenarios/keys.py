@@ -4,6 +4,7 @@ never disagree with what ``bondem run`` accepts."""
 
 from __future__ import annotations
 
+import difflib
 import typing
 
 from pydantic import BaseModel
@@ -36,31 +37,69 @@ def _range(field) -> str:
     return ", ".join(parts)
 
 
+def _table(annotation):
+    """The section class of a field (a table, or an optional one: ``Damage | None``)."""
+    for a in (annotation, *typing.get_args(annotation)):
+        if isinstance(a, type) and issubclass(a, BaseModel):
+            return a
+    return None
+
+
+def _walk(model, prefix: str, out: list, tables: list) -> None:
+    for key, f in model.model_fields.items():
+        name = f"{prefix}{key}"
+        sub = _table(f.annotation)
+        if sub is None:
+            out.append(_row(name, f))
+            continue
+        tables.append(name)
+        if prefix:  # a sub-table (bond.damage): its own row, then its keys
+            out.append(_row(name, f))
+        _walk(sub, f"{name}.", out, tables)
+
+
+def tables() -> list[str]:
+    """Every table of the scenario, sub-tables included (``bond.damage``)."""
+    found: list[str] = []
+    _walk(Scenario, "", [], found)
+    return found
+
+
 def rows(section: str | None = None) -> list[dict]:
     """One dict per key (``key``, ``type``, ``default``, ``range``, ``description``), in the
-    schema's order; ``section``: only that section's (or the top-level keys: "top")."""
-    out = []
-    sections = []
-    for name, field in Scenario.model_fields.items():
-        ann = field.annotation
-        if isinstance(ann, type) and issubclass(ann, BaseModel):
-            sections.append(name)
-            if section not in (None, name):
-                continue
-            for key, f in ann.model_fields.items():
-                out.append(_row(f"{name}.{key}", f))
-        elif section in (None, "top"):
-            out.append(_row(name, field))
-    if section is not None and section != "top" and section not in sections:
-        raise BondemInputError(f"section={section!r}: expected one of top, "
-                               f"{', '.join(sections)}")
-    return out
+    schema's order, sub-tables' keys included (``bond.damage.softening_ratio``);
+    ``section``: only that table's (``bond``, ``bond.damage``; "top": the top-level keys;
+    a key: its row). An unknown one is refused with the closest names (``difflib``)."""
+    out: list[dict] = []
+    found: list[str] = []
+    _walk(Scenario, "", out, found)
+    if section is None:
+        return out
+    if section == "top":
+        return [r for r in out if "." not in r["key"]]
+    one = [r for r in out if r["key"] == section]
+    if section not in found and one:  # a key: its own row
+        return one
+    if section not in found:
+        names = dict.fromkeys(["top", *found, *(r["key"] for r in out)])
+        close = difflib.get_close_matches(section, list(names), n=3, cutoff=0.6)
+        hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
+        raise BondemInputError(f"section={section!r}: not a table of the scenario{hint} "
+                               f"(expected one of top, {', '.join(found)})")
+    return [r for r in out if r["key"].startswith(f"{section}.")]
+
+
+def suggest(key: str, allowed) -> str:
+    """" (did you mean 'x'?)" with the closest of ``allowed`` to ``key`` (``difflib``), or
+    ""."""
+    close = difflib.get_close_matches(key, list(allowed), n=1, cutoff=0.6)
+    return f" (did you mean '{close[0]}'?)" if close else ""
 
 
 def _row(key: str, f) -> dict:
-    default = f.get_default(call_default_factory=True)
-    if isinstance(default, BaseModel):
-        default = "(a table)"
+    default = "(required)" if f.is_required() else f.get_default(call_default_factory=True)
+    if isinstance(default, BaseModel) or (default is None and _table(f.annotation)):
+        default = "(a table)" if default is not None else "(a table, off unless given)"
     return {"key": key, "type": _type_name(f.annotation), "default": default,
             "range": _range(f), "description": f.description or ""}
 
@@ -75,3 +114,40 @@ def text(section: str | None = None) -> str:
         lines.append(f"{r['key']:<{width}}  = {r['default']!r}{rng}  {r['description']}"
                      f"  [{r['type']}]")
     return "\n".join(lines)
+
+
+def resolved_settings(sc: Scenario, lab: dict | None = None) -> dict:
+    """The scenario as the run used it (``summary.json``'s ``settings``): ``sc.model_dump()``
+    with the keys left null (or overridden) resolved to the values the run took, so that the
+    settings never say null where a default acts, and loading them back as a scenario gives
+    the same run:
+
+    * ``contact.kt``: k_n / 2 (linear, Luding; Hertz keeps null: Mindlin's 8 G* sqrt(R* δ),
+      not a constant; ``match_hertz``: computed on the packing, in ``contact_match``);
+    * ``contact.damping_ratio``: ``lab.DEFAULT_DAMPING_RATIO`` (0.1) for the linear and
+      Luding laws when neither it nor ``restitution`` is given; Hertz without either: 0.0
+      (no dashpot); ``match_hertz`` keeps null (refused there: ``restitution`` damps both);
+    * ``bond.kn``, ``bond.kt``, ``bond.kr`` with ``bond.binder_young``: null (each bond's
+      stiffness comes from the binder and its radii, ``LinearElastic.from_binder``; the
+      table's defaults 1e8, 4e7, 20 do not act);
+    * ``indenter.size``, ``indenter.depth`` of an indentation test, from the run's ``lab``
+      state (``indentation.setup``: a fifth of the width, two mean diameters) when given.
+
+    Only the settings text changes: the run itself reads ``sc``."""
+    from . import lab as L  # here, not in results: lab imports results
+
+    out = sc.model_dump()
+    c, con = out["contact"], sc.contact
+    if not con.match_hertz:
+        if con.law != "hertz" and con.kt is None:
+            c["kt"] = 0.5 * con.kn
+        if con.damping_ratio is None and con.restitution is None:
+            c["damping_ratio"] = 0.0 if con.law == "hertz" else L.DEFAULT_DAMPING_RATIO
+    if sc.bond.binder_young is not None:  # per bond, from the binder: the table's unused
+        out["bond"].update(kn=None, kt=None, kr=None)
+    if lab is not None and sc.test == "indentation":
+        if "indenter_size" in lab:
+            out["indenter"]["size"] = float(lab["indenter_size"])
+        if "max_depth" in lab:
+            out["indenter"]["depth"] = float(lab["max_depth"])
+    return out

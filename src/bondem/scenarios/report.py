@@ -1,7 +1,12 @@
 """Figures and tables of a laboratory test: stress–strain curve with breaks by mode and the
-failure marked (biaxial: the deviator q = σ1 − σ3 and, below, the volumetric strain), broken
-bonds against strain, and the sample with its bonds coloured by state (the crack pattern:
-each broken bond drawn where it broke). Every file is written atomically. Lab stresses and
+failure marked (biaxial: the deviator q = σ1 − σ3 and, below, the volumetric strain; simple
+shear: τ, its pre-peak branch in a panel of its own and the volumetric strain; Brazilian:
+the platen force against the platen displacement), broken bonds against strain, and the
+sample with its bonds coloured by state (the crack pattern: each broken bond drawn where it
+broke). Every file is written atomically; the drawing functions return their figure (closed
+once saved) so that tests can check it. Print rules (``tests/test_figures.py``): a strain
+axis starts at the data's first strain, the modulus line lies within the data, every axis
+label carries its unit in brackets, nothing lies outside the figure. Lab stresses and
 strains are compression-positive (tension test: tension-positive), as in ``lab``."""
 
 from __future__ import annotations
@@ -64,72 +69,208 @@ def stress_unit(*arrays) -> tuple[float, str]:
 
 
 def stress_strain(path: Path, test: str, h: dict[str, np.ndarray],
-                  failure: dict | None = None, fit: dict | None = None) -> None:
-    """The load against the axial strain (stress axis in kPa, MPa... as the values ask), the
+                  failure: dict | None = None, fit: dict | None = None,
+                  lab: dict | None = None, thickness: float = 1.0):
+    """The load against the strain (stress axis in kPa, MPa... as the values ask), the
     broken bonds by mode on a second axis, the peak marked (with the failure, ``monitor``:
     strength and first drop, when there is one), the fitted modulus ``fit``
-    (``results.modulus_fit``) drawn as a line over the loading branch; biaxial: σ1, σ3 and
-    q, and the volumetric strain in a panel below. The legend lies below the axes (never
-    over the data or the ticks). Written as PNG and PDF."""
+    (``results.modulus_fit``) drawn as a line over the loading branch, clipped to the data
+    (never before the first strain nor beyond the curves' stresses); biaxial: σ1, σ3 and q,
+    and the volumetric strain in a panel below; simple shear: τ over the whole run, the
+    pre-peak branch (γ up to ``ZOOM`` × the strain at the peak) in a panel of its own and
+    the volumetric strain; Brazilian: the platen force F [N, kN] against the platen
+    displacement δ [mm] when ``lab`` (``lab.prepare``'s state: ``diameter``, ``width0``)
+    and the sample's ``thickness`` [m] are given (F = σ_t π D t / 2, δ = ε D; without
+    them: the splitting stress against δ/D). The strain axis starts at the data's first
+    strain. The legend lies below the axes (never over the data or the ticks). Written as
+    PNG and PDF; returns the figure (closed: for inspection)."""
     biaxial = test in ("biaxial", "periodic_biaxial") and "deviator" in h
     shear = test == "simple_shear" and "normal_stress" in h
-    if biaxial or shear:
+    if biaxial:
         fig, (ax, axv) = plt.subplots(2, 1, figsize=(6.4, 7.2), sharex=True,
                                       gridspec_kw={"height_ratios": [3, 2]},
                                       layout="constrained")
+    elif shear:
+        fig, axs = plt.subplot_mosaic([["main", "main"], ["zoom", "vol"]], figsize=(6.4, 7.6),
+                                      height_ratios=[3, 2], layout="constrained")
+        ax, axz, axv = axs["main"], axs["zoom"], axs["vol"]
     else:
         fig, ax = plt.subplots(figsize=(6.4, 5.0), layout="constrained")
-    eps = h["axial_strain"]
-    load = h["deviator"] if biaxial else h["axial_stress"]
-    scale, unit = stress_unit(*(h[k] for k in ("axial_stress", "lateral_stress",
-                                               "normal_stress", "deviator") if k in h))
-    if biaxial:
-        ax.plot(eps, h["deviator"] / scale, "k-", lw=1.5, label="q = σ1 − σ3")
-        ax.plot(eps, h["axial_stress"] / scale, color="0.5", lw=1, label="σ1")
-        ax.plot(eps, h["lateral_stress"] / scale, color="0.5", lw=1, ls=":", label="σ3")
-    elif shear:
-        ax.plot(eps, h["axial_stress"] / scale, "k-", lw=1.5, label="τ")
-        ax.plot(eps, h["normal_stress"] / scale, color="0.5", lw=1, ls=":",
-                label="σ_n (held)")
+    x, xlabel, load_scale, x_per_strain = _strain_axis(test, h, lab, thickness)
+    load = (h["deviator"] if biaxial else h["axial_stress"]) * load_scale
+    curves = _curves(test, h, biaxial, shear, load_scale)
+    if load_scale != 1.0:  # Brazilian: forces
+        scale, unit = force_unit(load)
     else:
-        ax.plot(eps, h["axial_stress"] / scale, "k-", lw=1.5, label="stress")
-    if fit is not None:
-        e = np.array(fit["strain_range"])
-        sym = MODULUS.get(test, "E")
-        ax.plot(e, (fit["modulus"] * e + fit["intercept"]) / scale, "-", color="tab:cyan",
-                lw=2.5, alpha=0.8, zorder=1,
-                label=f"{sym} = {si_text(fit['modulus'], 'Pa')} (fit, "
-                      f"{100 * fit['window'][0]:.0f}–{100 * fit['window'][1]:.0f} % of peak)")
-    if failure is not None:
-        ax.plot([failure["strain_at_strength"]], [failure["strength"] / scale], "v",
-                color="tab:orange", ms=8,
-                label=f"peak (strength) {si_text(failure['strength'], 'Pa')}")
-        ax.plot([failure["strain"]], [failure["load"] / scale], "x", color="tab:orange",
-                ms=8, mew=2, label="failure (first drop)")
-    elif len(load) and np.isfinite(load).any():
-        k = int(np.nanargmax(load))
-        ax.plot([eps[k]], [load[k] / scale], "v", color="tab:orange", ms=8,
-                label=f"peak {si_text(float(load[k]), 'Pa')}")
-    ax.set_ylabel(f"{STRESS_LABEL[test]} [{unit}]")
+        scale, unit = stress_unit(*(y for y, _ in curves))
+    for y, style in curves:
+        ax.plot(x, y / scale, **style)
+    _fit_line(ax, test, fit, x, curves, scale)
+    _peak_marks(ax, x, load, failure, scale, load_scale, x_per_strain)
+    ax.set_ylabel(f"{STRESS_LABEL[test] if load_scale == 1.0 else 'platen force F'} [{unit}]")
     ax2 = ax.twinx()
     for mode, col in MODE_COLOURS.items():
         key = f"broken_{mode}"
         if key in h and h[key].max() > 0:
-            ax2.plot(eps, h[key], color=col, lw=1, ls="--", label=f"broken: {mode}")
-    ax2.set_ylabel("broken bonds")
+            ax2.plot(x, h[key], color=col, lw=1, ls="--", label=f"broken: {mode}")
+    ax2.set_ylabel("broken bonds [-]")
     ax2.set_ylim(bottom=0.0)
-    handles = [x for a in (ax, ax2) for x in a.get_legend_handles_labels()[0]]
+    handles = [a for b in (ax, ax2) for a in b.get_legend_handles_labels()[0]]
     fig.legend(handles=handles, loc="outside lower center", ncol=2, fontsize=7,
                frameon=False)
     ax.set_title(f"{test} test")
+    _from_start(ax, x)
     if biaxial or shear:
-        axv.plot(eps, h["volumetric_strain"], "k-", lw=1.5)
+        axv.plot(x, h["volumetric_strain"], "k-", lw=1.5)
         axv.axhline(0.0, color="0.7", lw=0.8)
         axv.set_ylabel("volumetric strain ε_v [-]\n(compression +, dilation −)")
-        axv.set_xlabel("shear strain γ [-]" if shear else "axial strain ε1 [-] (compression +)")
+        axv.set_xlabel(xlabel)
+        _from_start(axv, x)
     else:
-        ax.set_xlabel("axial strain [-]")
+        ax.set_xlabel(xlabel)
+    if shear:
+        ax.set_xlabel(xlabel)
+        _pre_peak(axz, ax, x, curves[0][0], failure, fit, scale, unit)
     _save(fig, path)
+    return fig
+
+
+# simple shear: the pre-peak panel spans the strains up to ZOOM × the strain at the peak
+ZOOM = 3.0
+
+
+def force_unit(*arrays) -> tuple[float, str]:
+    """The prefix of a force axis holding ``arrays`` [N]: (scale [N], "N" or "kN"...)."""
+    scale, unit = stress_unit(*arrays)
+    return scale, unit[:-2] + "N"
+
+
+def _strain_axis(test: str, h: dict, lab: dict | None, thickness: float):
+    """(x values, x label, factor from the load column to the plotted load, x per unit
+    strain)."""
+    eps = h["axial_strain"]
+    if test == "brazilian":
+        if lab is not None and "diameter" in lab:  # F = σ_t π D t / 2, δ = ε D
+            d = float(lab["diameter"])
+            width = float(lab.get("width0", d))
+            return (1e3 * d * eps, "platen displacement δ [mm] (shortening +)",
+                    0.5 * math.pi * width * thickness, 1e3 * d)
+        label = "platen displacement / diameter δ/D [-] (shortening +)"
+    elif test == "simple_shear":
+        label = "shear strain γ [-]"
+    elif test == "tension":
+        label = "axial strain ε [-] (tension +)"
+    elif not test:
+        label = "axial strain [-]"
+    else:
+        label = "axial strain ε1 [-] (compression +)"
+    return eps, label, 1.0, 1.0
+
+
+def _curves(test: str, h: dict, biaxial: bool, shear: bool, factor: float) -> list:
+    """The load curves as (values [Pa or N], plot style); simple shear: τ first."""
+    if biaxial:
+        return [(h["deviator"], {"color": "k", "lw": 1.5, "label": "q = σ1 − σ3"}),
+                (h["axial_stress"], {"color": "0.5", "lw": 1, "label": "σ1"}),
+                (h["lateral_stress"], {"color": "0.5", "lw": 1, "ls": ":", "label": "σ3"})]
+    if shear:
+        return [(h["axial_stress"], {"color": "k", "lw": 1.5, "label": "τ"}),
+                (h["normal_stress"], {"color": "0.5", "lw": 1, "ls": ":",
+                                      "label": "σ_n (held)"})]
+    label = "platen force F" if factor != 1.0 else "stress"
+    return [(factor * h["axial_stress"], {"color": "k", "lw": 1.5, "label": label})]
+
+
+def fit_segment(fit: dict, x_lo: float, x_hi: float, y_lo: float, y_hi: float):
+    """The strains (e0, e1) over which the fitted line σ = modulus ε + intercept is drawn:
+    its ``strain_range`` clipped to the data's strains [x_lo, x_hi] and to the strains where
+    the line stays within the curves' stresses [y_lo, y_hi]; None when nothing is left."""
+    e, b = float(fit["modulus"]), float(fit["intercept"])
+    lo, hi = (float(v) for v in fit["strain_range"])
+    lo, hi = max(lo, x_lo), min(hi, x_hi)
+    if e != 0.0 and math.isfinite(e):
+        ya, yb = sorted(((y_lo - b) / e, (y_hi - b) / e))
+        lo, hi = max(lo, ya), min(hi, yb)
+    return (lo, hi) if hi > lo else None
+
+
+def _fit_line(ax, test: str, fit: dict | None, x, curves, scale: float) -> None:
+    if fit is None or not len(x):
+        return
+    ys = [y for y, _ in curves]
+    seg = fit_segment(fit, float(np.nanmin(x)), float(np.nanmax(x)),
+                      min(float(np.nanmin(y)) for y in ys), max(float(np.nanmax(y))
+                                                               for y in ys))
+    if seg is None:
+        return
+    e = np.array(seg)
+    sym = MODULUS.get(test, "E")
+    ax.plot(e, (fit["modulus"] * e + fit["intercept"]) / scale, "-", color="tab:cyan",
+            lw=2.5, alpha=0.8, zorder=1,
+            label=f"{sym} = {si_text(fit['modulus'], 'Pa')} (fit, "
+                  f"{100 * fit['window'][0]:.0f}–{100 * fit['window'][1]:.0f} % of peak)")
+
+
+def _peak_marks(ax, x, load, failure, scale: float, factor: float, per: float) -> None:
+    """The peak (and the failure) on the load curve; ``factor``: Pa to the plotted load,
+    ``per``: the plotted x per unit strain."""
+    unit = "N" if factor != 1.0 else "Pa"
+
+    def at(strain):
+        return per * strain
+
+    if failure is not None:
+        ax.plot([at(failure["strain_at_strength"])], [factor * failure["strength"] / scale],
+                "v", color="tab:orange", ms=8,
+                label=f"peak (strength) {si_text(factor * failure['strength'], unit)}"
+                      + (f", σ_t = 2F/(πDt) = {si_text(failure['strength'], 'Pa')}"
+                         if factor != 1.0 else ""))
+        ax.plot([at(failure["strain"])], [factor * failure["load"] / scale], "x",
+                color="tab:orange", ms=8, mew=2, label="failure (first drop)")
+    elif len(load) and np.isfinite(load).any():
+        k = int(np.nanargmax(load))
+        ax.plot([x[k]], [load[k] / scale], "v", color="tab:orange", ms=8,
+                label=f"peak {si_text(float(load[k]), unit)}")
+
+
+def _from_start(ax, x) -> None:
+    """The strain axis from the data's first strain to its last (no blank margin before the
+    start: a test starts at zero strain, and so does its axis)."""
+    finite = np.asarray(x)[np.isfinite(x)]
+    if finite.size and np.ptp(finite) > 0:
+        ax.set_xlim(float(finite.min()), float(finite.max()))
+
+
+def _pre_peak(axz, ax, x, tau, failure, fit, scale: float, unit: str) -> None:
+    """Simple shear: τ over the strains up to ZOOM × the strain at the peak (the pre-peak
+    branch, a vertical line on the whole run's scale), with the modulus fit; the span is
+    shaded on the main panel."""
+    if failure is not None:
+        gp = float(failure["strain_at_strength"])
+    elif len(tau) and np.isfinite(tau).any():
+        gp = float(x[int(np.nanargmax(tau))])
+    else:
+        gp = 0.0
+    x0, x1 = float(np.nanmin(x)), float(np.nanmax(x))
+    top = min(x1, x0 + ZOOM * (gp - x0)) if gp > x0 else x0 + 0.1 * (x1 - x0)
+    if not top > x0:
+        top = x1 if x1 > x0 else x0 + 1.0
+    sel = (x >= x0) & (x <= top)
+    axz.plot(x[sel], tau[sel] / scale, "k-", lw=1.5)
+    if fit is not None:
+        seg = fit_segment(fit, x0, top, float(np.nanmin(tau[sel])), float(np.nanmax(tau[sel])))
+        if seg is not None:
+            e = np.array(seg)
+            axz.plot(e, (fit["modulus"] * e + fit["intercept"]) / scale, "-",
+                     color="tab:cyan", lw=2.5, alpha=0.8, zorder=1)
+    if failure is not None or gp > x0:
+        k = int(np.nanargmax(np.where(sel, tau, -np.inf)))
+        axz.plot([x[k]], [tau[k] / scale], "v", color="tab:orange", ms=8)
+    axz.set_xlim(x0, top)
+    axz.set_xlabel("shear strain γ [-]")
+    axz.set_ylabel(f"shear stress τ [{unit}]")
+    axz.set_title(f"pre-peak: γ ≤ {ZOOM:g} γ_peak", fontsize=8)
+    ax.axvspan(x0, top, color="0.9", zorder=0, lw=0)
 
 
 def si_text(value: float, unit: str) -> str:
@@ -142,20 +283,25 @@ def si_text(value: float, unit: str) -> str:
     return f"{value:.3g} {unit}"
 
 
-def broken_bonds(path: Path, h: dict[str, np.ndarray]) -> None:
-    """Broken bonds (all, by mode) against the axial strain; legend outside the axes."""
+def broken_bonds(path: Path, h: dict[str, np.ndarray], test: str = "",
+                 lab: dict | None = None, thickness: float = 1.0):
+    """Broken bonds (all, by mode) against the strain of ``stress_strain`` (Brazilian, with
+    ``lab``: the platen displacement [mm]); legend outside the axes. Returns the figure."""
     fig, ax = plt.subplots(figsize=(6.4, 3.6), layout="constrained")
-    ax.plot(h["axial_strain"], h["broken"], "k-", lw=1.5, label="all")
+    x, xlabel, _, _ = _strain_axis(test, h, lab, thickness)
+    ax.plot(x, h["broken"], "k-", lw=1.5, label="all")
     for mode, col in MODE_COLOURS.items():
         key = f"broken_{mode}"
         if key in h and h[key].max() > 0:
-            ax.plot(h["axial_strain"], h[key], color=col, lw=1, label=mode)
-    ax.set_xlabel("axial strain [-]")
-    ax.set_ylabel("broken bonds")
+            ax.plot(x, h[key], color=col, lw=1, label=mode)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("broken bonds [-]")
     ax.set_ylim(bottom=0.0)
+    _from_start(ax, x)
     fig.legend(loc="outside right upper", fontsize=8, title="failure mode",
                title_fontsize=8, frameon=False)
     _save(fig, path)
+    return fig
 
 
 def sample_picture(path: Path, sim, title: str = "", damage: bool = False,
