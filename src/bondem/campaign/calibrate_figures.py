@@ -206,6 +206,20 @@ def _history(path: Path) -> dict[str, np.ndarray] | None:
     return h or None
 
 
+def _folders(out: Path, folders: list) -> list[Path]:
+    """The case folders a calibration's results name, each inside ``out`` (a name that
+    leads out of it, or through a link, is skipped: files read back are data)."""
+    from ..validation import BondemInputError
+
+    inside = []
+    for f in folders:
+        try:
+            inside.append(C.case_folder(out, f))
+        except (BondemInputError, TypeError):
+            continue
+    return inside
+
+
 def best_curves(cal, res, out: Path, path: Path) -> Path:
     tests = cal.tests
     fig, axes = plt.subplots(1, len(tests), figsize=(5.0 * len(tests), 3.8), squeeze=False)
@@ -213,15 +227,15 @@ def best_curves(cal, res, out: Path, path: Path) -> Path:
     for ax, test in zip(axes[0], tests, strict=True):
         smax = 0.0
         emax = 0.0
-        for f in folders:
-            s = C.read_summary(out / f)
-            h = _history(out / f / "history.csv")
+        for d in _folders(out, folders):
+            s = C.read_summary(d)
+            h = _history(d / "history.csv")
             if not s or s.get("test") != test or h is None:
                 continue
             if "axial_stress" not in h or "axial_strain" not in h:
                 continue
             stress = h["axial_stress"]
-            seed = (C.read_record(out / f) or {}).get("seed")
+            seed = (C.read_record(d) or {}).get("seed")
             ax.plot(h["axial_strain"], stress, lw=0.9, label=f"seed {seed}")
             smax = max(smax, float(np.nanmax(stress)))
             emax = max(emax, float(np.nanmax(h["axial_strain"])))
@@ -260,9 +274,9 @@ def best_envelope(res, out: Path, path: Path) -> Path:
         mine = [t for t in res.targets if t.fitted and (t.test, t.state) == (test, state)]
         conf = {p for t in mine for p in t.confining_stress}
         pts = []
-        for f in folders:
-            s = C.read_summary(out / f) or {}
-            values = (C.read_record(out / f) or {}).get("values") or {}
+        for d in _folders(out, folders):
+            s = C.read_summary(d) or {}
+            values = (C.read_record(d) or {}).get("values") or {}
             v = s.get(STATES[state])
             if s.get("test") == test and values.get(CONFINEMENT) in conf and v:
                 pts.append(v)
