@@ -2,7 +2,7 @@
 
     bondem run SCENARIO.toml --out DIR [--set key=value ...]   run a laboratory test
                [--packings DIR]                                (share prepared packings)
-    bondem resume DIR                                          finish an interrupted run
+    bondem resume DIR [--import MODULE ...]                    finish an interrupted run
     bondem demo [--out DIR]                                    the flagship (defaults)
     bondem check SCENARIO.toml [--set ...]                     validate, and estimate the
                                                                disks, steps, wall time
@@ -19,11 +19,16 @@
                                                                tests at several confinements
 
 Exit codes: 0 done, 2 bad input (the message names the key, value and what is allowed; an
-``--out`` that holds an earlier run without ``--force``, or that cannot be created or
-written), 3 the run blew up (the last good checkpoint and the outputs so far are kept), 5 an
-I/O error during the run (disk full...: the files written so far, each written atomically,
-and the last good checkpoint are kept), 128 + signal number when SIGINT/SIGTERM interrupted
-it (a checkpoint was written: ``bondem resume DIR``).
+``--out`` that holds an earlier run without ``--force``, that cannot be created or
+written, or that another bondem process is running in), 3 the run blew up (the last good
+checkpoint and the outputs so far are kept), 5 an I/O error during the run (disk full...:
+the files written so far, each written atomically, and the last good checkpoint are kept),
+128 + signal number when SIGINT/SIGTERM interrupted it (a checkpoint was written:
+``bondem resume DIR``).
+
+One process per run folder: ``run`` (``--force``'s clearing included) and ``resume`` hold a
+lock on ``DIR/.bondem-run.lock`` for the whole run. ``--force`` removes only the files the
+folder's manifest (``.bondem-manifest.json``) says bondem wrote, and names what it keeps.
 
 The command leaves through ``os._exit`` once its outputs are written and stdout/stderr are
 flushed: the process ends when its work is done, whatever the threading layer does at
@@ -76,6 +81,10 @@ def _parser() -> argparse.ArgumentParser:
     common(r)
     s = sub.add_parser("resume", help="continue an interrupted run from its checkpoint")
     s.add_argument("out", type=Path)
+    s.add_argument("--import", action="append", default=[], dest="imports",
+                   metavar="MODULE", help="import this module first (repeatable): the "
+                   "checkpoint names wall velocity functions 'module:qualname' that resolve "
+                   "only against modules already imported (loading imports nothing)")
     common(s, scenario=False)
     d = sub.add_parser("demo", help="the flagship: a glued sample in uniaxial compression")
     d.add_argument("--out", type=Path, default=Path("results/demo"))
@@ -193,6 +202,17 @@ def _exit(code: int) -> None:
     os._exit(code)
 
 
+def _import(modules: list[str]) -> None:
+    """``bondem resume --import MODULE``: the modules the user names, imported now."""
+    import importlib
+
+    for name in modules:
+        try:
+            importlib.import_module(name)
+        except ImportError as e:
+            raise BondemInputError(f"--import {name}: cannot import it ({e})") from None
+
+
 def _main(argv: list[str] | None) -> int:
     a = _parser().parse_args(argv)
     if a.cmd == "info":
@@ -238,15 +258,15 @@ def _main(argv: list[str] | None) -> int:
 
             return cli_calibrate(a)  # 0 targets met, 4 not met
         progress = not a.no_progress
+        out = a.out
         if a.cmd == "resume":
+            _import(a.imports)
             s = runner.resume(a.out, progress=progress, stop_after=a.stop_after)
-            out = a.out
         else:
             sc = schema.load(a.scenario if a.cmd == "run" else None, a.set)
-            out = a.out
-            out_folder.prepare_out(out, a.force)
-            s = runner.run(sc, out, progress=progress, stop_after=a.stop_after,
-                           packings=getattr(a, "packings", None))
+            with out_folder.prepared(out, a.force):  # locked before --force clears
+                s = runner.run(sc, out, progress=progress, stop_after=a.stop_after,
+                               packings=getattr(a, "packings", None))
     except BondemInputError as e:
         print(f"bondem: error: {e}", file=sys.stderr)
         return EXIT_INPUT

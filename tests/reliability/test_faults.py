@@ -132,6 +132,8 @@ def assert_readable(out: Path) -> list[Path]:
         elif p.name == "run.log":
             for line in p.read_text().splitlines():
                 json.loads(line)
+        elif p.name == ".bondem-run.lock":  # the run lock (fcntl.flock): empty
+            assert p.read_bytes() == b"", p
         else:
             raise AssertionError(f"unexpected file {p}")
     return temps

@@ -95,7 +95,8 @@ import numpy as np
 from ..bonds import layout as BL
 from ..bonds.criteria import MODE_NAMES
 from ..validation import BondemInputError
-from .atomic import atomic_path, atomic_write
+from .atomic import atomic_path, atomic_write, register
+from .paths import inside
 
 MODE_CODES = dict(enumerate(MODE_NAMES))  # failure mode code -> name, the ``mode`` cell data
 KINDS = ("particles", "bonds", "contacts")  # every frame; "walls", "bodies", "cell" when
@@ -349,8 +350,9 @@ def write_frame(sim, folder: str | os.PathLike, index: int,
         meshes["bodies"] = body_mesh(sim)
     if sim.cell is not None:
         meshes["cell"] = cell_mesh(sim)
-    return [_write_vtu(folder / f"{kind}_{int(index):06d}.vtu", mesh)
-            for kind, mesh in meshes.items()]
+    paths = [folder / f"{kind}_{int(index):06d}.vtu" for kind in meshes]
+    register(*paths)  # a recorded run folder's manifest: one rewrite for the frame
+    return [_write_vtu(path, mesh) for path, mesh in zip(paths, meshes.values(), strict=True)]
 
 
 _FRAME = re.compile(r"^(?P<kind>.+)_(?P<index>\d+)\.vtu$")
@@ -423,7 +425,10 @@ class PvdSeries:
     def read(cls, folder: str | os.PathLike, name: str = "frames",
              until: float | None = None) -> PvdSeries:
         """The series already on disk (``{name}_*.pvd`` in ``folder``), keeping the frames
-        at times <= ``until`` (the time of the checkpoint a run resumes from)."""
+        at times <= ``until`` (the time of the checkpoint a run resumes from). Every
+        ``file=`` entry must name a file inside ``folder`` (relative, no ``..``, not through
+        a link out of it: ``bondem.io.paths``), else ``BondemInputError``: what a series
+        lists is rewritten into its ``.pvd`` files, never a path to write or delete."""
         series = cls(folder, name)
         for p in sorted(series.folder.glob(f"{glob.escape(name)}_*.pvd")):
             kind = p.name[len(name) + 1: -len(".pvd")]
@@ -433,6 +438,13 @@ class PvdSeries:
                            for d in root.iter("DataSet")]
             except (ET.ParseError, TypeError, ValueError) as e:
                 raise BondemInputError(f"{p}: not a readable .pvd file ({e})") from None
+            for k, (_, rel) in enumerate(entries):
+                what = f"{p}: DataSet {k} file"
+                if not isinstance(rel, str) or Path(rel).is_absolute() or ".." in Path(
+                        rel).parts:
+                    raise BondemInputError(f"{what}={rel!r}: expected a name relative to "
+                                           f"{series.folder}, without '..'")
+                inside(series.folder, rel, what)
             series.entries[kind] = [e for e in entries if until is None or e[0] <= until]
         return series
 

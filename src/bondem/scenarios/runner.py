@@ -8,7 +8,8 @@ the figures, ``vtk/`` (ParaView: ``sample_particles.pvd``, ``sample_bonds.pvd``,
 preparation (``preparation``: progress bar, checkpoints in ``preparation.npz`` until the run
 has its own, checks before bonding, a shared cache with ``packings``), ``packing.csv`` and
 ``packing.json``. Outputs hold simulation quantities only; wall time, dates and host go to
-``run.log``, so two runs compare bitwise. Every file is written atomically.
+``run.log``, so two runs compare bitwise. Every file is written atomically, and listed in
+the folder's manifest; a run holds the folder's lock (``out_folder``: ``--force``, locks).
 
 Outputs never change the physics. The step loop runs in compiled chunks between events,
 each on the steps that are multiples of its own period: the boundary control and the
@@ -45,16 +46,18 @@ import numpy as np
 from .. import health
 from .._version import __version__
 from ..io import atomic_write, checkpoint, write_json
-from ..io.atomic import remove_stale_temporaries
+from ..io.atomic import recording, remove_stale_temporaries
 from ..validation import BondemInputError
 from . import failure as F
 from . import indentation_figures, monitor, report
 from . import lab as L
+from . import out_folder as O
 from . import preparation as P
 from .results import CONVENTIONS, modulus_fit
 from .schema import Scenario, validate
 
-CHECKPOINT = "checkpoint.npz"
+CHECKPOINT = O.CHECKPOINT
+OUTPUTS = O.OUTPUTS  # what a run writes in its folder (its manifest lists what it wrote)
 CONSOLIDATION_STEPS = 100_000  # biaxial: give up consolidating after this many steps
 
 
@@ -123,7 +126,8 @@ class _Run:
         self.rows = [list(r) for r in np.asarray(extra["rows"], float)]
         self.mon = json.loads(extra["monitor"]) if "monitor" in extra else \
             monitor.from_rows(json.loads(extra["peak"]))
-        self.pvd = json.loads(extra["pvd"])
+        self.pvd = O.frames(json.loads(extra["pvd"]), f"{self.out / CHECKPOINT}: "
+                            "extra['pvd']")  # names only: thinning deletes them
         # "finished": killed while writing the final outputs; the run writes them again
         self.status = "finished" if extra.get("status") == "finished" else "running"
         self.energy0 = json.loads(extra.get("energy0", "null"))
@@ -156,27 +160,38 @@ def _columns_row(sim, sc: Scenario, lab: dict) -> dict:
 
 
 def run(sc: Scenario, out: str | Path, progress: bool = True, resume: bool = False,
-        stop_after: int | None = None, packings: str | Path | None = None) -> dict:
+        stop_after: int | None = None, packings: str | Path | None = None,
+        functions: dict | None = None) -> dict:
     """Run scenario ``sc`` into folder ``out`` (or continue it with ``resume``); returns the
     summary. ``stop_after`` [steps] stops as an interrupted run would (for tests and batch
     systems with time limits); ``packings``: a folder of prepared packings to take the
-    sample from, or to store it in (``preparation``). Raises ``health.BlowUpError`` (after
-    writing what is good) or ``RunInterruptedError``."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    sample from, or to store it in (``preparation``); ``functions``: wall velocity
+    functions for the checkpoint (``checkpoint.load``). The run holds the folder's lock and
+    lists what it writes in its manifest (``out_folder``). Raises ``health.BlowUpError``
+    (after writing what is good), ``RunInterruptedError``, or ``BondemInputError`` (another
+    process runs in ``out``...)."""
+    with O.run_lock(out), recording(out):
+        return _run(sc, Path(out), progress, resume, stop_after, packings, functions)
+
+
+def _run(sc: Scenario, out: Path, progress: bool, resume: bool, stop_after: int | None,
+         packings: str | Path | None, functions: dict | None) -> dict:
     state = _Run(sc, out)
     t_wall = time.perf_counter()
     phases: dict[str, float] = {}  # wall time of each phase of this process [s]
+    vtk_folder = O.vtk_folder(out)  # a real folder inside out, or refused
+    loaded = resume and (out / CHECKPOINT).exists()
     if resume:
-        if not (out / CHECKPOINT).exists() and not (out / P.CHECKPOINT).exists():
+        if not loaded and not (out / P.CHECKPOINT).exists():
             raise BondemInputError(f"{out}: no {CHECKPOINT} nor {P.CHECKPOINT} (the run was "
                                    "stopped before its first checkpoint): start it again "
                                    "with `bondem run`")
+        if loaded:
+            sim, extra = checkpoint.load(out / CHECKPOINT, functions=functions)
+            lab = state.restore(extra)  # checked before anything is touched
         remove_stale_temporaries(out)  # left by a kill -9 during an atomic write
-        remove_stale_temporaries(out / "vtk")
-    if resume and (out / CHECKPOINT).exists():
-        sim, extra = checkpoint.load(out / CHECKPOINT)
-        lab = state.restore(extra)
+        remove_stale_temporaries(vtk_folder)
+    if loaded:
         _log(out, event="resume", step=sim.step)
     else:
         if not resume:
@@ -305,25 +320,22 @@ def run(sc: Scenario, out: str | Path, progress: bool = True, resume: bool = Fal
     return summary
 
 
-# what a run writes in its folder (``--force`` clears these, and only these)
-OUTPUTS = ("scenario.json", "history.csv", "breaks.csv", "columns.json", "summary.json",
-           "run.log", CHECKPOINT, *(f"{f}.{x}" for f in dict.fromkeys((*report.FIGURES,
-                                                        *indentation_figures.FIGURES))
-                                    for x in ("png", "pdf")),
-           "vtk")
-
-
-def resume(out: str | Path, progress: bool = True, stop_after: int | None = None) -> dict:
-    """Continue the run in folder ``out`` from its checkpoint."""
+def resume(out: str | Path, progress: bool = True, stop_after: int | None = None,
+           functions: dict | None = None) -> dict:
+    """Continue the run in folder ``out`` from its checkpoint (under the folder's lock).
+    ``functions``: ``{"module:qualname": function}`` for the wall velocity functions the
+    checkpoint names (``checkpoint.load``: loading imports nothing)."""
     out = Path(out)
     path = out / "scenario.json"
     if not path.exists():
         raise BondemInputError(f"{out}: not a bondem run folder (no scenario.json)")
-    sc = validate(json.loads(path.read_text()), str(path))
-    summary = out / "summary.json"
-    if summary.exists() and json.loads(summary.read_text()).get("status") == "finished":
-        raise BondemInputError(f"{out}: this run has finished; nothing to resume")
-    return run(sc, out, progress=progress, resume=True, stop_after=stop_after)
+    with O.run_lock(out):
+        sc = validate(json.loads(path.read_text()), str(path))
+        summary = out / "summary.json"
+        if summary.exists() and json.loads(summary.read_text()).get("status") == "finished":
+            raise BondemInputError(f"{out}: this run has finished; nothing to resume")
+        return run(sc, out, progress=progress, resume=True, stop_after=stop_after,
+                   functions=functions)
 
 
 def _loading_start(state: _Run) -> int:
@@ -380,7 +392,7 @@ def _vtk(sim, state: _Run, period: int, thin: bool = False) -> None:
 
     from ..io import vtk
 
-    folder = state.out / "vtk"
+    folder = O.vtk_folder(state.out)
     folder.mkdir(exist_ok=True)
     ref_path = folder / "initial_positions.npy"
     if not state.pvd:
