@@ -240,7 +240,7 @@ def test_a_full_tmpfs_interrupts_the_case_then_it_resumes(straight, tmp_path, mo
         rec = run_case(c, out)
         assert rec["status"] == "interrupted" and rec["fault"] == "ENOSPC", rec
         kept = checkpoint_step(folder)
-        assert not [p for p in folder.iterdir() if ".bondem-tmp" in p.name or
+        assert not [p for p in folder.iterdir() if "~bondem-" in p.name or
                     p.name.startswith(f".{runner.CHECKPOINT}")]  # no temporary left
         monkeypatch.undo()
         rec = run_case(c, out)

@@ -39,12 +39,12 @@ import math
 import os
 import platform
 import time
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 from ..io import write_json
 from ..io.atomic import remove_stale_temporaries
+from ..io.lock import locked as _locked
 from ..io.paths import no_link_out
 
 RECORD = "case.json"
@@ -172,30 +172,11 @@ def state(folder: str | Path, key: str) -> tuple[str | None, dict | None, str | 
     return rec["status"], rec, None
 
 
-@contextmanager
 def locked(folder: str | Path, wait: bool = False):
-    """Hold the case folder's lock; yields False (and holds nothing) when another process
-    holds it, or with ``wait`` waits for it."""
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    try:
-        import fcntl
-    except ImportError:  # not POSIX: no locking
-        yield True
-        return
-    fd = os.open(folder / LOCK, os.O_RDWR | os.O_CREAT, 0o666)
-    try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
-        except BlockingIOError:
-            yield False
-            return
-        try:
-            yield True
-        finally:
-            fcntl.flock(fd, fcntl.LOCK_UN)
-    finally:
-        os.close(fd)
+    """Hold the case folder's lock (``bondem.io.lock.locked`` on ``LOCK``): a context that
+    yields False (and holds nothing) when another process holds it, or with ``wait``
+    waits for it."""
+    return _locked(folder, LOCK, wait)
 
 
 def worker_facts() -> dict:
