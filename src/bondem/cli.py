@@ -237,6 +237,8 @@ def _main(argv: list[str] | None) -> int:
             sc = schema.load(a.scenario, a.set)
             estimate.machine(sc)
             print(f"{a.scenario}: valid ({sc.test} test)")
+            if estimate.inertial_warning(sc):
+                print(f"bondem: {estimate.inertial_warning(sc)}", file=sys.stderr)
             if not a.no_estimate:
                 print("estimate:\n" + estimate.text(estimate.estimate(sc)))
             return 0
@@ -287,6 +289,10 @@ def _main(argv: list[str] | None) -> int:
               file=sys.stderr)
         return 128 + 2
     print(_summary_line(s))
+    from .scenarios.summary import verdict_text
+
+    if verdict_text(s.get("quasi_static")):  # a dynamic test: say so, it is no property
+        print(f"bondem: {verdict_text(s.get('quasi_static'))}", file=sys.stderr)
     print(f"results written to {out}/ (summary.json, history.csv, breaks.csv, figures, "
           "checkpoint.npz)")
     return 0

@@ -130,6 +130,37 @@ def estimate(sc: Scenario, measure: bool = True) -> dict:
     return out
 
 
+def inertial_number(sc: Scenario) -> dict:
+    """The loading's inertial number I = ε̇ d sqrt(ρ/p) estimated before the run where the
+    run's verdict (``summary.quasi_static``) finds it largest: at the start of the loading
+    branch, p = the confining stress of a confined test, else ``LOADING_FROM`` (10 %) of the
+    compaction pressure (the stress the sample was made at stands for its strength); d =
+    2 sqrt(E[R²]) of the size distribution. ``too_fast`` when above the verdict's bound
+    ``MAX_INERTIAL_NUMBER`` (a warning: the run's own verdict decides)."""
+    from .summary import LOADING_FROM, MAX_INERTIAL_NUMBER
+
+    s, ld = sc.sample, sc.loading
+    confined = sc.test in ("biaxial", "periodic_biaxial", "simple_shear")
+    p = (ld.confining_stress if confined and ld.confining_stress > 0
+         else LOADING_FROM * s.compaction_pressure)
+    d = 2.0 * math.sqrt(s.mean_disk_area() / math.pi)
+    value = ld.strain_rate * d * math.sqrt(s.density / p)
+    return {"inertial_number": value, "pressure_Pa": p, "bound": MAX_INERTIAL_NUMBER,
+            "too_fast": value > MAX_INERTIAL_NUMBER}
+
+
+def inertial_warning(sc: Scenario) -> str | None:
+    """``bondem check``'s warning for a loading too fast to be quasi-static (else None)."""
+    e = inertial_number(sc)
+    if not e["too_fast"]:
+        return None
+    return (f"warning: loading.strain_rate = {sc.loading.strain_rate:g} /s gives an inertial "
+            f"number of ~{e['inertial_number']:.2g} at {e['pressure_Pa']:.3g} Pa, above "
+            f"{e['bound']:g}: the test would not be quasi-static (inertia carries load and the "
+            "strength comes out too high); lower loading.strain_rate below "
+            f"{sc.loading.strain_rate * e['bound'] / e['inertial_number']:.2g} /s")
+
+
 def _duration(s: float) -> str:
     return f"{s:.0f} s" if s < 120 else (f"{s / 60:.0f} min" if s < 7200 else
                                           f"{s / 3600:.1f} h")

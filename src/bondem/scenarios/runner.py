@@ -32,7 +32,6 @@ the run with the history and breaks up to the last good chunk, and keeps the che
 from __future__ import annotations
 
 import json
-import math
 import platform
 import signal
 import sys
@@ -45,15 +44,15 @@ import numpy as np
 
 from .. import health
 from .._version import __version__
-from ..io import atomic_write, checkpoint, write_json
+from ..io import atomic_write, checkpoint
 from ..io.atomic import recording, remove_stale_temporaries
 from ..validation import BondemInputError
-from . import failure as F
 from . import indentation_figures, monitor, report
 from . import lab as L
 from . import out_folder as O
 from . import preparation as P
-from .results import CONVENTIONS, modulus_fit
+from . import summary as run_summary
+from .results import modulus_fit
 from .schema import Scenario, validate
 
 CHECKPOINT = O.CHECKPOINT
@@ -292,7 +291,7 @@ def _run(sc: Scenario, out: Path, progress: bool, resume: bool, stop_after: int 
                     _save_checkpoint(sim, state, lab)
                 if stop:
                     state.status = "interrupted"
-                    _summary(sim, state, lab)
+                    run_summary.write(sim, state, lab)
                     _log(out, event="interrupted", step=sim.step,
                          wall_s=time.perf_counter() - t_wall)
                     raise RunInterruptedError(caught[0] if caught else 0, out)
@@ -307,7 +306,7 @@ def _run(sc: Scenario, out: Path, progress: bool, resume: bool, stop_after: int 
     _save_checkpoint(sim, state, lab)  # marked finished: a resume writes what follows again
     if sc.output.plots:
         _figures(sim, state, lab)
-    summary = _summary(sim, state, lab)  # last: a finished summary means every file is there
+    summary = run_summary.write(sim, state, lab)  # last: finished means every file is there
     wall = time.perf_counter() - t_wall
     first = first or (sim.step, t_end)
     phases.update(loading_s=t_end - t_loop, first_chunk_s=first[1] - t_loop,
@@ -331,11 +330,19 @@ def resume(out: str | Path, progress: bool = True, stop_after: int | None = None
         raise BondemInputError(f"{out}: not a bondem run folder (no scenario.json)")
     with O.run_lock(out):
         sc = validate(json.loads(path.read_text()), str(path))
-        summary = out / "summary.json"
-        if summary.exists() and json.loads(summary.read_text()).get("status") == "finished":
+        done = _read_json(out / "summary.json")
+        if isinstance(done, dict) and done.get("status") == "finished":
             raise BondemInputError(f"{out}: this run has finished; nothing to resume")
         return run(sc, out, progress=progress, resume=True, stop_after=stop_after,
                    functions=functions)
+
+
+def _read_json(path: Path):
+    """The JSON document at ``path``, or None (absent, unreadable, not JSON)."""
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
 
 
 def _loading_start(state: _Run) -> int:
@@ -432,58 +439,8 @@ def _blown_up(sim, state: _Run, lab: dict, err: Exception, good: int) -> None:
         state.write_tables(sim, until=good)
     except Exception:  # noqa: BLE001 - the blow-up message matters more than the tables
         pass
-    _summary(sim, state, lab, message=str(err))
+    run_summary.write(sim, state, lab, message=str(err))
     _log(state.out, event="blown_up", step=sim.step, message=str(err))
-
-
-def _summary(sim, state: _Run, lab: dict, message: str | None = None) -> dict:
-    sc = state.sc
-    h = state.history()
-    mon = state.mon
-    peak = mon["peak"]
-    tracked = math.isfinite(peak["stress"])
-    loading: dict = {}
-    failure = F.describe(sc, lab, mon, sim.breaks, state.status == "finished")
-    c = monitor.series(mon)  # one row per control period: independent of output.every
-    if len(c["step"]) > 2:
-        if sc.test not in ("brazilian", "indentation"):  # no uniform strain: no modulus
-            fit = modulus_fit(sc.test, mon) or {}  # the line the stress-strain figure draws
-            if sc.test == "simple_shear":  # the slope of τ(γ): the shear modulus
-                loading = {"shear_modulus_Pa": fit.get("modulus")}
-            else:
-                loading = {"young_modulus_Pa": fit.get("modulus"),
-                           "poisson_ratio": fit.get("poisson")}
-        # the loading branch once the sample carries load (10 % of the peak) up to the peak
-        s = c["axial_stress"]
-        pre = (c["step"] <= peak["step"]) & (s >= 0.1 * peak["stress"])
-        if pre.any():
-            loading["quasi_static"] = {
-                "max_unbalanced_force_ratio": float(np.nanmax(
-                    c["unbalanced_force_ratio"][pre])) if np.isfinite(
-                        c["unbalanced_force_ratio"][pre]).any() else None,
-                "max_inertial_number": float(c["inertial_number"][pre].max())}
-    summary = {
-        "status": state.status, "test": sc.test, "message": message,
-        "n_particles": lab["n_particles"], "n_bonds": lab["n_bonds"],
-        "steps": sim.step, "time_s": sim.time, "dt_s": sim.dt,
-        "peak_stress_Pa": peak["stress"] if tracked else None,
-        "strain_at_peak": peak["strain"],
-        "final_strain": float(h["axial_strain"][-1]) if state.rows else 0.0,
-        **L.test_results(sc, mon, failure, lab, sim),
-        **loading,
-        "failure": failure,
-        "broken_bonds_by_mode": sim.bonds.counts_by_mode(),
-        "broken_fraction": sim.bonds.broken_fraction,
-        "sample": {"width_m": lab["width0"], "height_m": lab["height0"],
-                   "mean_diameter_m": lab["mean_diameter"],
-                   "porosity": lab["porosity"], "coordination_initial": lab["coordination"],
-                   "compaction_pressure_Pa": lab["compaction_pressure"],
-                   "compaction_steps": lab["compaction_steps"]},
-        **({"contact_match": lab["contact_match"]} if "contact_match" in lab else {}),
-        "conventions": CONVENTIONS[sc.test],
-        "settings": sc.model_dump(),
-    }
-    return write_json(state.out / "summary.json", summary)
 
 
 def _figures(sim, state: _Run, lab: dict) -> None:
@@ -492,8 +449,8 @@ def _figures(sim, state: _Run, lab: dict) -> None:
     if test == "indentation":
         return indentation_figures.figures(out, sim, h, lab)
     report.stress_strain(out / "stress_strain.png", test, h, failure=state.mon.get("failure"),
-                         fit=modulus_fit(test, state.mon))
-    report.broken_bonds(out / "broken_bonds.png", h)
+                         fit=modulus_fit(test, state.mon), lab=lab, thickness=sim.thickness)
+    report.broken_bonds(out / "broken_bonds.png", h, test, lab=lab, thickness=sim.thickness)
     report.sample_picture(out / "sample.png", sim,
                           f"{test}: {lab['n_particles']} disks, {lab['n_bonds']} bonds, "
                           f"{int(h['broken'][-1])} broken")
