@@ -32,3 +32,24 @@ def test_the_bond_quick_start_beam_holds_its_weight_with_the_static_clamp_moment
     assert math.isclose(b.moment[0], expected, rel_tol=2e-3), (b.moment[0], expected)
     # the tip sags as the README says (0.17 mm), the beam does not fall
     assert -2.0e-4 < p.x[-1, 1] < -1.5e-4
+
+
+def _quick_start_balance(divide: int) -> float:
+    """The quick start (the README's own code) run at dt / ``divide`` for the same time:
+    its energy balance over the work of gravity."""
+    code = _snippet("## Quick start")
+    code = code.replace("sim.run(steps=20_000)",
+                        f"sim.dt = sim.dt / {divide}\nsim.run(steps=20_000 * {divide})")
+    env: dict = {}
+    exec(code, env)  # noqa: S102 - the README's own code
+    e = env["sim"].energy()
+    return e["balance"] / e["work"]
+
+
+def test_the_quick_start_energy_balance_is_second_order_as_the_readme_says():
+    # the README quotes -7.5 %, -1.8 % and -0.6 % at dt, dt/2 and dt/4 (to the digit shown)
+    b1, b2, b4 = (_quick_start_balance(k) for k in (1, 2, 4))
+    assert round(100 * b1, 1) == -7.5 and round(100 * b2, 1) == -1.8
+    assert round(100 * b4, 1) == -0.6
+    # second order: quartering dt shrinks the error by more than first order's 4 (by 12.5)
+    assert abs(b4) < abs(b1) / 8

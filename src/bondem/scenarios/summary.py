@@ -9,9 +9,9 @@ branch, from the moment the sample carries 10 % of its peak until the peak,
   most ``MAX_INERTIAL_NUMBER`` (1e-3, the usual bound of the quasi-static regime), and
 * the median unbalanced-force ratio (the mean net force on a particle over the mean
   interaction force, ``measure.unbalanced_force_ratio``) must stay at most
-  ``MAX_MEDIAN_UNBALANCED`` (0.05: the shipped examples and README studies run at 0.0033
-  to 0.027; a uniaxial test at ε̇ = 25/s, whose strength is 1.7 × the quasi-static one, at
-  0.17).
+  ``MAX_MEDIAN_UNBALANCED`` (0.05: the shipped scenarios, at full size, run at 0.0004 to
+  0.0062 with I = 5e-5 to 2.9e-4; the uniaxial one at ε̇ = 25/s, whose peak is 2.6 × the
+  quasi-static one, at 0.19 with I = 2.7e-3: the README's table).
 
 The block gives the maxima, the median, both bounds and ``pass``; a run that fails says so
 on the console (``bondem run``) and in its campaign row.
