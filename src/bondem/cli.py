@@ -17,6 +17,8 @@
                                                                finish; the table says why)
     bondem strength STRENGTH.toml --out DIR [...]              c and φ with intervals from
                                                                tests at several confinements
+    bondem plot DIR X Y [--by KEY] [--out FILE.png]            any column of a campaign's
+                                                               results table against another
 
 Exit codes: 0 done, 2 bad input (the message names the key, value and what is allowed; an
 ``--out`` that holds an earlier run without ``--force``, that cannot be created or
@@ -122,6 +124,11 @@ def _parser() -> argparse.ArgumentParser:
     from .campaign.calibrate_cli import add_arguments as calibrate_arguments
 
     calibrate_arguments(cal)
+    pl = sub.add_parser("plot", help="any column of a campaign's results table against any "
+                        "other (--by KEY: one series per value)")
+    from .campaign.plot import add_arguments as plot_arguments
+
+    plot_arguments(pl)
     return ap
 
 
@@ -259,6 +266,10 @@ def _main(argv: list[str] | None) -> int:
             from .campaign.calibrate_cli import cli_calibrate
 
             return cli_calibrate(a)  # 0 targets met, 4 not met
+        if a.cmd == "plot":
+            from .campaign.plot import cli_plot
+
+            return cli_plot(a)
         progress = not a.no_progress
         out = a.out
         if a.cmd == "resume":

@@ -47,11 +47,29 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="refuse a campaign of more than N cases, counted before anything "
                         "is expanded (default 100000)")
     r.add_argument("--dry-run", action="store_true",
-                   help="list the cases and their status; run nothing")
+                   help="list the cases (JSON lines: status, values, the packing each "
+                        "shares) and how many packings they need; run nothing")
     r.add_argument("--no-warmup", action="store_true",
                    help="do not compile once per host before the cases fan out")
     r.add_argument("--no-progress", action="store_true",
                    help="one line per case instead of the progress bar")
+
+
+def packing(c) -> str | None:
+    """The first ``spec.KEY_CHARS`` characters of the packing key of case ``c``
+    (``preparation.packing_key``: cases with the same one share their sample); None for a
+    case the schema refused."""
+    from ..scenarios import preparation, schema
+    from ..validation import BondemInputError
+    from .spec import KEY_CHARS
+
+    if c.error is not None or c.scenario is None:
+        return None
+    try:
+        return preparation.packing_key(schema.validate(c.scenario, f"case {c.index}"))[
+            :KEY_CHARS]
+    except BondemInputError:
+        return None
 
 
 class _Terminated(KeyboardInterrupt):
@@ -93,12 +111,22 @@ def cli_sweep(a: argparse.Namespace, loader=None) -> int:
                                  max_cases=spec.MAX_CASES if most is None else most)
     if a.dry_run:
         run.check_folders(camp, a.out)
+        shared: dict[str, list[int]] = {}
         for c in camp.cases:
             status, _, problem = C.state(a.out / c.folder, c.key)
+            key = packing(c)
+            if key is not None:
+                shared.setdefault(key, []).append(c.index)
             print(json.dumps({"case": c.index, "key": c.key[:spec.KEY_CHARS],
                               "status": status or "pending", "values": c.values,
-                              "seed": c.seed, **({"error": c.error} if c.error else {}),
+                              "seed": c.seed, "packing": key,
+                              **({"error": c.error} if c.error else {}),
                               **({"problem": problem} if problem else {})}))
+        n = sum(len(v) for v in shared.values())
+        print(json.dumps({"summary": f"{len(shared)} packing(s) for {n} case(s)"
+                          + (f" ({len(camp.cases) - n} refused: no packing)"
+                             if n < len(camp.cases) else ""),
+                          "packings": len(shared), "cases": n, "shared": shared}))
         return 0
 
     def terminate(signum, frame):

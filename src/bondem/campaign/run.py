@@ -14,7 +14,9 @@
    (``case.run_case``) and gathers them as they complete (``distributed.as_completed``),
    with a progress bar over cases (done, running, failed, ETA);
 4. rebuilds the results table (``bondem.campaign.table``) from the case folders at the
-   start, at most every ``TABLE_EVERY`` seconds while cases complete, and at the end.
+   start, at most every ``TABLE_EVERY`` seconds while cases complete, and at the end;
+5. draws each varied key against the test's main result (``sweep_figures``: a figure that
+   cannot be drawn is a warning, never the sweep's failure).
 
 A worker that dies under a case (killed, out of memory) is replaced by Dask and the case
 given to another worker, which resumes it; after Dask's retries it is recorded as failed
@@ -57,6 +59,7 @@ class Outcome:
     skipped: int = 0
     table: list[dict] = field(default_factory=list)
     write_error: str | None = None  # the campaign's own files (a packing) not written
+    figures: list[Path] = field(default_factory=list)  # the sweep figures drawn
 
     @property
     def complete(self) -> bool:
@@ -159,7 +162,24 @@ def sweep(camp: Campaign, out: str | Path, options: K.Options | None = None,
     echo(f"campaign {camp.name}: " + ", ".join(f"{n} {s}" for s, n in
                                               sorted(result.counts.items()))
          + f"; table: {out / T.PARQUET}, {out / T.CSV}")
+    result.figures = draw_figures(camp, out, result.table, echo)
     return result
+
+
+def draw_figures(camp: Campaign, out: Path, table: list[dict], echo=print) -> list[Path]:
+    """Draw the sweep's figures (``campaign.sweep_figures``) from ``table``; a figure that
+    cannot be drawn or written is a warning (``echo``), never the sweep's failure."""
+    try:
+        from . import sweep_figures as F
+
+        made = F.figures(table, out, camp.varied, camp.name,
+                         warn=lambda m: echo(f"warning: {m}"))
+    except Exception as e:  # noqa: BLE001 - a figure never fails a sweep
+        echo(f"warning: the sweep figures could not be drawn ({type(e).__name__}: {e})")
+        return []
+    if made:
+        echo("sweep figures: " + ", ".join(p.name for p in made) + f" (and .pdf) in {out}")
+    return made
 
 
 def _sweep(camp: Campaign, out: Path, options: K.Options, retry_failed: bool,

@@ -1,5 +1,6 @@
 """The one table of every column bondem writes in a CSV (``history.csv``, ``breaks.csv`` of
-a laboratory test; ``envelope.csv``, ``curves.csv`` of the bonded-pair envelope): internal
+a laboratory test; ``envelope.csv``, ``curves.csv`` of the bonded-pair envelope; a
+campaign's ``results.csv``: ``RESULTS``, by header, with ``campaign.table``): internal
 name (the key of ``lab.record``, ``sim.breaks``, the envelope's rows) → header in the file
 (the name with its SI unit as suffix: ``axial_stress_Pa``, ``time_s``, ``moment_Nm``;
 dimensionless columns keep their name), unit, sign convention, type (integer, number or
@@ -219,6 +220,115 @@ ENVELOPE = {c.name: c for c in [
 ]}
 
 
+_AT_PEAK = "at the peak of the test's load (biaxial: of q; simple shear: of tau)"
+_RES = "residual state: the mean over the last 10 % of the strain reached, once it is twice "\
+       "the strain at the peak (empty before)"
+# a campaign's results table (results.parquet / results.csv, ``campaign.table``): every
+# column but the varied keys, by header (the name in the table)
+RESULTS = {c.header: c for c in [
+    _c("case", "1", "integer", "the case's index in the campaign"),
+    _c("key", "1", "string", "SHA-256 of the case's resolved scenario"),
+    _c("folder", "1", "string", "the case's folder, relative to the campaign's folder"),
+    _c("seed", "1", "integer", "the scenario's seed (the packing's random draw)"),
+    _c("replica", "1", "integer", "the replica's index (empty without [replicas])"),
+    _c("status", "1", "string", "finished, failed, blown_up, interrupted, running or "
+       "pending"),
+    _c("message", "1", "string", "why a case did not finish"),
+    _c("wall", "s", "number", "wall time, summed over the attempts"),
+    _c("attempts", "1", "integer", "how many times the case was started"),
+    _c("test", "1", "string", "the laboratory test"),
+    _c("n_particles", "1", "integer", "disks in the sample"),
+    _c("n_bonds", "1", "integer", "bonds made"),
+    _c("steps", "1", "integer", "time steps run"),
+    _c("time", "s", "number", "simulated time"),
+    _c("dt", "s", "number", "time step"),
+    _c("peak_stress", "Pa", "number", "peak of the test's axial stress (uniaxial, biaxial: "
+       "sigma1; Brazilian: 2F/(pi D t); tension: tensile stress; simple shear: tau; "
+       "indentation: mean contact pressure)", "as the test's axial_stress"),
+    _c("strain_at_peak", "1", "number", "axial strain at peak_stress"),
+    _c("final_strain", "1", "number", "axial strain at the end"),
+    _c("young_modulus", "Pa", "number", "Young's modulus E of the loading branch (10-50 % "
+       "of the peak)"),
+    _c("poisson_ratio", "1", "number", "Poisson's ratio of the loading branch"),
+    _c("broken_fraction", "1", "number", "broken bonds / bonds at the end"),
+    *[_c(f"broken_{m}", "1", "integer", f"bonds broken in mode {m} by the end (count)")
+      for m in MODES],
+    _c("porosity", "1", "number", "porosity of the bonded sample"),
+    _c("coordination_initial", "1", "number", "mean coordination of the bonded sample"),
+    _c("max_unbalanced_force_ratio", "1", "number", "largest unbalanced-force ratio on the "
+       "loading branch (10 % of the peak to the peak)"),
+    _c("max_inertial_number", "1", "number", "largest inertial number on the loading "
+       "branch"),
+    _c("failure_seen", "1", "boolean", "a failure (drop of the load) was seen"),
+    # test-specific results (``campaign.table.TESTS``)
+    _c("failure_strain", "1", "number", "axial strain at the failure (the drop)"),
+    _c("broken_at_failure", "1", "integer", "bonds broken up to the failure (count)"),
+    _c("failure_valid", "1", "boolean", "Brazilian: the crack started in the central band; "
+       "tension: it crossed the gauge length"),
+    _c("post_peak_strain", "1", "number", "strain from the peak to the failure"),
+    _c("tensile_strength", "Pa", "number", "tensile strength: the peak tensile stress",
+       TENSION),
+    _c("splitting_tensile_strength", "Pa", "number", "Brazilian splitting tensile strength "
+       "sigma_t = 2 F_max/(pi D t)", TENSION),
+    _c("peak_deviator", "Pa", "number", "peak deviator q = sigma1 - sigma3", COMPRESSION),
+    _c("strain_at_peak_deviator", "1", "number", "axial strain at the peak deviator"),
+    _c("sigma1_at_peak", "Pa", "number", f"major principal stress sigma1 {_AT_PEAK}",
+       COMPRESSION),
+    _c("sigma3_at_peak", "Pa", "number", f"minor principal stress sigma3 {_AT_PEAK}",
+       COMPRESSION),
+    _c("mean_stress_at_peak", "Pa", "number", f"mean stress p = (sigma1 + sigma3)/2 "
+       f"{_AT_PEAK}", COMPRESSION),
+    _c("volumetric_strain_at_peak", "1", "number", "volumetric strain eps_v = 1 - A/A0 at "
+       "the peak deviator (eps_v < 0: dilation)", COMPRESSION),
+    _c("max_volumetric_strain", "1", "number", "largest volumetric strain (the most "
+       "compacted state)", COMPRESSION),
+    _c("strain_at_max_volumetric_strain", "1", "number", "axial strain at the most "
+       "compacted state"),
+    _c("final_volumetric_strain", "1", "number", "volumetric strain at the end",
+       COMPRESSION),
+    _c("dilatancy", "1", "number", "dilation since the most compacted state: "
+       "max_volumetric_strain - final_volumetric_strain (0: contracting to the end)"),
+    _c("residual_deviator", "Pa", "number", f"residual deviator q; {_RES}", COMPRESSION),
+    _c("residual_sigma1", "Pa", "number", f"residual sigma1; {_RES}", COMPRESSION),
+    _c("residual_sigma3", "Pa", "number", f"residual sigma3; {_RES}", COMPRESSION),
+    _c("residual_mean_stress", "Pa", "number", f"residual mean stress p; {_RES}",
+       COMPRESSION),
+    _c("peak_shear_strength", "Pa", "number", "simple shear: peak shear strength tau_p"),
+    _c("shear_strain_at_peak", "1", "number", "shear strain gamma at tau_p"),
+    _c("stress_ratio_at_peak", "1", "number", "tau / sigma_n at tau_p"),
+    _c("normal_stress_at_peak", "Pa", "number", "normal stress sigma_n at tau_p",
+       COMPRESSION),
+    _c("residual_shear_strength", "Pa", "number", f"residual tau; {_RES}"),
+    _c("residual_stress_ratio", "1", "number", f"residual tau / sigma_n; {_RES}"),
+    _c("shear_modulus", "Pa", "number", "shear modulus G, slope of tau(gamma) on the "
+       "loading branch"),
+    _c("hardness", "Pa", "number", "indentation hardness H = F_max / (L t)"),
+    _c("max_force", "N", "number", "largest indenter force F_max"),
+    _c("penetration_at_max_force", "m", "number", "penetration at F_max", "positive down"),
+    _c("contact_length_at_max_force", "m", "number", "projected contact length L at F_max"),
+    _c("max_penetration", "m", "number", "largest penetration", "positive down"),
+    _c("residual_penetration", "m", "number", "penetration where the force returns to 0 "
+       "on unloading", "positive down"),
+    _c("elastic_recovery", "1", "number", "(max - residual penetration) / max penetration"),
+    _c("indenter_work", "J", "number", "work of the indenter on loading"),
+    _c("recovered_work", "J", "number", "work given back on unloading"),
+    _c("irreversible_work", "J", "number", "indenter_work - recovered_work"),
+    *[_c(f"dissipation_{k}", "J", "number", f"energy dissipated by {k} over the cycle")
+      for k in ("fracture", "friction", "damping")],
+    *[_c(f"broken_at_max_force_{m}", "1", "integer", f"bonds broken in mode {m} up to "
+         "F_max (count)") for m in MODES],
+    # present only where the summaries have them
+    _c("quasi_static_pass", "1", "boolean", "the quasi-static verdict of the run "
+       "(summary's quasi_static.pass)"),
+    _c("median_unbalanced_force_ratio", "1", "number", "median unbalanced-force ratio on "
+       "the loading branch (the quasi-static verdict's)"),
+    _c("reequilibrated", "1", "boolean", "the packing was re-equilibrated under the test's "
+       "contact law before bonding (its stiffness differs from the compaction's)"),
+    _c("packing_key", "1", "string", "the hash of the case's packing "
+       "(preparation.packing_key): cases with the same one share a sample"),
+]}
+
+
 def history_columns(test: str, names: list[str]) -> list[Column]:
     """The columns of ``history.csv`` of test ``test`` for the record keys ``names`` (in
     order), with the test's own meaning and sign of the axial columns."""
@@ -325,7 +435,7 @@ def read_csv(path: str | Path) -> dict[str, np.ndarray]:
     return out
 
 
-__all__ = ["BREAKS", "ENVELOPE", "HISTORY", "LAB", "Column", "csv_bytes", "envelope_columns",
-           "history_columns",
+__all__ = ["BREAKS", "ENVELOPE", "HISTORY", "LAB", "RESULTS", "Column", "csv_bytes",
+           "envelope_columns", "history_columns",
            "internal_name", "package", "read_csv", "resource", "write_csv",
            "write_tables"]
