@@ -200,9 +200,13 @@ def test_the_loop_recovers_bond_strength_and_friction_from_c_and_phi(tmp_path):
             s3 = s["loading"]["confining_stress"]
             s1 = float(strength.envelope(c, phi, s3)) * (1 + 0.01 * (-1) ** s["seed"])
             f.parent.mkdir(parents=True)
+            # a finished summary has the fields a campaign checks (case.SUMMARY_FIELDS)
             f.write_text(json.dumps({"status": "finished", "test": s["test"], "sample": {},
+                                     "steps": 1, "n_particles": 1, "n_bonds": 0,
+                                     "time_s": 0.0, "settings": s,
                                      "principal_stresses_at_peak_Pa": [s1, s3]}))
-            C.write_record(f.parent, {"key": case.key, "values": case.values})
+            C.write_record(f.parent, {"key": case.key, "values": case.values,
+                                      "status": "finished"})
             ran.append(case.key)
         return T.achieved(cal, camp, tmp_path, batch)
 

@@ -496,7 +496,7 @@ def test_killed_while_writing_the_final_outputs_resumes_without_running_on(
 
     def killed(*args, **kwargs):
         raise Killed
-    monkeypatch.setattr(runner, "_summary", killed)  # the process dies in the final writes
+    monkeypatch.setattr(runner.run_summary, "write", killed)  # dies in the final writes
     with pytest.raises(Killed):
         runner.run(schema.load(UNIAXIAL, SMALL), tmp_path, progress=False)
     assert not (tmp_path / "summary.json").exists()
