@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test fuzz lint bench clean
+.PHONY: demo test docs fuzz lint bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -18,7 +18,11 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m ruff check src tests benchmarks examples
 	$(PY) -m pytest -q tests/test_layout.py  # import cycles, module sizes: seconds, first
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q  # tests/test_docs.py: the docs' snippets, docstrings, the site's build
+
+# the documentation site, offline, every warning an error: docs/_build/html/index.html
+docs: $(STAMP)
+	$(PY) -m sphinx -W --keep-going -b html docs docs/_build/html -q
 
 # new random draws of the fuzz tests (make test replays fixed ones): BONDEM_FUZZ_SCALE x cases
 fuzz: $(STAMP)
@@ -29,4 +33,4 @@ bench: $(STAMP)
 	$(PY) benchmarks/settle2d.py
 
 clean:
-	rm -rf $(VENV) results .pytest_cache
+	rm -rf $(VENV) results .pytest_cache docs/_build docs/reference/api docs/reference/generated

@@ -1,5 +1,7 @@
-"""The README's bond quick start does what the README says (issue 17, point 8): the
-clamped beam carries its own weight, and its clamp bond's moment is the statics' value."""
+"""The README's quick start and the bond example of the first-script page do what they say
+(issue 17, point 8): the clamped beam carries its own weight, and its clamp bond's moment is
+the statics' value; the quick start's energy balance is the one the README quotes. (The
+bond example moved to the documentation with issue 30.)"""
 
 from __future__ import annotations
 
@@ -7,18 +9,20 @@ import math
 import re
 from pathlib import Path
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+FIRST_SCRIPT = ROOT / "docs" / "getting-started" / "first-script.md"
 
 
-def _snippet(title: str) -> str:
-    text = README.read_text()
+def _snippet(title: str, page: Path = README) -> str:
+    text = page.read_text()
     start = text.index(title)
     return re.search(r"```python\n(.*?)```", text[start:], re.S).group(1)
 
 
 def test_the_bond_quick_start_beam_holds_its_weight_with_the_static_clamp_moment():
     env: dict = {}
-    exec(_snippet("### Cohesive bonds"), env)  # noqa: S102 - the README's own code
+    exec(_snippet("## Cohesive bonds", FIRST_SCRIPT), env)  # noqa: S102 - the docs' own code
     sim = env["sim"]
     b = sim.bonds
     p = sim.particles
@@ -53,3 +57,8 @@ def test_the_quick_start_energy_balance_is_second_order_as_the_readme_says():
     assert round(100 * b4, 1) == -0.6
     # second order: quartering dt shrinks the error by more than first order's 4 (by 12.5)
     assert abs(b4) < abs(b1) / 8
+
+
+def test_the_readme_quick_start_is_the_first_script_page_s():
+    # one example in two places (the front page, the getting-started page): the same code
+    assert _snippet("## Quick start") == _snippet("## Quick start", FIRST_SCRIPT)

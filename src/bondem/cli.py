@@ -1,4 +1,4 @@
-"""Command line.
+"""Command line::
 
     bondem run SCENARIO.toml --out DIR [--set key=value ...]   run a laboratory test
                [--packings DIR]                                (share prepared packings)
