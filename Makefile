@@ -16,7 +16,7 @@ demo: $(STAMP)
 	$(PY) -m bondem.cli demo --out results/demo --force
 
 test: $(STAMP)
-	$(PY) -m ruff check src tests benchmarks examples
+	$(PY) -m ruff check src tests benchmarks examples docs
 	$(PY) -m pytest -q tests/test_layout.py  # import cycles, module sizes: seconds, first
 	$(PY) -m pytest -q  # tests/test_docs.py: the docs' snippets, docstrings, the site's build
 
