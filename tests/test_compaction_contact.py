@@ -83,7 +83,7 @@ def test_bad_tables_are_refused_naming_the_key():
 
 def _wall_pressure_under(packing, contact, sc) -> float:
     """The mean wall pressure [Pa] of ``packing`` as it is, under ``contact`` (no step)."""
-    from bondem import compaction
+    from bondem.generation import compaction
 
     proc = compaction.WallCompaction(packing.x, 1.0, packing.radius, packing.box, contact,
                                      sc.sample.density, sc.sample.compaction_pressure,

@@ -16,7 +16,8 @@ import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from bondem.campaign import calibrate_figures, strength_figures
-from bondem.scenarios import indentation_figures, report
+from bondem.scenarios import report
+from bondem.scenarios.indentation import figures as indentation_figures
 
 UNIT = re.compile(r"\[[^\]]+\]")
 

@@ -10,7 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from bondem.scenarios import columns, indentation_figures, runner, schema
+from bondem.scenarios import columns, runner, schema
+from bondem.scenarios.indentation import figures as indentation_figures
 from bondem.validation import BondemInputError
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "examples" / "scenarios"

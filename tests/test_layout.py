@@ -207,3 +207,150 @@ def test_no_module_over_500_lines_without_a_reason():
     assert not long, (f"modules over {MAX_LINES} lines (split them, or say why not in the "
                       f"first paragraph of the docstring, with the words {LONG_OK!r}):\n  "
                       + "\n  ".join(long))
+
+
+# ---------------------------------------------------------------- the root of the package
+# Issue 29: every concept is a package; at the root of ``src/bondem/`` stand only the
+# facade, its public re-exports (the shims of moved modules) and truly cross-cutting pieces,
+# each with the reason it is there. A new module goes into the package of its concept (see
+# docs/contributing/design.md, "The map of the house"), not here.
+ROOT_MODULES = {
+    "bondem": "the public API (``bondem.Simulation``, ``Material``, ...), re-exported",
+    "bondem._version": "the version, read by packaging and ``bondem --version``",
+    "bondem.simulation": "the facade: ``Simulation``, over engine, bonds, walls and the cell",
+    "bondem.run_context": "the facade's run entry (a mixin of ``Simulation``), beside it",
+    "bondem.state_checks": "the facade's checks of the state before a run (a mixin)",
+    "bondem.state": "the particle state (host arrays) that every layer reads",
+    "bondem.validation": "the input checks and ``BondemInputError``, used everywhere",
+    "bondem.parallel": "the threading layer, configured before numba loads anything",
+    "bondem.cli": "the ``bondem`` command, over scenarios and campaigns",
+    "bondem.health": "blow-up detection on any state, by the facade and the scenarios",
+    "bondem.materials": "``Material``: host-side, shared by every contact law and dimension",
+    "bondem.integrator": "the stable time step from stiffness and mass, host-side, shared",
+    "bondem.walls": "the public walls and rigid bodies (``bondem.walls.Line``, ...)",
+    "bondem.shapes": "the walls' gap kernels, shared by the step, energies and measures",
+    "bondem.neighbors": "the 2D cell list shared by the engine and ``periodic_cell``",
+    "bondem.trig": "the vectorised cos/sin of every particle, for the bond kernel",
+}
+# shims: old import paths of moved modules (module -> where it moved). Each is only a
+# docstring "Moved to ``bondem.X``; kept for old import paths." and imports from X.
+SHIMS = {
+    "bondem.cell": "bondem.periodic_cell.cell",
+    "bondem.cell_control": "bondem.periodic_cell.control",
+    "bondem.periodic": "bondem.periodic_cell.view",
+    "bondem.neighbors_periodic": "bondem.periodic_cell.neighbors",
+    "bondem.energy": "bondem.measure.energy",
+    "bondem.interaction_forces": "bondem.measure.interaction_forces",
+    "bondem.measure_particles": "bondem.measure.particles",
+    "bondem.compaction": "bondem.generation.compaction",
+}
+# the modules that still import through a shim: the files being rewritten on the issue-28
+# branch (engine/, bonds/, run_context, simulation), fixed after its merge. Remove a name
+# once it imports from the new place; a module of bondem must not start using a shim.
+SHIM_USERS = {"bondem.engine.step", "bondem.engine.rebuild", "bondem.engine.pairs",
+              "bondem.engine.particles", "bondem.bonds.kernel", "bondem.run_context",
+              "bondem.simulation"}
+
+
+def shim_target(path: Path) -> str | None:
+    """The module a shim re-exports (from its docstring's first line), None if ``path`` is
+    not a shim."""
+    doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
+    first = doc.split("\n", 1)[0]
+    if not first.startswith("Moved to ``"):
+        return None
+    return first[len("Moved to ``"):].split("``", 1)[0]
+
+
+def test_only_the_facade_its_re_exports_and_cross_cutting_modules_stand_at_the_root():
+    mods = modules()
+    root = {name for name, path in mods.items()
+            if name == PACKAGE or path.parent == SRC / PACKAGE and path.name != "__init__.py"}
+    unexplained = sorted(root - set(ROOT_MODULES) - set(SHIMS))
+    assert not unexplained, (
+        "modules at the root of src/bondem/ without a reason (put them in the package of "
+        "their concept, or add them to ROOT_MODULES with a one-line reason):\n  "
+        + "\n  ".join(unexplained))
+    gone = sorted((set(ROOT_MODULES) | set(SHIMS)) - root)
+    assert not gone, f"listed at the root but not there (remove them from the lists): {gone}"
+    assert all(reason.strip() for reason in ROOT_MODULES.values())
+
+
+def test_every_shim_is_a_thin_re_export_of_where_its_module_moved():
+    mods = modules()
+    for name, target in SHIMS.items():
+        path = mods[name]
+        assert target in mods, f"{name}: moved to {target}, which does not exist"
+        assert shim_target(path) == target, (
+            f"{path.name}: its docstring must start 'Moved to ``{target}``; kept for old "
+            "import paths.'")
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in tree.body[1:]:  # after the docstring: only imports from the target
+            assert isinstance(node, ast.ImportFrom) and imports_of(name, mods) == (
+                {target} | _with_packages(target, name, mods)), (
+                f"{path.name}: a shim holds nothing but imports from {target}")
+    # no other module of the package calls itself a shim
+    others = [n for n, p in mods.items() if n not in SHIMS and shim_target(p)]
+    assert not others, f"modules with a 'Moved to' docstring not listed in SHIMS: {others}"
+
+
+def test_no_module_of_bondem_imports_a_shim_but_those_awaiting_the_issue_28_merge():
+    graph = import_graph()
+    users = {name for name, deps in graph.items() if deps & set(SHIMS) and name not in SHIMS}
+    assert users <= SHIM_USERS, (
+        "modules importing an old path (import from where the module moved instead):\n  "
+        + "\n  ".join(f"{u}: {sorted(graph[u] & set(SHIMS))}" for u in sorted(users - SHIM_USERS)))
+    assert SHIM_USERS <= users, (f"no longer import a shim (remove them from SHIM_USERS): "
+                                 f"{sorted(SHIM_USERS - users)}")
+
+
+def test_old_import_paths_give_the_moved_objects():
+    """The public import paths of before the move (README, examples, old scripts) still
+    work, and give the very same objects (one class, one kernel: checkpoints and numba's
+    cache see one)."""
+    import importlib
+
+    for old, new in SHIMS.items():
+        a, b = importlib.import_module(old), importlib.import_module(new)
+        public = [n for n in vars(b) if not n.startswith("_")
+                  and getattr(vars(b)[n], "__module__", None) == new]
+        assert public, new
+        for n in public:
+            assert getattr(a, n) is getattr(b, n), f"{old}.{n} is not {new}.{n}"
+    import bondem
+    from bondem import generation, measure
+    from bondem.scenarios import bonded_pair
+
+    assert bondem.Stress is importlib.import_module("bondem.cell_control").Stress
+    for n in ("radii", "dense_rectangle", "compact", "carve_disk", "bond_packing"):
+        assert callable(getattr(generation, n))
+    for n in ("stress", "porosity", "coordination_number", "elastic_constants"):
+        assert callable(getattr(measure, n))
+    for n in ("envelope", "write_envelope", "run_envelope", "add_arguments", "cli_envelope"):
+        assert callable(getattr(bonded_pair, n))
+
+
+def test_the_api_reference_documents_each_name_once_where_it_now_lives(tmp_path):
+    """The docs' generator skips the shims (their names are documented where they moved)
+    and removes the pages autosummary wrote before a module moved (a page in no toctree
+    fails the -W build)."""
+    import sys
+
+    sys.path.insert(0, str(SRC.parent / "docs" / "_ext"))
+    import bondem_reference as REF
+
+    assert REF.shim_modules() == sorted(SHIMS)
+    for name in ("bondem.cell", "bondem.periodic_cell.cell", "bondem.gone", "bondem"):
+        (tmp_path / f"{name}.rst").write_text("")
+    assert [p.name for p in REF.stale_api_pages(tmp_path)] == ["bondem.cell.rst",
+                                                              "bondem.gone.rst"]
+    template = SRC.parent / "docs" / "_templates" / "autosummary" / "module.rst"
+    assert "not in shims" in template.read_text()
+
+
+def test_every_folder_of_the_package_is_a_package():
+    """A folder of modules without ``__init__.py`` imports as a namespace package, but
+    setuptools' ``find`` leaves it out of the wheel and the API reference skips it."""
+    folders = {p.parent for p in (SRC / PACKAGE).rglob("*.py")}
+    missing = sorted(str(f.relative_to(SRC)) for f in folders if not (f / "__init__.py").exists())
+    assert not missing, f"folders without __init__.py: {missing}"

@@ -100,7 +100,7 @@ def test_contacts_file_equals_sim_contacts(block, tmp_path):
         assert same(m.cell_data[name][0], arr), name
     # the normal force: sim.contacts()' pairs, in its order, by the engine's law with dt = 0
     # (these disks are at rest relative to the block only roughly: no dashpot check here)
-    from bondem.measure_particles import interactions
+    from bondem.measure.particles import interactions
     assert same(m.cell_data["fn"][0], interactions(block)["contact_fn"])
     assert {12, 13} <= set(c["i"]) | set(c["j"])  # the free disks touch the block
     intact = {frozenset((i, j)) for i, j, ok in zip(block.bonds.i, block.bonds.j,
@@ -222,7 +222,7 @@ def test_mode_code_table_is_documented():
 def love_weber_identity(sim, area):
     """(Σ_p σ_p π r_p², σ A): equal by construction of the per-particle split."""
     from bondem import measure
-    from bondem.measure_particles import particle_stress
+    from bondem.measure.particles import particle_stress
 
     sp = particle_stress(sim)
     return (sp * (np.pi * sim.particles.radius**2)[:, None, None]).sum(axis=0), \
@@ -250,14 +250,14 @@ def test_particle_stresses_times_areas_sum_to_the_sample_stress(block, tmp_path)
     assert len(cell.contacts()["i"]) == 1  # across the periodic side: (0, 1) through x = 0
     # the file holds the 3 x 3 tensor row by row, zz = 0
     m = meshio.read(vtk.write_frame(block, tmp_path, 0)[0])
-    from bondem.measure_particles import particle_stress
+    from bondem.measure.particles import particle_stress
     sp = particle_stress(block)
     st = m.point_data["stress"].reshape(-1, 3, 3)
     assert same(st[:, :2, :2].copy(), sp) and not st[:, 2].any() and not st[:, :, 2].any()
 
 
 def interactions_of(sim):
-    from bondem.measure_particles import interactions
+    from bondem.measure.particles import interactions
 
     return interactions(sim)
 

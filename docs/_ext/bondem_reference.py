@@ -10,6 +10,14 @@ Writes ``reference/generated/*.rst`` (ignored by git) when the builder starts:
   header in the file, unit, type, sign convention and meaning;
 * ``exit_codes.rst``: the exit-code constants of ``bondem.cli`` and
   ``bondem.campaign.cli`` with their values.
+
+The API reference (``autosummary`` walking the package) skips the shims, the modules left at
+an old import path when a module moved (issue 29: their docstring starts "Moved to
+``bondem.X``"): each name is documented once, where it now lives. The template
+(``_templates/autosummary/module.rst``) reads their names from ``shims``
+(``autosummary_context``); when a page of ``reference/api/`` is of a module that no longer
+exists or became a shim, the folder is emptied before autosummary writes it (a stale page
+would be a document in no toctree, and would list the old modules).
 """
 
 from __future__ import annotations
@@ -214,6 +222,53 @@ def plain_text_markup(lines: list[str]) -> None:
         lines[k] = head + "".join(parts)
 
 
+SRC = Path(__file__).resolve().parents[2] / "src"
+
+
+def modules(src: Path = SRC) -> dict[str, Path]:
+    """Dotted name of every module of ``bondem`` -> its file (a package: its __init__)."""
+    out = {}
+    for path in sorted((src / "bondem").rglob("*.py")):
+        parts = list(path.relative_to(src).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts.pop()
+        out[".".join(parts)] = path
+    return out
+
+
+def shim_modules(src: Path = SRC) -> list[str]:
+    """The modules that only keep an old import path (docstring "Moved to ``bondem.X``";
+    kept for old import paths), read with ``ast`` (nothing is imported)."""
+    import ast
+
+    out = []
+    for name, path in modules(src).items():
+        doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
+        if doc.startswith("Moved to ``bondem."):
+            out.append(name)
+    return sorted(out)
+
+
+def stale_api_pages(folder: Path, src: Path = SRC) -> list[Path]:
+    """The pages of ``folder`` (``reference/api``) that autosummary wrote for a module that
+    is gone or is now a shim."""
+    keep = set(modules(src)) - set(shim_modules(src))
+    return sorted(p for p in folder.glob("bondem*.rst") if p.stem not in keep)
+
+
+def _remove_stale_api_pages(app) -> None:
+    # autosummary generates every entry it finds in any page, the old pages too (the old
+    # bondem.rst lists the moved modules): once one page is stale, all are written afresh
+    folder = Path(app.srcdir) / "reference" / "api"
+    if stale_api_pages(folder):
+        for page in folder.glob("bondem*.rst"):
+            page.unlink()
+
+
+def _shims_to_templates(app, config) -> None:
+    config.autosummary_context = {**config.autosummary_context, "shims": shim_modules()}
+
+
 def _process_docstring(app, what, name, obj, options, lines) -> None:
     plain_text_markup(lines)
 
@@ -224,6 +279,9 @@ def _generate(app) -> None:
 
 def setup(app):
     """Sphinx entry point: generate the pages when the builder starts."""
+    app.connect("config-inited", _shims_to_templates)
+    # before autosummary (priority 500) writes the API pages
+    app.connect("builder-inited", _remove_stale_api_pages, priority=400)
     app.connect("builder-inited", _generate)
     app.connect("autodoc-process-docstring", _process_docstring, priority=400)
     return {"parallel_read_safe": True, "parallel_write_safe": True, "version": "1"}

@@ -10,8 +10,8 @@ import pytest
 
 import bondem
 from bondem import bonds
-from bondem.cell import expm2
 from bondem.contact import Linear
+from bondem.periodic_cell.cell import expm2
 from bondem.state import digest
 from bondem.validation import BondemInputError
 

@@ -9,7 +9,7 @@
   ``material`` (index into ``sim.materials``), ``dof`` (bits FIX_X=1 | FIX_Y=2 | FIX_ROT=4),
   ``stress`` [Pa] (9 components, the 3 x 3 tensor row by row, zz = 0: each disk's Love–Weber
   stress, the sum of (x_c - x_p) ⊗ f over its interactions divided by the disk's own volume
-  π r² t, tension-positive; ``bondem.measure_particles``: Σ_p σ_p π r_p² = σ A of the whole
+  π r² t, tension-positive; ``bondem.measure.particles``: Σ_p σ_p π r_p² = σ A of the whole
   sample) and, when ``write_frame`` is given a ``reference``, ``displacement`` [m] (3-vector,
   x - x_ref; in a periodic cell the minimum image of it: right while |u| < half the cell);
 * ``bonds_{index:06d}.vtu``: the particle centres as points (point k = particle id k), one
@@ -190,7 +190,7 @@ def _mesh(kind: str, sim, points: np.ndarray, cell_type: str, cells: np.ndarray,
 
 def _interactions(sim) -> dict | None:
     """``measure_particles.interactions`` (None without particles)."""
-    from ..measure_particles import interactions
+    from ..measure.particles import interactions
 
     return interactions(sim) if sim.particles.n else None
 

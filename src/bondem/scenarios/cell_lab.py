@@ -1,5 +1,5 @@
-"""The laboratory tests in a periodic cell (no walls, ``bondem.cell``): ``periodic_biaxial``
-and ``simple_shear``. ``lab`` delegates to these functions for the two tests.
+"""The laboratory tests in a periodic cell (no walls, ``bondem.periodic_cell``):
+``periodic_biaxial`` and ``simple_shear``. ``lab`` delegates to these functions for the two tests.
 
 The sample is compacted isotropically in the cell to ``sample.compaction_pressure``
 (``preparation``, as ``generation.dense_cell``), bonded across the cell's sides like
@@ -29,8 +29,8 @@ import math
 import numpy as np
 
 from .. import generation, measure
-from ..cell_control import StrainRate, Stress
 from ..materials import Material
+from ..periodic_cell.control import StrainRate, Stress
 from ..simulation import Simulation
 from . import results
 from .schema import Scenario

@@ -27,10 +27,10 @@ import time
 import numpy as np
 
 from .. import generation
-from ..cell_control import QUASI_STATIC
-from ..compaction import FAST_GROWTH, INITIAL_FRACTION, STAGE_STEPS
+from ..generation.compaction import FAST_GROWTH, INITIAL_FRACTION, STAGE_STEPS
 from ..materials import Material
 from ..parallel import default_threads
+from ..periodic_cell.control import QUASI_STATIC
 from ..run_context import PARALLEL_MIN_PARTICLES
 from ..simulation import Simulation
 from ..validation import BondemInputError

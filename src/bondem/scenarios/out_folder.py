@@ -33,8 +33,9 @@ from ..io.atomic import MANIFEST, read_manifest, stale_temporaries, write_json
 from ..io.lock import locked
 from ..io.paths import inside, no_link_out, plain_name
 from ..validation import BondemInputError
-from . import indentation_figures, report
 from . import preparation as P
+from . import report
+from .indentation import figures as indentation_figures
 
 CHECKPOINT = "checkpoint.npz"
 LOCK = ".bondem-run.lock"  # the run lock (a campaign's case lock is ".lock")

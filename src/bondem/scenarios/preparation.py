@@ -5,7 +5,7 @@ checks, and a cache of packings shared by the runs that need the same one.
 random generator in the state the packing left it (the bonding draws its Weibull strengths
 from it next), so a cached or resumed packing gives bitwise the run a fresh one gives:
 
-* the compaction (``bondem.compaction``) runs with ``sc.threads``, shows a progress bar of
+* the compaction (``generation.compaction``) runs with ``sc.threads``, shows a progress bar of
   its own ("compaction": the pressure against its target) and writes ``preparation.npz`` in
   ``out`` every ``output.checkpoint_every`` compaction steps; a run killed meanwhile
   continues from there (``bondem resume``, or a campaign's next attempt);
@@ -39,7 +39,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import compaction, generation
+from .. import generation
+from ..generation import compaction
 from ..io import atomic_write, checkpoint
 from ..io.paths import inside, plain_name
 from ..validation import BondemInputError

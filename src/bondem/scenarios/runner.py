@@ -47,11 +47,12 @@ from .._version import __version__
 from ..io import atomic_write, checkpoint
 from ..io.atomic import recording, remove_stale_temporaries
 from ..validation import BondemInputError
-from . import indentation_figures, monitor, report
 from . import lab as L
+from . import monitor, report
 from . import out_folder as O
 from . import preparation as P
 from . import summary as run_summary
+from .indentation import figures as indentation_figures
 from .results import modulus_fit
 from .schema import Scenario, validate
 

@@ -23,8 +23,8 @@ import math
 
 import numpy as np
 
-from ..cell_control import QUASI_STATIC
 from ..io import write_json
+from ..periodic_cell.control import QUASI_STATIC
 from . import failure as F
 from . import monitor
 from .keys import resolved_settings

@@ -9,9 +9,9 @@ import dataclasses
 from ...bonds.criteria import Elliptic, Paraboloid, TensionOnly, Thresholds, Unbreakable
 from ...bonds.model import BondModel, Damage, LinearElastic, Plasticity
 from ...bonds.store import Bonds
-from ...cell_control import CellControl, StrainRate, Stress
 from ...contact.model import Hertz, Linear, Luding
 from ...materials import Material
+from ...periodic_cell.control import CellControl, StrainRate, Stress
 from ...state import Particles
 from ...validation import BondemInputError
 from ...walls import Box, Circle, Line

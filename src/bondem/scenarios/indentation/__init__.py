@@ -32,13 +32,13 @@ import math
 
 import numpy as np
 
-from .. import measure
-from ..materials import Material
-from ..validation import BondemInputError
-from ..walls import Box, Circle, Line
-from . import monitor
-from .results import bond_columns
-from .schema import Scenario
+from ... import measure
+from ...materials import Material
+from ...validation import BondemInputError
+from ...walls import Box, Circle, Line
+from .. import monitor
+from ..results import bond_columns
+from ..schema import Scenario
 
 TESTS = ("indentation",)
 DEFAULT_SIZE = 0.2  # the indenter's default width / radius [sample widths]

@@ -6,12 +6,12 @@ from __future__ import annotations
 import json
 from pathlib import Path as _FsPath
 
-from ..bonds import BondModel
-from ..io import atomic_write, json_safe, write_json
-from . import columns
-from .bonded_pair_driver import envelope
-from .bonded_pair_figures import plot_curves, plot_envelope
-from .bonded_pair_results import CURVE_FIELDS
+from ...bonds import BondModel
+from ...io import atomic_write, json_safe, write_json
+from .. import columns
+from .driver import envelope
+from .figures import plot_curves, plot_envelope
+from .results import CURVE_FIELDS
 
 
 # ---------------------------------------------------------------------- outputs

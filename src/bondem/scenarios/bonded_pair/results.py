@@ -9,10 +9,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..bonds import BondModel
-from ..bonds.criteria import Criterion
-from ..io import json_safe
-from .bonded_pair_geometry import CRITERIA
+from ...bonds import BondModel
+from ...bonds.criteria import Criterion
+from ...io import json_safe
+from .geometry import CRITERIA
 
 CURVE_FIELDS = ("step", "lam", "dn", "dt", "theta", "fn", "ft", "M", "kappa", "x1", "y1",
                 "phi1", "intact")

@@ -16,9 +16,9 @@ import math
 import numba
 import numpy as np
 
+from ..contact.model import ContactModel, Linear
+from ..validation import BondemInputError, in_range, integer, positive
 from .compaction import INITIAL_FRACTION, CellCompaction, Packing, WallCompaction
-from .contact.model import ContactModel, Linear
-from .validation import BondemInputError, in_range, integer, positive
 
 PACKING_FRACTION_GUESS = 0.82  # dense 2D polydisperse packing: sets the number of disks
 TRIES_PER_DISK = 400

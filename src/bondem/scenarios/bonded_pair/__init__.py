@@ -3,22 +3,22 @@ displacement paths, record its force-displacement curves and failure points, and
 with the analytic failure surface κ = 0 in the (f_n, f_t, M) space.
 
 This module is the public face of the envelope and re-exports its parts, which live by
-concept in (the set-up, the prescribed motion and the conventions: ``bonded_pair_driver``):
+concept in (the set-up, the prescribed motion and the conventions: ``driver``):
 
-* ``bonded_pair_geometry``: κ, ``ray_failure``, ``reference_strengths``, ``normalised_load``,
+* ``geometry``: κ, ``ray_failure``, ``reference_strengths``, ``normalised_load``,
   ``Path``, the pair's geometry and the default paths;
-* ``bonded_pair_results``: ``PathResult``, ``EnvelopeResult``;
-* ``bonded_pair_driver``: ``envelope`` (and the drive of one path);
-* ``bonded_pair_figures``: ``plot_envelope``, ``plot_curves``, ``section``;
-* ``bonded_pair_outputs``: ``write_envelope`` (CSV, JSON and figures);
-* ``bonded_pair_cli``: ``make_model``, ``run_envelope``, ``add_arguments``, ``cli_envelope``,
+* ``results``: ``PathResult``, ``EnvelopeResult``;
+* ``driver``: ``envelope`` (and the drive of one path);
+* ``figures``: ``plot_envelope``, ``plot_curves``, ``section``;
+* ``outputs``: ``write_envelope`` (CSV, JSON and figures);
+* ``cli``: ``make_model``, ``run_envelope``, ``add_arguments``, ``cli_envelope``,
   ``main`` (``bondem envelope``, ``python -m bondem.scenarios.bonded_pair``).
 """
 
 from __future__ import annotations
 
 # re-exports: every name of the former single module stays importable from here
-from .bonded_pair_cli import (  # noqa: F401
+from .cli import (  # noqa: F401
     _RUN_KEYS,
     _STRENGTHS_OF,
     DEFAULT_STRENGTHS,
@@ -28,14 +28,14 @@ from .bonded_pair_cli import (  # noqa: F401
     make_model,
     run_envelope,
 )
-from .bonded_pair_driver import (  # noqa: F401
+from .driver import (  # noqa: F401
     _NAN_FAILURE,
     GEOMETRIC_CAP,
     _drive,
     _StopPathError,
     envelope,
 )
-from .bonded_pair_figures import (  # noqa: F401
+from .figures import (  # noqa: F401
     _LABEL,
     _PLANES,
     MODE_COLORS,
@@ -46,7 +46,7 @@ from .bonded_pair_figures import (  # noqa: F401
     plot_envelope,
     section,
 )
-from .bonded_pair_geometry import (  # noqa: F401
+from .geometry import (  # noqa: F401
     CRITERIA,
     Path,
     _as_paths,
@@ -59,8 +59,8 @@ from .bonded_pair_geometry import (  # noqa: F401
     ray_failure,
     reference_strengths,
 )
-from .bonded_pair_outputs import _csv_bytes, write_envelope  # noqa: F401
-from .bonded_pair_results import (  # noqa: F401
+from .outputs import _csv_bytes, write_envelope  # noqa: F401
+from .results import (  # noqa: F401
     CURVE_FIELDS,
     EnvelopeResult,
     PathResult,

@@ -27,14 +27,14 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike
 
-from .bonds import layout as BL
-from .engine.cache import keyed
+from ..bonds import layout as BL
+from ..engine.cache import keyed
+from ..state import FIX_X, FIX_Y
+from ..validation import BondemInputError, positive
 from .interaction_forces import bond_loads, pair_force, wall_contact
-from .state import FIX_X, FIX_Y
-from .validation import BondemInputError, positive
 
 if TYPE_CHECKING:
-    from .simulation import Simulation
+    from ..simulation import Simulation
 
 
 # ---------------------------------------------------------------------------- interactions
@@ -63,7 +63,7 @@ def _interaction_kernel(x, v, theta, omega, radius, mass, mat, start, partner, h
     the row of its particle a (as in ``energy.elastic_energy``). In a periodic cell the
     partner of pair k acts from x_j + img[pshift[k]] (``img`` empty: no cell), bond b's
     particle 2 from x_2 + bond_off[b], and relative velocities have the affine part
-    ``lgrad`` (L, row-major) times the branch (``bondem.cell``). Returns
+    ``lgrad`` (L, row-major) times the branch (``bondem.periodic_cell.cell``). Returns
 
     * ``sig`` (2, 2): Σ_p Σ_c (x_c - x_p)_a f_b [N m], f the force on p at contact point x_c;
     * ``force`` (n, 2) [N], ``torque`` (n,) [N m]: the interactions' share of each particle's

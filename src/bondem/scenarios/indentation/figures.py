@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import report
+from .. import report
 
 FIGURES = ("force_penetration", "sample")  # NAME.png and NAME.pdf, as report.FIGURES
 

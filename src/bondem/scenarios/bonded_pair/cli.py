@@ -9,10 +9,10 @@ import math
 import sys
 from pathlib import Path as _FsPath
 
-from ..bonds import BondModel, LinearElastic, Paraboloid, TensionOnly
-from ..validation import BondemInputError, positive
-from .bonded_pair_geometry import CRITERIA
-from .bonded_pair_outputs import write_envelope
+from ...bonds import BondModel, LinearElastic, Paraboloid, TensionOnly
+from ...validation import BondemInputError, positive
+from .geometry import CRITERIA
+from .outputs import write_envelope
 
 # ---------------------------------------------------------------------- command line
 DEFAULT_STRENGTHS = {"fn_c": 2.0, "ft_c": 1.0, "m_c": 4e-4, "fc_c": math.inf}

@@ -69,11 +69,11 @@ import time
 
 import numpy as np
 
-from .. import contact as _contact
-from ..bonds import BondModel
-from ..simulation import Simulation
-from ..validation import BondemInputError, positive
-from .bonded_pair_geometry import (
+from ... import contact as _contact
+from ...bonds import BondModel
+from ...simulation import Simulation
+from ...validation import BondemInputError, positive
+from .geometry import (
     Path,
     _as_paths,
     _Geometry,
@@ -82,7 +82,7 @@ from .bonded_pair_geometry import (
     normalised_load,
     ray_failure,
 )
-from .bonded_pair_results import CURVE_FIELDS, EnvelopeResult, PathResult
+from .results import CURVE_FIELDS, EnvelopeResult, PathResult
 
 GEOMETRIC_CAP = (0.25, 0.25, 0.5)  # |δn|, |δt| in radii (the smaller), |θ| in rad
 

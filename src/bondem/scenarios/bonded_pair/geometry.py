@@ -1,7 +1,7 @@
 """The analytic side of the bonded-pair envelope (``bonded_pair``): the failure function κ and
 its ray failure factor for each criterion, the reference strengths that normalise loads, and
 the loading paths with the pair's geometry (the pose that realises a bond displacement). The
-set-up and the conventions are explained in ``bonded_pair_driver``'s module doc."""
+set-up and the conventions are explained in ``driver``'s module doc."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..bonds import BondModel, Elliptic, Paraboloid, TensionOnly, Thresholds
-from ..bonds.criteria import ELLIPTIC, PARABOLOID, TENSION, THRESHOLDS, Criterion
-from ..validation import BondemInputError, positive
+from ...bonds import BondModel, Elliptic, Paraboloid, TensionOnly, Thresholds
+from ...bonds.criteria import ELLIPTIC, PARABOLOID, TENSION, THRESHOLDS, Criterion
+from ...validation import BondemInputError, positive
 
 CRITERIA = {"tension": TensionOnly, "thresholds": Thresholds, "elliptic": Elliptic,
             "paraboloid": Paraboloid}
@@ -70,7 +70,7 @@ def ray_failure(criterion: Criterion, fn, ft, m) -> np.ndarray:
 
 def reference_strengths(criterion: Criterion, lever: float) -> tuple[float, float, float, float]:
     """(F_n, F_c, F_t, M_ref): the strengths that normalise forces (see the doc of
-    ``bonded_pair_driver``)."""
+    ``driver``)."""
     c = criterion
     finite = [v for v in (c.fn_c, c.ft_c, c.fc_c) if math.isfinite(v)]
     if finite:
@@ -132,7 +132,7 @@ class _Geometry:
         return np.array([self.kn * d[0], self.kt * d[1], self.kr * d[2]]) + 0.0  # no -0
 
     def pose(self, dn: float, dt: float, th: float) -> tuple[float, float, float]:
-        """(x, y, φ) of particle 1 realising (δn, δt, θ) exactly (``bonded_pair_driver``'s doc)."""
+        """(x, y, φ) of particle 1 realising (δn, δt, θ) exactly (``driver``'s doc)."""
         A = self.a1 * math.sin(th)
         B = self.a1 * math.cos(th) + self.a2
         rc = math.hypot(A, B)

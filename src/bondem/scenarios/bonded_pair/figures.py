@@ -8,10 +8,10 @@ import math
 
 import numpy as np
 
-from ..bonds.criteria import Criterion
-from ..io import write_png
-from .bonded_pair_geometry import normalised_load, ray_failure
-from .bonded_pair_results import EnvelopeResult
+from ...bonds.criteria import Criterion
+from ...io import write_png
+from .geometry import normalised_load, ray_failure
+from .results import EnvelopeResult
 
 MODE_COLORS = {"tension": "tab:red", "compression": "tab:blue", "shear": "tab:green",
                "moment": "tab:purple", "mixed": "tab:orange", "none": "0.5"}
