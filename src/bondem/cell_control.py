@@ -34,7 +34,7 @@ from . import cell as C
 from .bonds import layout as BL
 from .contact.normal import HERTZ
 from .contact.pair import C_KN, C_KT, H_BOND, contact_reach
-from .engine.cache import keyed
+from .kernel_cache import keyed
 from .validation import BondemInputError, finite, integer, positive
 
 QUASI_STATIC = 1e-3  # inertial number below which a granular flow is quasi-static
@@ -78,7 +78,7 @@ class Stress:
         return f"Stress({self.target!r}, max_rate={self.max_rate!r}, gain={self.gain!r})"
 
 
-@keyed  # compiles in other files' code and constants (engine/cache.py)
+@keyed  # compiles in other files' code and constants (kernel_cache.py)
 @njit(cache=True)
 def affine_stiffness(x, radius, mat, start, partner, hist, pshift, img, idx, law, coef,
                      bond_l, bpar, intact, a, b):

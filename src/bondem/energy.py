@@ -25,7 +25,7 @@ from .contact.pair import (
     H_MR,
     contact_reach,
 )
-from .engine.cache import keyed
+from .kernel_cache import keyed
 from .shapes import wall_gap
 
 if TYPE_CHECKING:
@@ -45,7 +45,7 @@ def _spring_energies(law, c, ov, r_eff, ft, mr, dmax):
     return en, et, er
 
 
-@keyed  # compiles in other files' code and constants (engine/cache.py)
+@keyed  # compiles in other files' code and constants (kernel_cache.py)
 @njit(cache=True)
 def elastic_energy(x, radius, mat, start, partner, hist, idx, law, coef, wall_p, wall_geo,
                    wall_mat, wall_hist, pshift, img):
@@ -96,7 +96,7 @@ def elastic_energy(x, radius, mat, start, partner, hist, idx, law, coef, wall_p,
     return en, et, er
 
 
-@keyed  # compiles in other files' code and constants (engine/cache.py)
+@keyed  # compiles in other files' code and constants (kernel_cache.py)
 @njit(cache=True)
 def _touching(x, radius, start, partner, hist, idx, pid, pshift, img):
     n = idx.shape[0]

@@ -28,8 +28,8 @@ from numba import njit
 from numpy.typing import ArrayLike
 
 from .bonds import layout as BL
-from .engine.cache import keyed
 from .interaction_forces import bond_loads, pair_force, wall_contact
+from .kernel_cache import keyed
 from .state import FIX_X, FIX_Y
 from .validation import BondemInputError, positive
 
@@ -52,7 +52,7 @@ def _add_pair(sig, force, i, j, dx, dy, fx, fy):
     force[j, 1] -= fy
 
 
-@keyed  # compiles in other files' code and constants (engine/cache.py)
+@keyed  # compiles in other files' code and constants (kernel_cache.py)
 @njit(cache=True)
 def _interaction_kernel(x, v, theta, omega, radius, mass, mat, start, partner, hist, idx, law,
                         coef, wall_p, wall_geo, wall_v, wall_mat, wall_hist, bint, bref, bst,

@@ -28,8 +28,8 @@ import numpy as np
 from numba import njit
 
 from .bonds import layout as BL
-from .engine.cache import keyed
 from .interaction_forces import bond_loads, pair_force, pair_touch, wall_contact, wall_gap
+from .kernel_cache import keyed
 from .measure import _kernel_args
 
 if TYPE_CHECKING:
@@ -48,7 +48,7 @@ def _add(sigp, p, rx, ry, fx, fy):
     sigp[p, 1, 1] += ry * fy
 
 
-@keyed  # compiles in other files' code and constants (engine/cache.py)
+@keyed  # compiles in other files' code and constants (kernel_cache.py)
 @njit(cache=True)
 def _kernel(pid, x, v, theta, omega, radius, mass, mat, start, partner, hist, idx, law, coef,
             wall_p, wall_geo, wall_v, wall_mat, wall_hist, bint, bref, bst, pshift, img, lgrad,

@@ -1,4 +1,4 @@
-"""numba's disk cache shared by several processes (``bondem.engine.cache``): a race between
+"""numba's disk cache shared by several processes (``bondem.kernel_cache``): a race between
 two writers may lose an entry, but never maps one kernel's key to another's machine code
 (which once made every later Hertz run between walls load a periodic Linear kernel)."""
 
@@ -9,7 +9,7 @@ import itertools
 import pytest
 
 caching = pytest.importorskip("numba.core.caching")
-from bondem.engine.cache import KeyedDataFile  # noqa: E402
+from bondem.kernel_cache import KeyedDataFile  # noqa: E402
 
 KEYS = {("hertz", "walls"): b"hertz machine code", ("linear", "periodic"): b"linear code"}
 
@@ -80,7 +80,7 @@ def test_every_law_and_periodic_variant_of_an_engine_kernel_has_its_own_name():
 TOY = '''
 import numpy as np
 from numba import njit
-from bondem.engine.cache import keyed
+from bondem.kernel_cache import keyed
 
 
 def make(LAW):
@@ -129,3 +129,29 @@ def test_two_laws_cached_by_two_processes_load_as_themselves_in_a_third(tmp_path
     call("print(RUN[0](d, f))")
     call("print(RUN[1](d, f))")
     assert call("print(RUN[1](d, f), RUN[0](d, f))") == ["27.0", "18.0"]
+
+
+def test_the_bond_kernels_are_keyed_on_the_package_sources():
+    """``hot_table`` and ``mark_bonds`` compile in ``bonds.layout``'s columns (and the other
+    kernels of ``bonds`` other files' code): numba's stamp of their own file would let an
+    edit of the layout leave them reading old columns. Every cached kernel of ``bonds`` has
+    the keyed cache, whose index key holds the digest of the sources."""
+    from numba.core.registry import CPUDispatcher
+
+    from bondem.bonds import conjugates, criteria, inelastic, kernel
+    from bondem.kernel_cache import SOURCES, KernelCache
+
+    dispatchers = [d for m in (kernel, criteria, inelastic, conjugates) for d in vars(m).values()
+                   if isinstance(d, CPUDispatcher) and d.py_func.__module__ == m.__name__]
+    names = {d.py_func.__name__ for d in dispatchers}
+    assert {"hot_table", "mark_bonds", "bond_pass", "bond_images"} <= names
+    for d in dispatchers:
+        assert isinstance(d._cache, KernelCache), d.py_func.__name__
+
+    class Codegen:  # what _index_key reads of numba's code generator
+        @staticmethod
+        def magic_tuple():
+            return ("target",)
+
+    key = kernel.hot_table._cache._index_key(("sig",), Codegen())
+    assert SOURCES in key[2]

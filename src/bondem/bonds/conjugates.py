@@ -23,13 +23,17 @@ from __future__ import annotations
 
 from numba import njit
 
+from ..kernel_cache import keyed
 
+
+@keyed
 @njit(cache=True, inline="always")
 def lever_factor(nx, ny, d, r1x, r1y, r2x, r2y):
     """g = (r2 - r1)·n / d [-]: -∂δt/∂C1 = g t (1 for a bond in its reference state)."""
     return ((r2x - r1x) * nx + (r2y - r1y) * ny) / d
 
 
+@keyed
 @njit(cache=True, inline="always")
 def conjugate_loads(N, T, M, nx, ny, g, r1x, r1y, r2x, r2y):
     """Loads of a bond carrying (N [N], T [N], M [N m]): (fx, fy) on particle 1 (minus that
@@ -42,6 +46,7 @@ def conjugate_loads(N, T, M, nx, ny, g, r1x, r1y, r2x, r2y):
     return fx, fy, tau1, tau2
 
 
+@keyed
 @njit(cache=True, inline="always")
 def conjugate_rates(v1x, v1y, w1, v2x, v2y, w2, nx, ny, g, r1x, r1y, r2x, r2y):
     """Exact rates (δ̇n [m/s], δ̇t [m/s], θ̇ [rad/s]) of a bond from the particles' velocities."""

@@ -16,6 +16,7 @@ import math
 
 from numba import njit
 
+from ..kernel_cache import keyed
 from ..validation import BondemInputError, real
 
 TENSION = 0  # Fig. 4a: tension only
@@ -33,12 +34,14 @@ MODE_NAMES = ("none", "tension", "compression", "shear", "moment", "mixed")
 MIXED_SHARE = 0.6  # the dominant term must carry this share of κ's positive terms
 
 
+@keyed
 @njit(cache=True, inline="always")
 def inverse_strength(c):
     """1 / c [1/N or 1/(N m)]; 0 for an infinite strength (never reached)."""
     return 1.0 / c if c < math.inf else 0.0
 
 
+@keyed
 @njit(cache=True, inline="always")
 def kappa_terms_inv(kind, N, ft, m, ifn, ifc, ift, imc):
     """``kappa_terms`` from the inverse strengths (``inverse_strength``): multiplications
@@ -63,6 +66,7 @@ def kappa_terms_inv(kind, N, ft, m, ifn, ifc, ift, imc):
     return tn + tt * tt + tm * tm - 1.0, tn, tt * tt, tm * tm
 
 
+@keyed
 @njit(cache=True)
 def kappa_terms(kind, N, ft, m, fn_c, fc_c, ft_c, m_c):
     """(κ, normal term, shear term, moment term) for tension-positive N [N]."""
@@ -70,6 +74,7 @@ def kappa_terms(kind, N, ft, m, fn_c, fc_c, ft_c, m_c):
                            inverse_strength(ft_c), inverse_strength(m_c))
 
 
+@keyed
 @njit(cache=True)
 def load_factor(kind, tn, tt, tm):
     """Load factor s from the terms of ``kappa_terms`` (s = 1 on the surface)."""
@@ -85,6 +90,7 @@ def load_factor(kind, tn, tt, tm):
     return max(s, 0.0)
 
 
+@keyed
 @njit(cache=True)
 def failure_mode(N, tn, tt, tm):
     """Dominant positive term of κ: tension/compression (by the sign of N), shear, moment,

@@ -25,6 +25,7 @@ import math
 
 from numba import njit
 
+from ..kernel_cache import keyed
 from .criteria import PARABOLOID, TENSION, THRESHOLDS, kappa_terms, load_factor
 
 BRITTLE = 0
@@ -34,6 +35,7 @@ PLASTIC = 3
 ETA_BREAK = 0.999  # exponential softening never reaches η = 1
 
 
+@keyed
 @njit(cache=True)
 def damage_from_memory(kind, s_max, s_f):
     """η(s_max) for linear or exponential softening (s_max <= 1: undamaged)."""
@@ -47,6 +49,7 @@ def damage_from_memory(kind, s_max, s_f):
     return 1.0 if eta >= ETA_BREAK else eta
 
 
+@keyed
 @njit(cache=True)
 def _scaled(kind, N, T, W, lam, kn, kt, kr, fn, fc, ft, mc):
     """Forces after a plastic multiplier ``lam`` along ∂κ/∂F (separable criteria)."""
@@ -60,6 +63,7 @@ def _scaled(kind, N, T, W, lam, kn, kt, kr, fn, fc, ft, mc):
     return Nn, Tn, Wn
 
 
+@keyed
 @njit(cache=True)
 def plastic_return(kind, N, T, W, kn, kt, kr, fn, fc, ft, mc):
     """Return mapping of the trial forces onto the (scaled) yield surface.
@@ -88,6 +92,7 @@ def plastic_return(kind, N, T, W, kn, kt, kr, fn, fc, ft, mc):
     return _scaled(kind, N, T, W, hi, kn, kt, kr, fn, fc, ft, mc)
 
 
+@keyed
 @njit(cache=True)
 def damage_load_factor(kind, N, T, W, fn, fc, ft, mc):
     _, tn, tt, tm = kappa_terms(kind, N, T, W, fn, fc, ft, mc)

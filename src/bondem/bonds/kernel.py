@@ -15,6 +15,7 @@ from numba import njit
 from ..cell import CV_L, CV_VIRB, NO_SHIFT, image_code
 from ..contact.normal import elastic_normal_energy
 from ..contact.pair import BONDED, C_KN, H_BOND, H_FD, contact_reach
+from ..kernel_cache import keyed
 from ..trig import cos_sin_all
 from . import layout as L
 from .conjugates import conjugate_loads, conjugate_rates, lever_factor
@@ -48,6 +49,7 @@ J_IMG = 3  # image code of body 2 (NO_SHIFT outside a periodic cell)
 NBIJ = 4
 
 
+@keyed
 @njit(cache=True)
 def _hot_row(b, bint, bref, bpar, bhot, bij):
     for c in range(L.NREF):
@@ -62,6 +64,7 @@ def _hot_row(b, bint, bref, bpar, bhot, bij):
         bij[b, J_LAW] = -1
 
 
+@keyed
 @njit(cache=True)
 def hot_table(bint, bref, bpar, pos_of_id, bhot, bij, x, cellv):
     """Fill the hot copy of every bond (see NHOT) from the record and ``pos_of_id``."""
@@ -72,6 +75,7 @@ def hot_table(bint, bref, bpar, pos_of_id, bhot, bij, x, cellv):
     bond_images(bij, x, cellv)
 
 
+@keyed
 @njit(cache=True)
 def bond_images(bij, x, cellv):
     """The image code of each bond's second particle: its minimum image (a bond is far
@@ -85,11 +89,13 @@ def bond_images(bij, x, cellv):
             bij[b, J_IMG] = NO_SHIFT
 
 
+@keyed
 @njit(cache=True, inline="always")
 def _rot(c, s, bx, by):
     return c * bx - s * by, s * bx + c * by
 
 
+@keyed
 @njit(cache=True)
 def set_reference(b, i, j, x, theta, radius, bint, bref, ox=0.0, oy=0.0):
     """Take the current configuration as the bond's reference (unstressed) state.
@@ -118,6 +124,7 @@ def set_reference(b, i, j, x, theta, radius, bint, bref, ox=0.0, oy=0.0):
     bint[b, L.I_MODE] = MODE_NONE
 
 
+@keyed
 @njit(cache=True)
 def broken_offset(r1, r2, d0):
     """Reference overlap [m] of the contact that replaces a broken bond made at distance d0:
@@ -126,6 +133,7 @@ def broken_offset(r1, r2, d0):
     return max(0.0, r1 + r2 - d0)
 
 
+@keyed
 @njit(cache=True)
 def handover_energy(law, c, r1, r2, d0, d):
     """Elastic energy [J] of the contact that replaces a bond broken at centre distance d,
@@ -136,6 +144,7 @@ def handover_energy(law, c, r1, r2, d0, d):
     return elastic_normal_energy(law, c[C_KN], ov, r1 * r2 / (r1 + r2))
 
 
+@keyed
 @njit(cache=True)
 def mark_bonds(bint, bref, radius, pos_of_id, start, partner, hist, bij, x, cellv):
     """After a list rebuild: find each bond's row in the list (the lower particle's row, or
@@ -167,6 +176,7 @@ def mark_bonds(bint, bref, radius, pos_of_id, start, partner, hist, bij, x, cell
     bond_images(bij, x, cellv)
 
 
+@keyed
 @njit(cache=True)
 def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar, bst,
               hist, dt, step, log, info, benergy, cs, record, law, coef, mat, commit, cellv,

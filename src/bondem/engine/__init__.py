@@ -17,8 +17,10 @@ One concept per module:
 * ``walls``: the wall contacts and their culling by chunks;
 * ``particles``: the particle update (kicks, drift, local damping, loads, prescribed DOFs);
 * ``step``: ``second_half``, ``run_steps``, ``probe_forces``: the kernels of one contact law
-  (and of the periodic cell, ``bondem.cell``: ``PERIODIC_KERNELS``);
-* ``cache``: numba's disk cache under a key that covers every file of this package.
+  (and of the periodic cell, ``bondem.cell``: ``PERIODIC_KERNELS``).
+
+numba's disk cache of these kernels is keyed on the files they compile in
+(``bondem.kernel_cache``, outside the package so that ``bonds`` can use it too).
 
 ``KERNELS[law]`` holds the compiled set of each contact law (``pair_forces``,
 ``second_half``, ``run_steps``, ``probe_forces``).

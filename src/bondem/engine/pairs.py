@@ -11,7 +11,7 @@ from numba import njit, prange
 from ..cell import CV_AFFINE, CV_L
 from ..contact.normal import LUDING
 from ..contact.pair import H_BOND, H_DMAX, H_FD, H_FT, H_MR, contact_force, contact_reach
-from .cache import keyed
+from ..kernel_cache import keyed
 
 
 def make_pair_forces(LAW: int, PERIODIC: bool = False):

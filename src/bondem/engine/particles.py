@@ -8,7 +8,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..cell import CV_A, CV_AFFINE, CV_E, CV_G, CV_S
-from .cache import keyed
+from ..kernel_cache import keyed
 from .layout import (
     BLOCK,
     EB_DMAX,

@@ -11,9 +11,9 @@ from numba import njit
 
 from ..bonds.kernel import mark_bonds
 from ..cell import cell_images, remap_and_wrap
+from ..kernel_cache import keyed
 from ..neighbors import build_pairs, make_strips, remap_history, spatial_order
 from ..neighbors_periodic import build_pairs_periodic, periodic_order
-from .cache import keyed
 from .layout import I_NBUILD, I_NEEDED, I_NPAIR, I_NSTRIP, I_NX, I_NY
 
 

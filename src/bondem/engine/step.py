@@ -12,7 +12,7 @@ from numba import njit, prange
 from ..bonds.kernel import bond_pass
 from ..cell import CV_L, CV_VIRB, CV_VIRC, CV_VIRP, advance_cell, cell_images
 from ..cell import half_skin2 as affine_half_skin2
-from .cache import keyed
+from ..kernel_cache import keyed
 from .layout import (
     BLOCK,
     BLOWUP,

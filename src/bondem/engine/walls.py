@@ -15,8 +15,8 @@ from numba import njit, prange
 
 from ..contact.normal import LUDING
 from ..contact.pair import H_DMAX, H_FD, H_FT, H_MR, contact_force
+from ..kernel_cache import keyed
 from ..shapes import box_near, wall_gap
-from .cache import keyed
 
 WCHUNK = 64
 WC_XMIN = 0

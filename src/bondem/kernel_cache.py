@@ -1,23 +1,30 @@
-"""The disk cache of the engine's kernels: numba's, under a key that covers every file of
-this package.
+"""The disk cache of the compiled kernels: numba's, under a key that covers the files they
+compile in.
 
 numba keys a cached function on its bytecode and its closure cells, and checks the stamp of
-the one file that defines it. A kernel here compiles in code and constants of the package's
-other files (``second_half`` inlines ``walls.wall_chunk``, ``run_steps`` calls
-``pair_forces``, every kernel reads ``layout``), which that stamp does not cover: the key
-therefore holds a digest of all of them, so that editing any file of the engine recompiles
-it all, as when the engine was one file. The files of the other modules the kernels compile
-in (``contact``, ``bonds``, ``neighbors``, ``cell``, ``trig``, ``shapes``, and
-``interaction_forces`` for the measures) are in the digest too: an edit there recompiles
-the engine as well. The kernels of ``energy``, ``measure``, ``measure_particles`` and
-``cell_control`` compile in the history columns of ``contact.pair`` and the measures' inline
-functions, so they are ``keyed`` too (numba's own stamp of their file missed an edit of
-those: a new history column once left ``sim.energy()`` reading the old layout).
+the one file that defines it. A kernel compiles in code and constants of other files
+(``engine.step.second_half`` inlines ``engine.walls.wall_chunk``, ``run_steps`` calls
+``pair_forces``, every engine kernel reads ``engine.layout``, the bond kernels read
+``bonds.layout``), which that stamp does not cover: the key therefore holds a digest of all
+of them (``SOURCES``), so that editing any of them recompiles every keyed kernel. The
+digest covers the files of ``engine``, ``contact`` and ``bonds``, ``neighbors*``, ``cell``,
+``trig``, ``shapes``, ``interaction_forces`` and this one. The kernels of ``engine`` and
+``bonds`` are keyed (a kernel of ``bonds`` compiled from Python, or as the callee of an
+engine kernel, loads its own cache entry: ``hot_table`` and ``mark_bonds`` compile in
+``bonds.layout``'s columns, and numba's stamp of ``bonds/kernel.py`` alone would let an
+edit of the layout leave them reading the old ones). The kernels of ``energy``,
+``measure``, ``measure_particles`` and ``cell_control`` compile in the history columns of
+``contact.pair`` and the measures' inline functions, so they are ``keyed`` too (numba's own
+stamp of their file missed an edit of those: a new history column once left
+``sim.energy()`` reading the old layout).
 
-The contact-law closures (``step.kernels``) need a key of their own anyway: the cells of
-``run_steps`` / ``probe_forces`` hold the law's dispatchers, whose pickles carry a random
-per-process uuid, so every process missed the cache and added a new entry. Their cells are
-fixed by the law (and the files of the package), so the key uses that.
+This module sits outside ``engine`` and imports nothing of the package, so that ``bonds``
+(which ``engine`` imports) can use it without an import cycle.
+
+The contact-law closures (``engine.step.kernels``) need a key of their own anyway: the
+cells of ``run_steps`` / ``probe_forces`` hold the law's dispatchers, whose pickles carry a
+random per-process uuid, so every process missed the cache and added a new entry. Their
+cells are fixed by the law (and the files of the package), so the key uses that.
 
 Several processes share the cache (campaign workers, tests, a run beside them). numba names
 a new entry's data file by the first free number in the index it has just read, so two
@@ -52,18 +59,17 @@ except ImportError:  # pragma: no cover - Windows: the digest names alone preven
 
 def _sources_digest() -> str:
     h = hashlib.sha256()
-    here = Path(__file__).resolve().parent
-    pkg = here.parent
-    files = [*here.glob("*.py"), *pkg.glob("contact/*.py"), *pkg.glob("bonds/*.py"),
+    pkg = Path(__file__).resolve().parent
+    files = [*pkg.glob("engine/*.py"), *pkg.glob("contact/*.py"), *pkg.glob("bonds/*.py"),
              *pkg.glob("neighbors*.py"), pkg / "cell.py", pkg / "trig.py", pkg / "shapes.py",
-             pkg / "interaction_forces.py"]
+             pkg / "interaction_forces.py", Path(__file__).resolve()]
     for path in sorted(files):
-        h.update(path.name.encode())
+        h.update(path.relative_to(pkg).as_posix().encode())
         h.update(path.read_bytes())
     return h.hexdigest()
 
 
-SOURCES = _sources_digest()  # of every file of the engine package
+SOURCES = _sources_digest()  # of every file the keyed kernels compile in (module doc)
 
 
 @contextlib.contextmanager
@@ -98,7 +104,7 @@ class KeyedDataFile(IndexDataCacheFile or object):
                 self._save_index(overloads)
 
 
-class _EngineCache(FunctionCache or object):
+class KernelCache(FunctionCache or object):
     """numba's cache of one kernel, keyed on its bytecode, ``SOURCES`` and its contact law
     (None: a kernel of every law), not on its closure cells."""
 
@@ -137,5 +143,5 @@ def keyed(dispatcher, law: int | None = None, periodic: bool = False):
                 raise RuntimeError("keyed() must be applied before the kernel compiles")
             py_func.__qualname__ += tag
     if FunctionCache is not None:
-        dispatcher._cache = _EngineCache(dispatcher.py_func, law, periodic)
+        dispatcher._cache = KernelCache(dispatcher.py_func, law, periodic)
     return dispatcher
