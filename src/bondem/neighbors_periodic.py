@@ -8,7 +8,7 @@ tile order as the walled search. The half stencil is that of ``neighbors.build_p
 scan that leaves the grid comes back on the other side, with the image shift s of the
 partner (its position there is x_j + h s) stored per pair as ``cell.image_code``. Across the
 wrap a partner can come before its owner in memory: the list holds each pair once, in
-either particle's row (``neighbors.remap_history`` and ``bonds.kernel.mark_bonds`` look in
+either particle's row (``neighbors.remap_history`` and ``bonds.table.mark_bonds`` look in
 both). The last tile's partners are in the first tile: the strips then come in an even
 number (``neighbors.make_strips``), which keeps the parallel force loop race-free.
 """

@@ -12,9 +12,9 @@ import numpy as np
 
 from . import engine
 from .bonds import layout as BL
-from .bonds.kernel import set_reference
 from .bonds.model import BondModel
 from .bonds.store import Bonds, break_table
+from .bonds.table import set_reference
 from .contact.model import ContactModel
 from .integrator import DEFAULT_SAFETY, bond_critical_time_step, critical_time_step
 from .io import checkpoint

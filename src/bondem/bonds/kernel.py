@@ -3,23 +3,33 @@ damage / plasticity, break hand-over to the contact law, and the break log.
 
 Bonds are evaluated before the pair contacts of the same step: a bond that breaks clears its
 pair's flag in the contact list, so the contact law acts on that pair in the very same step.
-The loop runs serially in bond order, so the result is bitwise independent of threads.
+
+Threads (compute, then reduce): the bonds are computed in parallel, in tasks of BCHUNK
+bonds, each writing only its own rows: its state, and in ``bacc`` its loads on its two
+particles and its energy terms, with its events in ``bev``. The loads are then added per
+particle, in parallel over blocks of particles, each particle's in increasing bond index
+(its incidence list ``binc``, ``bonds.table``): the order of the serial loop over the bonds,
+so every force and torque is bitwise what that loop gave, for any thread count. What is
+shared — the energy sums, the break log, the pairs' flags in the contact list, the periodic
+cell's virial — is then done in one serial pass in bond order, which visits only the tasks
+that had an event (a dashpot, damage, plastic flow, a break, a re-bond) and, outside a
+periodic cell, only their bonds that had one.
 """
 
 from __future__ import annotations
 
 import math
 
-from numba import njit
+from numba import njit, prange
 
-from ..cell import CV_L, CV_VIRB, NO_SHIFT, image_code
+from ..cell import CV_L, CV_VIRB
 from ..contact.normal import elastic_normal_energy
 from ..contact.pair import BONDED, C_KN, H_BOND, H_FD, contact_reach
 from ..kernel_cache import keyed
 from ..trig import cos_sin_all
 from . import layout as L
 from .conjugates import conjugate_loads, conjugate_rates, lever_factor
-from .criteria import MODE_NONE, failure_mode, inverse_strength, kappa_terms, kappa_terms_inv
+from .criteria import failure_mode, kappa_terms, kappa_terms_inv
 from .inelastic import (
     BRITTLE,
     PLASTIC,
@@ -27,110 +37,43 @@ from .inelastic import (
     damage_load_factor,
     plastic_return,
 )
+from .table import (
+    HOT_PAR,
+    HOT_REF,
+    J_IMG,
+    J_LAW,
+    J_P1,
+    J_P2,
+    broken_offset,
+    hot_row,
+    rot,
+    set_reference,
+)
 
-# The bond pass reads, per bond and per step, a hot copy of what it needs: ``bhot`` (float64,
-# NHOT columns: the reference state, then the law's and criterion's parameters) and ``bij``
-# (int64: the internal positions of both particles and the law code). Read from ``bint``,
-# ``bref``, ``bpar`` and ``pos_of_id`` it was 224 B in three tables plus two lookups per bond;
-# the copy is 160 B in two. ``bint`` / ``bref`` / ``bpar`` stay the record (checkpoints, the
-# user's arrays): the copy is rebuilt at each run entry (``hot_table``), its positions at
-# each list rebuild (``mark_bonds``), and the kernel updates both at a break or a re-bond.
-# In a periodic cell J_IMG is the image code of particle 2 (``bondem.cell``): the bond acts
-# between x1 and x2 + h s, the minimum image, set with the positions.
-HOT_REF = 0  # columns HOT_REF + R_*: bref[:, :NREF]
-HOT_PAR = L.NREF  # columns HOT_PAR + P_*: bpar[:, :P_MC + 1], the strengths P_FN..P_MC
-# as their inverses (``inverse_strength``: the brittle criterion multiplies, see
-# ``kappa_terms_inv``); damage and plasticity read the strengths from ``bpar``
-NHOT = L.NREF + L.P_MC + 1
-J_P1 = 0  # internal position of body 1
-J_P2 = 1
-J_LAW = 2  # -1: broken; else inelastic kind * 16 + criterion kind
-J_IMG = 3  # image code of body 2 (NO_SHIFT outside a periodic cell)
-NBIJ = 4
-
-
-@keyed
-@njit(cache=True)
-def _hot_row(b, bint, bref, bpar, bhot, bij):
-    for c in range(L.NREF):
-        bhot[b, HOT_REF + c] = bref[b, c]
-    for c in range(L.P_FN):
-        bhot[b, HOT_PAR + c] = bpar[b, c]
-    for c in range(L.P_FN, L.P_MC + 1):
-        bhot[b, HOT_PAR + c] = inverse_strength(bpar[b, c])
-    if bint[b, L.I_INTACT] == 1:
-        bij[b, J_LAW] = bint[b, L.I_INELASTIC] * 16 + bint[b, L.I_CRIT]
-    else:
-        bij[b, J_LAW] = -1
+BCHUNK = 256  # bonds per task of the parallel pass
+PBLOCK = 512  # particles per task of the reduction
+# per-bond scratch ``bacc`` (nb, NACC; NACC_PERIODIC in a periodic cell)
+A_FX = 0  # force on particle 1 (particle 2 gets its opposite) [N]; 0 if the bond did not act
+A_FY = 1
+A_T1 = 2  # torque on particle 1 [N m]
+A_T2 = 3  # torque on particle 2
+A_E = 4  # EV_DAMP: the dashpots' dissipation of the step [J]; EV_BREAK: the energy released
+A_EI = 5  # EV_DAMAGE / EV_PLASTIC: the damage's or plastic flow's dissipation [J]
+A_DX = 6  # periodic: x1 - (x2 + h s) [m], for the virial
+A_DY = 7
+NACC = 6
+NACC_PERIODIC = 8
+# events of the step (bev[b], int8; bev[nb + c]: their union over task c)
+EV_DAMP = 1
+EV_DAMAGE = 2
+EV_PLASTIC = 4
+EV_BREAK = 8
+EV_REBOND = 16
 
 
-@keyed
-@njit(cache=True)
-def hot_table(bint, bref, bpar, pos_of_id, bhot, bij, x, cellv):
-    """Fill the hot copy of every bond (see NHOT) from the record and ``pos_of_id``."""
-    for b in range(bint.shape[0]):
-        _hot_row(b, bint, bref, bpar, bhot, bij)
-        bij[b, J_P1] = pos_of_id[bint[b, L.I_ID1]]
-        bij[b, J_P2] = pos_of_id[bint[b, L.I_ID2]]
-    bond_images(bij, x, cellv)
-
-
-@keyed
-@njit(cache=True)
-def bond_images(bij, x, cellv):
-    """The image code of each bond's second particle: its minimum image (a bond is far
-    shorter than the cell), NO_SHIFT without a periodic cell."""
-    periodic = cellv.shape[0] > 0
-    for b in range(bij.shape[0]):
-        if periodic:
-            i, j = bij[b, J_P1], bij[b, J_P2]
-            bij[b, J_IMG] = image_code(cellv, x[i, 0] - x[j, 0], x[i, 1] - x[j, 1])
-        else:
-            bij[b, J_IMG] = NO_SHIFT
-
-
-@keyed
-@njit(cache=True, inline="always")
-def _rot(c, s, bx, by):
-    return c * bx - s * by, s * bx + c * by
-
-
-@keyed
-@njit(cache=True)
-def set_reference(b, i, j, x, theta, radius, bint, bref, ox=0.0, oy=0.0):
-    """Take the current configuration as the bond's reference (unstressed) state.
-
-    The cohesion point is on the line of centres, where the two disks touch (middle of the
-    overlap, or of the gap for a bond across an interposed binder); I1 and I2 coincide there.
-    (ox, oy) [m]: the image shift h s of particle j in a periodic cell.
-    """
-    xj, yj = x[j, 0] + ox, x[j, 1] + oy
-    dx = x[i, 0] - xj
-    dy = x[i, 1] - yj
-    d = math.sqrt(dx * dx + dy * dy)
-    nx, ny = dx / d, dy / d
-    # point at distance R1 + (d - R1 - R2)/2 from C1 towards C2
-    a1 = radius[i] + 0.5 * (d - radius[i] - radius[j])
-    px = x[i, 0] - a1 * nx
-    py = x[i, 1] - a1 * ny
-    c1, s1 = math.cos(theta[i]), math.sin(theta[i])
-    c2, s2 = math.cos(theta[j]), math.sin(theta[j])
-    bref[b, L.R_B1X], bref[b, L.R_B1Y] = _rot(c1, -s1, px - x[i, 0], py - x[i, 1])
-    bref[b, L.R_B2X], bref[b, L.R_B2Y] = _rot(c2, -s2, px - xj, py - yj)
-    bref[b, L.R_D0] = d
-    bref[b, L.R_TH1] = theta[i]
-    bref[b, L.R_TH2] = theta[j]
-    bint[b, L.I_INTACT] = 1
-    bint[b, L.I_MODE] = MODE_NONE
-
-
-@keyed
-@njit(cache=True)
-def broken_offset(r1, r2, d0):
-    """Reference overlap [m] of the contact that replaces a broken bond made at distance d0:
-    the contact law then measures from where the bond stood (no force jump at failure); a
-    bond made across a gap hands over to an ordinary contact (0)."""
-    return max(0.0, r1 + r2 - d0)
+def scratch_sizes(nb: int, periodic: bool) -> tuple[tuple[int, int], int]:
+    """Shapes of ``bacc`` and ``bev`` for nb bonds."""
+    return (nb, NACC_PERIODIC if periodic else NACC), nb + (nb + BCHUNK - 1) // BCHUNK
 
 
 @keyed
@@ -145,75 +88,33 @@ def handover_energy(law, c, r1, r2, d0, d):
 
 
 @keyed
-@njit(cache=True)
-def mark_bonds(bint, bref, radius, pos_of_id, start, partner, hist, bij, x, cellv):
-    """After a list rebuild: find each bond's row in the list (the lower particle's row, or
-    across a periodic boundary the other's); flag the intact ones so the contact law skips
-    them; refresh the internal positions and images of the hot copy."""
-    npair = start[pos_of_id.shape[0]] if pos_of_id.shape[0] > 0 else 0
-    for k in range(npair):
-        hist[k, H_BOND] = 0.0
-    for b in range(bint.shape[0]):
-        i = pos_of_id[bint[b, L.I_ID1]]
-        j = pos_of_id[bint[b, L.I_ID2]]
-        bij[b, J_P1] = i
-        bij[b, J_P2] = j
-        lo, hi = (i, j) if i < j else (j, i)
-        slot = -1
-        for k in range(start[lo], start[lo + 1]):
-            if partner[k] == hi:
-                slot = k
-                break
-        if slot < 0 and cellv.shape[0] > 0:
-            for k in range(start[hi], start[hi + 1]):
-                if partner[k] == lo:
-                    slot = k
-                    break
-        bint[b, L.I_SLOT] = slot
-        if slot >= 0:
-            hist[slot, H_BOND] = BONDED if bint[b, L.I_INTACT] == 1 else broken_offset(
-                radius[i], radius[j], bref[b, L.R_D0])
-    bond_images(bij, x, cellv)
+@njit(cache=True, inline="always")
+def _arms(b, i, j, cs, bhot):
+    """C1 -> I1 and C2 -> I2 of bond b at the particles' current rotations."""
+    r1x, r1y = rot(cs[0, i], cs[1, i], bhot[b, HOT_REF + L.R_B1X], bhot[b, HOT_REF + L.R_B1Y])
+    r2x, r2y = rot(cs[0, j], cs[1, j], bhot[b, HOT_REF + L.R_B2X], bhot[b, HOT_REF + L.R_B2Y])
+    return r1x, r1y, r2x, r2y
+
+
+@keyed
+@njit(cache=True, inline="always")
+def _no_loads(b, bacc):
+    """Bond b applies no loads this step (and adds nothing to the virial)."""
+    for c in range(A_FX, A_T2 + 1):
+        bacc[b, c] = 0.0
+    for c in range(NACC, bacc.shape[1]):
+        bacc[b, c] = 0.0
 
 
 @keyed
 @njit(cache=True)
-def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar, bst,
-              hist, dt, step, log, info, benergy, cs, record, law, coef, mat, commit, cellv,
-              img):
-    """Bond forces of one step, or of a probe (``dt`` = 0: nothing is dissipated).
-
-    ``cellv``, ``img``: the periodic cell (``bondem.cell``; empty without one): particle 2
-    acts from its image x2 + img[code], the relative velocity has the affine part L d
-    (SLLOD), and the bonds' virial Σ f1 ⊗ (x2 + h s - x1) goes to cellv[CV_VIRB:].
-
-    ``commit``: apply the irreversible part — failure (break, hand-over, log), damage and
-    plastic flow, re-bonding — at this state (every step does; a probe does only when asked,
-    ``Simulation.compute_forces(failure=True)``); a probe without it breaks nothing.
-
-    ``law``, ``coef``, ``mat``: the contact law that takes a broken pair over (its elastic
-    energy at the hand-over is not released: see ``handover_energy``).
-
-    ``record``: store δn, δt, θ, κ and the forces of brittle bonds in ``bst`` (the last step
-    of a chunk, a break, a probe); a brittle bond needs no state between steps, and not
-    writing 10 numbers per bond per step is a third of the pass's memory traffic.
-
-    info[0] counts the rows of ``log`` in use; a full log stops logging (the caller flushes it
-    after every step chunk and sizes it so that this does not happen). ``cs`` (2, n) is scratch
-    for the particles' cos θ and sin θ, computed once per step rather than twice per bond.
-    """
+def _bonds(b0, b1, x, v, theta, omega, radius, bhot, bij, bint, bref, bpar, bst, dt, cs,
+           record, law, coef, mat, commit, cellv, img, bacc, bev):
+    """Bonds b0 .. b1 - 1 of the pass (one task): their state, and their loads, energy terms
+    and events in ``bacc`` / ``bev`` (module doc); returns the union of their events."""
     periodic = cellv.shape[0] > 0
-    if periodic:
-        for c in range(4):
-            cellv[CV_VIRB + c] = 0.0
-    if bint.shape[0] == 0:
-        return
-    cos_sin_all(theta, cs)
-    vxx = vxy = vyx = vyy = 0.0
-    # the dashpots' dissipation summed in a register, not in ``benergy`` at every bond (a
-    # load-add-store chain through memory)
-    e_dashpot = 0.0
-    for b in range(bint.shape[0]):
+    events = 0
+    for b in range(b0, b1):
         i = bij[b, J_P1]
         j = bij[b, J_P2]
         code = bij[b, J_LAW]
@@ -223,17 +124,20 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
             oy = img[bij[b, J_IMG], 1]
         xj = x[j, 0] + ox
         yj = x[j, 1] + oy
+        ev = 0
         if code < 0:  # broken
+            _no_loads(b, bacc)
             if bint[b, L.I_REBOND] == 1 and commit:
                 dx = x[i, 0] - xj
                 dy = x[i, 1] - yj
                 if dx * dx + dy * dy < (radius[i] + radius[j]) ** 2:
                     set_reference(b, i, j, x, theta, radius, bint, bref, ox, oy)
-                    _hot_row(b, bint, bref, bpar, bhot, bij)
+                    hot_row(b, bint, bref, bpar, bhot, bij)
                     for c in range(bst.shape[1]):
                         bst[b, c] = 0.0
-                    if bint[b, L.I_SLOT] >= 0:
-                        hist[bint[b, L.I_SLOT], H_BOND] = BONDED
+                    ev = EV_REBOND
+            bev[b] = ev
+            events |= ev
             continue
         # --- kinematics, eqs. 4-6: n = C2C1 / |C2C1|, t = n rotated by +90°
         dx = x[i, 0] - xj
@@ -242,10 +146,7 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
         inv_d = 1.0 / d
         nx, ny = dx * inv_d, dy * inv_d
         tx, ty = -ny, nx
-        c1, s1 = cs[0, i], cs[1, i]
-        c2, s2 = cs[0, j], cs[1, j]
-        r1x, r1y = _rot(c1, s1, bhot[b, HOT_REF + L.R_B1X], bhot[b, HOT_REF + L.R_B1Y])  # C1->I1
-        r2x, r2y = _rot(c2, s2, bhot[b, HOT_REF + L.R_B2X], bhot[b, HOT_REF + L.R_B2Y])  # C2->I2
+        r1x, r1y, r2x, r2y = _arms(b, i, j, cs, bhot)  # C1 -> I1, C2 -> I2
         i1x, i1y = x[i, 0] + r1x, x[i, 1] + r1y
         i2x, i2y = xj + r2x, yj + r2y
         dn = d - bhot[b, HOT_REF + L.R_D0]
@@ -286,7 +187,8 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
                     bst[b, L.S_DPN] += dpn
                     bst[b, L.S_DPT] += dpt
                     bst[b, L.S_DPR] += dpr
-                    benergy[L.B_PLASTIC] += N * dpn + T * dpt + W * dpr
+                    bacc[b, A_EI] = N * dpn + T * dpt + W * dpr
+                    ev |= EV_PLASTIC
                     dp = 0.0
                     if fn_c < math.inf and N >= 0.0:
                         dp += abs(dpn) * kn / fn_c
@@ -313,7 +215,8 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
                     dn0, dt0, th0 = bst[b, L.S_DN], bst[b, L.S_DT], bst[b, L.S_TH]
                     e_prev = 0.5 * ((kn * dn0 * dn0 if dn0 > 0.0 else 0.0) + kt * dt0 * dt0
                                     + kr * th0 * th0)
-                    benergy[L.B_DAMAGE] += 0.5 * (e0 + e_prev) * (eta - bst[b, L.S_ETA])
+                    bacc[b, A_EI] = 0.5 * (e0 + e_prev) * (eta - bst[b, L.S_ETA])
+                    ev |= EV_DAMAGE
                 bst[b, L.S_ETA] = eta
                 f = 1.0 - eta
                 N = N0 * f if N0 > 0.0 else N0
@@ -332,40 +235,23 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
             bst[b, L.S_KT] = tt
             bst[b, L.S_KM] = tm
         if broken and commit:
-            # failure: the pair becomes a frictional contact without cohesion, this step
+            # failure: the pair becomes a frictional contact without cohesion, this step;
+            # the loads at failure wait in S_FN.. for the log (``_shared``), which clears them
             bint[b, L.I_INTACT] = 0
             bij[b, J_LAW] = -1
-            mode = failure_mode(N, tn, tt, tm)
-            bint[b, L.I_MODE] = mode
-            if bint[b, L.I_SLOT] >= 0:
-                hist[bint[b, L.I_SLOT], H_BOND] = broken_offset(radius[i], radius[j],
-                                                                bref[b, L.R_D0])
-                # the contact's dashpot did not act while the bond stood: its trapezoid
-                # starts from 0 (a value from before the bond was made is stale)
-                hist[bint[b, L.I_SLOT], H_FD] = 0.0
+            bint[b, L.I_MODE] = failure_mode(N, tn, tt, tm)
+            bst[b, L.S_FN] = N
+            bst[b, L.S_FT] = T
+            bst[b, L.S_M] = W
             # the bond's energy leaves the bond; what the contact stores at once stays stored
             # (a stiffer or softer contact makes this negative or larger: the force jump)
-            benergy[L.B_BREAK] += e_release - handover_energy(
+            e_release -= handover_energy(
                 law, coef[mat[i], mat[j]], radius[i], radius[j], bref[b, L.R_D0], d)
-            bst[b, L.S_FN] = 0.0
-            bst[b, L.S_FT] = 0.0
-            bst[b, L.S_M] = 0.0
-            row = info[0]
-            if row < log.shape[0]:  # logged at the bond point, the middle of I1 and I2
-                log[row, L.L_STEP] = step
-                log[row, L.L_BOND] = b
-                log[row, L.L_ID1] = bint[b, L.I_ID1]
-                log[row, L.L_ID2] = bint[b, L.I_ID2]
-                log[row, L.L_X] = 0.5 * (i1x + i2x)
-                log[row, L.L_Y] = 0.5 * (i1y + i2y)
-                log[row, L.L_MODE] = mode
-                log[row, L.L_FN] = N
-                log[row, L.L_FT] = T
-                log[row, L.L_M] = W
-                log[row, L.L_KN] = tn
-                log[row, L.L_KT] = tt
-                log[row, L.L_KM] = tm
-                info[0] = row + 1
+            ev |= EV_BREAK
+            _no_loads(b, bacc)
+            bacc[b, A_E] = e_release
+            bev[b] = ev
+            events |= ev
             continue
         # --- dashpots, then the loads on the particles: the work conjugates of (δn, δt, θ)
         # (conjugates.py), tension-positive N, T, M as the criteria read them
@@ -385,27 +271,185 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
             T += ct * dt_dot
             W += cr * th_dot
             if dt > 0.0:
-                e_dashpot += (cn * dn_dot * dn_dot + ct * dt_dot * dt_dot
-                              + cr * th_dot * th_dot) * dt
+                bacc[b, A_E] = (cn * dn_dot * dn_dot + ct * dt_dot * dt_dot
+                                + cr * th_dot * th_dot) * dt
+                ev |= EV_DAMP
         if keep:
             bst[b, L.S_FN] = N
             bst[b, L.S_FT] = T
             bst[b, L.S_M] = W
         fx, fy, tau1, tau2 = conjugate_loads(N, T, W, nx, ny, g, r1x, r1y, r2x, r2y)
-        force[i, 0] += fx
-        force[i, 1] += fy
-        force[j, 0] -= fx
-        force[j, 1] -= fy
-        torque[i] += tau1
-        torque[j] += tau2
-        if periodic:  # f1 ⊗ r12, r12 = -d
-            vxx -= fx * dx
-            vxy -= fx * dy
-            vyx -= fy * dx
-            vyy -= fy * dy
+        bacc[b, A_FX] = fx
+        bacc[b, A_FY] = fy
+        bacc[b, A_T1] = tau1
+        bacc[b, A_T2] = tau2
+        if periodic:
+            bacc[b, A_DX] = dx
+            bacc[b, A_DY] = dy
+        bev[b] = ev
+        events |= ev
+    return events
+
+
+@keyed
+@njit(cache=True)
+def _add_loads(p0, p1, force, torque, bacc, binc):
+    """Particles p0 .. p1 - 1: add their bonds' loads in increasing bond index (module doc).
+    A bond that did not act holds zeros, and adding +0 leaves any sum that started at +0
+    (forces are cleared before the pass) as it was."""
+    for p in range(p0, p1):
+        e0 = binc[p]
+        e1 = binc[p + 1]
+        if e0 == e1:
+            continue
+        fx = force[p, 0]
+        fy = force[p, 1]
+        tq = torque[p]
+        for e in range(e0, e1):
+            k = binc[e]
+            b = k >> 1
+            if k & 1 == 0:
+                fx += bacc[b, A_FX]
+                fy += bacc[b, A_FY]
+                tq += bacc[b, A_T1]
+            else:
+                fx -= bacc[b, A_FX]
+                fy -= bacc[b, A_FY]
+                tq += bacc[b, A_T2]
+        force[p, 0] = fx
+        force[p, 1] = fy
+        torque[p] = tq
+
+
+@keyed
+@njit(cache=True)
+def _shared(x, cs, radius, bhot, bij, bint, bref, bst, hist, step, log, info, benergy,
+            cellv, img, bacc, bev):
+    """The serial part of the pass, in bond order (module doc): energy sums, breaks (the
+    pair's flag in the contact list, the log, the energy released), re-bonds, the virial."""
+    periodic = cellv.shape[0] > 0
+    nb = bint.shape[0]
+    e_dashpot = 0.0  # summed in a register, in bond order
+    vxx = vxy = vyx = vyy = 0.0
+    for c in range((nb + BCHUNK - 1) // BCHUNK):
+        if bev[nb + c] == 0 and not periodic:
+            continue
+        for b in range(c * BCHUNK, min(nb, (c + 1) * BCHUNK)):
+            if periodic:  # f1 ⊗ r12, r12 = -d (zero for a bond that did not act)
+                fx = bacc[b, A_FX]
+                fy = bacc[b, A_FY]
+                vxx -= fx * bacc[b, A_DX]
+                vxy -= fx * bacc[b, A_DY]
+                vyx -= fy * bacc[b, A_DX]
+                vyy -= fy * bacc[b, A_DY]
+            ev = bev[b]
+            if ev == 0:
+                continue
+            if ev & EV_DAMP:
+                e_dashpot += bacc[b, A_E]
+            if ev & EV_DAMAGE:
+                benergy[L.B_DAMAGE] += bacc[b, A_EI]
+            if ev & EV_PLASTIC:
+                benergy[L.B_PLASTIC] += bacc[b, A_EI]
+            slot = bint[b, L.I_SLOT]
+            if ev & EV_REBOND and slot >= 0:
+                hist[slot, H_BOND] = BONDED
+            if ev & EV_BREAK:
+                _log_break(b, x, cs, radius, bhot, bij, bint, bref, bst, hist, step, log,
+                           info, benergy, cellv, img, bacc, slot)
     benergy[L.B_DAMP] += e_dashpot
     if periodic:
         cellv[CV_VIRB] = vxx
         cellv[CV_VIRB + 1] = vxy
         cellv[CV_VIRB + 2] = vyx
         cellv[CV_VIRB + 3] = vyy
+
+
+@keyed
+@njit(cache=True)
+def _log_break(b, x, cs, radius, bhot, bij, bint, bref, bst, hist, step, log, info, benergy,
+               cellv, img, bacc, slot):
+    """The shared part of bond b's break: the contact list's flag, the energy, the log."""
+    i = bij[b, J_P1]
+    j = bij[b, J_P2]
+    if slot >= 0:
+        hist[slot, H_BOND] = broken_offset(radius[i], radius[j], bref[b, L.R_D0])
+        # the contact's dashpot did not act while the bond stood: its trapezoid starts from
+        # 0 (a value from before the bond was made is stale)
+        hist[slot, H_FD] = 0.0
+    benergy[L.B_BREAK] += bacc[b, A_E]
+    row = info[0]
+    if row < log.shape[0]:  # logged at the bond point, the middle of I1 and I2
+        ox = oy = 0.0
+        if cellv.shape[0] > 0:
+            ox = img[bij[b, J_IMG], 0]
+            oy = img[bij[b, J_IMG], 1]
+        xj = x[j, 0] + ox
+        yj = x[j, 1] + oy
+        r1x, r1y, r2x, r2y = _arms(b, i, j, cs, bhot)  # as the pass computed them
+        i1x, i1y = x[i, 0] + r1x, x[i, 1] + r1y
+        i2x, i2y = xj + r2x, yj + r2y
+        log[row, L.L_STEP] = step
+        log[row, L.L_BOND] = b
+        log[row, L.L_ID1] = bint[b, L.I_ID1]
+        log[row, L.L_ID2] = bint[b, L.I_ID2]
+        log[row, L.L_X] = 0.5 * (i1x + i2x)
+        log[row, L.L_Y] = 0.5 * (i1y + i2y)
+        log[row, L.L_MODE] = bint[b, L.I_MODE]
+        log[row, L.L_FN] = bst[b, L.S_FN]
+        log[row, L.L_FT] = bst[b, L.S_FT]
+        log[row, L.L_M] = bst[b, L.S_M]
+        log[row, L.L_KN] = bst[b, L.S_KN]
+        log[row, L.L_KT] = bst[b, L.S_KT]
+        log[row, L.L_KM] = bst[b, L.S_KM]
+        info[0] = row + 1
+    bst[b, L.S_FN] = 0.0
+    bst[b, L.S_FT] = 0.0
+    bst[b, L.S_M] = 0.0
+
+
+@keyed
+@njit(cache=True, parallel=True)
+def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar, bst,
+              hist, dt, step, log, info, benergy, cs, record, law, coef, mat, commit, cellv,
+              img, bacc, bev, binc):
+    """Bond forces of one step, or of a probe (``dt`` = 0: nothing is dissipated).
+
+    ``cellv``, ``img``: the periodic cell (``bondem.cell``; empty without one): particle 2
+    acts from its image x2 + img[code], the relative velocity has the affine part L d
+    (SLLOD), and the bonds' virial Σ f1 ⊗ (x2 + h s - x1) goes to cellv[CV_VIRB:].
+
+    ``commit``: apply the irreversible part — failure (break, hand-over, log), damage and
+    plastic flow, re-bonding — at this state (every step does; a probe does only when asked,
+    ``Simulation.compute_forces(failure=True)``); a probe without it breaks nothing.
+
+    ``law``, ``coef``, ``mat``: the contact law that takes a broken pair over (its elastic
+    energy at the hand-over is not released: see ``handover_energy``).
+
+    ``record``: store δn, δt, θ, κ and the forces of brittle bonds in ``bst`` (the last step
+    of a chunk, a break, a probe); a brittle bond needs no state between steps, and not
+    writing 10 numbers per bond per step is a third of the pass's memory traffic.
+
+    ``bacc``, ``bev``: scratch of the pass (``scratch_sizes``); ``binc``: the particles'
+    incidence lists (``bonds.table``). info[0] counts the rows of ``log`` in use; a full log
+    stops logging (the caller flushes it after every step chunk and sizes it so that this
+    does not happen). ``cs`` (2, n) is scratch for the particles' cos θ and sin θ, computed
+    once per step rather than twice per bond.
+    """
+    periodic = cellv.shape[0] > 0
+    if periodic:
+        for c in range(4):
+            cellv[CV_VIRB + c] = 0.0
+    nb = bint.shape[0]
+    if nb == 0:
+        return
+    cos_sin_all(theta, cs)
+    for c in prange((nb + BCHUNK - 1) // BCHUNK):
+        bev[nb + c] = _bonds(c * BCHUNK, min(nb, (c + 1) * BCHUNK), x, v, theta, omega, radius,
+                             bhot, bij, bint, bref, bpar, bst, dt, cs, record, law, coef, mat,
+                             commit, cellv, img, bacc, bev)
+    n = x.shape[0]
+    for pb in prange((n + PBLOCK - 1) // PBLOCK):
+        _add_loads(pb * PBLOCK, min(n, (pb + 1) * PBLOCK), force, torque, bacc, binc)
+    _shared(x, cs, radius, bhot, bij, bint, bref, bst, hist, step, log, info, benergy, cellv,
+            img, bacc, bev)
