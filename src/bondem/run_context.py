@@ -37,7 +37,7 @@ RUN_CONSTANT = ("ext_force", "radius", "mass", "inertia", "ext_torque", "materia
 DERIVED = ("_kept_ids", "_kept_internal", "_critical_dt_key",
            "_critical_dt_value")  # caches of the run entry, not saved (see _reset_derived)
 # remade at each run entry, not saved
-SCRATCH = ("_scratch_arrays", "_bhot", "_bij", "_bacc", "_bev", "_binc", "_img")
+SCRATCH = ("_scratch_arrays", "_bhot", "_bij", "_bslot", "_boff", "_bacc", "_bev", "_img")
 # below this many particles a run uses one thread unless ``threads`` is given: a parallel
 # region costs more than it saves there, and much more on a loaded machine (a thread waits
 # for a core); trajectories do not depend on the thread count
@@ -254,7 +254,7 @@ class RunContext:
                 self._hist,
                 self._start2, self._partner2, self._hist2, self._pos_of_id, self._hist_flip,
                 self._cell_start, self._strips, self._info, self.bonds.int, self.bonds.ref,
-                self._bij, self._binc, self._cellv, self._pshift, self._pshift2, self._img):
+                self._bij, self._boff, self._cellv, self._pshift, self._pshift2, self._img):
             self._grow_or_refuse()
         wv = self._wall_velocities(self.time, 0.0, 1)[0]
         self._prepare_cell_step()
@@ -296,7 +296,7 @@ class RunContext:
             self._flush_breaks()
             self._blog = np.zeros((2 * need, BL.NLOG))
         return (b.int, b.ref, b.par, b.state, self._blog, self._blog_info, self._benergy,
-                self._bhot, self._bij, self._bacc, self._bev, self._binc)
+                self._bhot, self._bij, self._bslot, self._boff, self._bacc, self._bev)
 
     def _checked_dt(self) -> tuple[float, tuple[bool, int]]:
         """Validate, then the time step [s] of the run and what ``_unchanged`` found."""
@@ -334,12 +334,16 @@ class RunContext:
         b = self.bonds
         self._bhot = np.empty((len(b), bond_table.NHOT))
         self._bij = np.empty((len(b), bond_table.NBIJ), np.int64)
-        acc, nev = bond_kernel.scratch_sizes(len(b), self._cellv.shape[0] > 0)
+        slot, off, acc, nev = bond_kernel.scratch_shapes(self.particles.n, len(b),
+                                                         self._cellv.shape[0] > 0)
+        self._bslot = np.zeros(slot)
+        self._boff = np.zeros(off, np.int64)
+        if len(b):  # one task of the bond pass per thread (bonds.table)
+            self._boff[-1] = bond_table.task_size(len(b), numba.get_num_threads())
         self._bacc = np.zeros(acc)
         self._bev = np.zeros(nev, np.int8)
-        self._binc = np.empty(bond_table.incidence_size(self.particles.n, len(b)), np.int64)
         bond_table.hot_table(b.int, b.ref, b.par, self._pos_of_id, self._bhot, self._bij,
-                             self.particles.x, self._cellv, self._binc)
+                             self.particles.x, self._cellv, self._boff)
         self._scratch_arrays = self._scratch()
         if not clean or failure:
             self._rebuild_and_probe(self._scratch_arrays, failure)

@@ -4,16 +4,18 @@ damage / plasticity, break hand-over to the contact law, and the break log.
 Bonds are evaluated before the pair contacts of the same step: a bond that breaks clears its
 pair's flag in the contact list, so the contact law acts on that pair in the very same step.
 
-Threads (compute, then reduce): the bonds are computed in parallel, in tasks of BCHUNK
-bonds, each writing only its own rows: its state, and in ``bacc`` its loads on its two
-particles and its energy terms, with its events in ``bev``. The loads are then added per
-particle, in parallel over blocks of particles, each particle's in increasing bond index
-(its incidence list ``binc``, ``bonds.table``): the order of the serial loop over the bonds,
-so every force and torque is bitwise what that loop gave, for any thread count. What is
-shared — the energy sums, the break log, the pairs' flags in the contact list, the periodic
-cell's virial — is then done in one serial pass in bond order, which visits only the tasks
-that had an event (a dashpot, damage, plastic flow, a break, a re-bond) and, outside a
-periodic cell, only their bonds that had one.
+Threads: the bonds are computed in parallel, one task per thread (``bonds.table``), each
+bond writing only its own rows: its state, its energy terms into ``bacc`` and its events into
+``bev``. Its loads on a particle whose bonds are all in its task are added in place, in bond
+order; on another particle (a few, where the tasks meet), they go to the particle's slot
+for this bond in ``bslot``, and the pair pass adds each particle's slots in order before
+any pair load (``add_bond_loads``, phase 0 of ``engine.pairs``). Every force and torque is
+thus the sum of the serial loop over the bonds, in its order, bitwise, for any thread
+count, and the bonds cost one parallel region per step; on one thread the pass is that
+loop. What is shared — the energy sums, the break log, the pairs' flags in the contact
+list, the periodic cell's virial — is done in one serial pass in bond order, which visits
+only the groups of GROUP bonds that had an event (a dashpot, damage, plastic flow, a
+break, a re-bond) and, outside a periodic cell, only their bonds that had one.
 """
 
 from __future__ import annotations
@@ -38,32 +40,37 @@ from .inelastic import (
     plastic_return,
 )
 from .table import (
+    GROUP,
     HOT_PAR,
     HOT_REF,
     J_IMG,
     J_LAW,
     J_P1,
     J_P2,
+    J_S1,
+    J_S2,
     broken_offset,
     hot_row,
+    offsets_size,
     rot,
     set_reference,
 )
 
-BCHUNK = 256  # bonds per task of the parallel pass
-PBLOCK = 512  # particles per task of the reduction
+# the load slots ``bslot`` (2 nb, NSLOT), zero for a bond that did not act
+SL_FX = 0  # force on the particle [N]
+SL_FY = 1
+SL_T = 2  # torque on the particle [N m]
+NSLOT = 3
 # per-bond scratch ``bacc`` (nb, NACC; NACC_PERIODIC in a periodic cell)
-A_FX = 0  # force on particle 1 (particle 2 gets its opposite) [N]; 0 if the bond did not act
-A_FY = 1
-A_T1 = 2  # torque on particle 1 [N m]
-A_T2 = 3  # torque on particle 2
-A_E = 4  # EV_DAMP: the dashpots' dissipation of the step [J]; EV_BREAK: the energy released
-A_EI = 5  # EV_DAMAGE / EV_PLASTIC: the damage's or plastic flow's dissipation [J]
-A_DX = 6  # periodic: x1 - (x2 + h s) [m], for the virial
-A_DY = 7
-NACC = 6
-NACC_PERIODIC = 8
-# events of the step (bev[b], int8; bev[nb + c]: their union over task c)
+A_E = 0  # EV_DAMP: the dashpots' dissipation of the step [J]; EV_BREAK: the energy released
+A_EI = 1  # EV_DAMAGE / EV_PLASTIC: the damage's or plastic flow's dissipation [J]
+A_DX = 2  # periodic, for the virial: x1 - (x2 + h s) [m] (0 for a bond that did not act)
+A_DY = 3
+A_FX = 4  # periodic: the force on particle 1 [N] (0 for a bond that did not act)
+A_FY = 5
+NACC = 2
+NACC_PERIODIC = 6
+# events of the step (bev[b], int8; bev[nb + g]: their union over group g of GROUP bonds)
 EV_DAMP = 1
 EV_DAMAGE = 2
 EV_PLASTIC = 4
@@ -71,9 +78,10 @@ EV_BREAK = 8
 EV_REBOND = 16
 
 
-def scratch_sizes(nb: int, periodic: bool) -> tuple[tuple[int, int], int]:
-    """Shapes of ``bacc`` and ``bev`` for nb bonds."""
-    return (nb, NACC_PERIODIC if periodic else NACC), nb + (nb + BCHUNK - 1) // BCHUNK
+def scratch_shapes(n: int, nb: int, periodic: bool):
+    """Shapes of ``bslot``, ``boff``, ``bacc`` and ``bev`` for n particles and nb bonds."""
+    return ((2 * nb, NSLOT), (offsets_size(n, nb),),
+            (nb, NACC_PERIODIC if periodic else NACC), (nb + (nb + GROUP - 1) // GROUP,))
 
 
 @keyed
@@ -98,22 +106,24 @@ def _arms(b, i, j, cs, bhot):
 
 @keyed
 @njit(cache=True, inline="always")
-def _no_loads(b, bacc):
+def _no_loads(b, bij, bslot, bacc):
     """Bond b applies no loads this step (and adds nothing to the virial)."""
-    for c in range(A_FX, A_T2 + 1):
-        bacc[b, c] = 0.0
+    for side in range(2):
+        e = bij[b, J_S1 + side]
+        if e >= 0:
+            for c in range(NSLOT):
+                bslot[e, c] = 0.0
     for c in range(NACC, bacc.shape[1]):
         bacc[b, c] = 0.0
 
 
 @keyed
 @njit(cache=True)
-def _bonds(b0, b1, x, v, theta, omega, radius, bhot, bij, bint, bref, bpar, bst, dt, cs,
-           record, law, coef, mat, commit, cellv, img, bacc, bev):
-    """Bonds b0 .. b1 - 1 of the pass (one task): their state, and their loads, energy terms
-    and events in ``bacc`` / ``bev`` (module doc); returns the union of their events."""
+def _bonds(b0, b1, x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar, bst,
+           dt, cs, record, law, coef, mat, commit, cellv, img, bslot, bacc, bev):
+    """Bonds b0 .. b1 - 1 of the pass (a task): their state, their loads (in place or in
+    ``bslot``), their energy terms and events in ``bacc`` / ``bev`` (module doc)."""
     periodic = cellv.shape[0] > 0
-    events = 0
     for b in range(b0, b1):
         i = bij[b, J_P1]
         j = bij[b, J_P2]
@@ -126,7 +136,7 @@ def _bonds(b0, b1, x, v, theta, omega, radius, bhot, bij, bint, bref, bpar, bst,
         yj = x[j, 1] + oy
         ev = 0
         if code < 0:  # broken
-            _no_loads(b, bacc)
+            _no_loads(b, bij, bslot, bacc)
             if bint[b, L.I_REBOND] == 1 and commit:
                 dx = x[i, 0] - xj
                 dy = x[i, 1] - yj
@@ -137,7 +147,6 @@ def _bonds(b0, b1, x, v, theta, omega, radius, bhot, bij, bint, bref, bpar, bst,
                         bst[b, c] = 0.0
                     ev = EV_REBOND
             bev[b] = ev
-            events |= ev
             continue
         # --- kinematics, eqs. 4-6: n = C2C1 / |C2C1|, t = n rotated by +90°
         dx = x[i, 0] - xj
@@ -248,10 +257,9 @@ def _bonds(b0, b1, x, v, theta, omega, radius, bhot, bij, bint, bref, bpar, bst,
             e_release -= handover_energy(
                 law, coef[mat[i], mat[j]], radius[i], radius[j], bref[b, L.R_D0], d)
             ev |= EV_BREAK
-            _no_loads(b, bacc)
+            _no_loads(b, bij, bslot, bacc)
             bacc[b, A_E] = e_release
             bev[b] = ev
-            events |= ev
             continue
         # --- dashpots, then the loads on the particles: the work conjugates of (δn, δt, θ)
         # (conjugates.py), tension-positive N, T, M as the criteria read them
@@ -279,43 +287,53 @@ def _bonds(b0, b1, x, v, theta, omega, radius, bhot, bij, bint, bref, bpar, bst,
             bst[b, L.S_FT] = T
             bst[b, L.S_M] = W
         fx, fy, tau1, tau2 = conjugate_loads(N, T, W, nx, ny, g, r1x, r1y, r2x, r2y)
-        bacc[b, A_FX] = fx
-        bacc[b, A_FY] = fy
-        bacc[b, A_T1] = tau1
-        bacc[b, A_T2] = tau2
+        e = bij[b, J_S1]
+        if e < 0:
+            force[i, 0] += fx
+            force[i, 1] += fy
+            torque[i] += tau1
+        else:
+            bslot[e, SL_FX] = fx
+            bslot[e, SL_FY] = fy
+            bslot[e, SL_T] = tau1
+        e = bij[b, J_S2]
+        if e < 0:
+            force[j, 0] -= fx
+            force[j, 1] -= fy
+            torque[j] += tau2
+        else:
+            bslot[e, SL_FX] = -fx  # a + (-f) is a - f, bitwise
+            bslot[e, SL_FY] = -fy
+            bslot[e, SL_T] = tau2
         if periodic:
             bacc[b, A_DX] = dx
             bacc[b, A_DY] = dy
+            bacc[b, A_FX] = fx
+            bacc[b, A_FY] = fy
         bev[b] = ev
-        events |= ev
-    return events
 
 
 @keyed
-@njit(cache=True)
-def _add_loads(p0, p1, force, torque, bacc, binc):
-    """Particles p0 .. p1 - 1: add their bonds' loads in increasing bond index (module doc).
-    A bond that did not act holds zeros, and adding +0 leaves any sum that started at +0
-    (forces are cleared before the pass) as it was."""
+@njit(cache=True, inline="always")
+def add_bond_loads(p0, p1, force, torque, bslot, boff):
+    """Add the bonds' loads on particles p0 .. p1 - 1 (their slots, in increasing bond index:
+    module doc). The caller (the pair pass) does it before any pair load on them. A bond that
+    did not act holds zeros, and adding +0 leaves any sum that started at +0 (forces are
+    cleared before the pass) as it was. ``boff`` empty: no bonds."""
+    if boff.shape[0] == 0 or boff[p0] == boff[p1]:  # (no slots there: most ranges)
+        return
     for p in range(p0, p1):
-        e0 = binc[p]
-        e1 = binc[p + 1]
+        e0 = boff[p]
+        e1 = boff[p + 1]
         if e0 == e1:
             continue
         fx = force[p, 0]
         fy = force[p, 1]
         tq = torque[p]
         for e in range(e0, e1):
-            k = binc[e]
-            b = k >> 1
-            if k & 1 == 0:
-                fx += bacc[b, A_FX]
-                fy += bacc[b, A_FY]
-                tq += bacc[b, A_T1]
-            else:
-                fx -= bacc[b, A_FX]
-                fy -= bacc[b, A_FY]
-                tq += bacc[b, A_T2]
+            fx += bslot[e, SL_FX]
+            fy += bslot[e, SL_FY]
+            tq += bslot[e, SL_T]
         force[p, 0] = fx
         force[p, 1] = fy
         torque[p] = tq
@@ -324,17 +342,17 @@ def _add_loads(p0, p1, force, torque, bacc, binc):
 @keyed
 @njit(cache=True)
 def _shared(x, cs, radius, bhot, bij, bint, bref, bst, hist, step, log, info, benergy,
-            cellv, img, bacc, bev):
+            cellv, img, bslot, bacc, bev):
     """The serial part of the pass, in bond order (module doc): energy sums, breaks (the
     pair's flag in the contact list, the log, the energy released), re-bonds, the virial."""
     periodic = cellv.shape[0] > 0
     nb = bint.shape[0]
     e_dashpot = 0.0  # summed in a register, in bond order
     vxx = vxy = vyx = vyy = 0.0
-    for c in range((nb + BCHUNK - 1) // BCHUNK):
-        if bev[nb + c] == 0 and not periodic:
+    for g in range((nb + GROUP - 1) // GROUP):
+        if bev[nb + g] == 0 and not periodic:
             continue
-        for b in range(c * BCHUNK, min(nb, (c + 1) * BCHUNK)):
+        for b in range(g * GROUP, min(nb, (g + 1) * GROUP)):
             if periodic:  # f1 ⊗ r12, r12 = -d (zero for a bond that did not act)
                 fx = bacc[b, A_FX]
                 fy = bacc[b, A_FY]
@@ -412,7 +430,7 @@ def _log_break(b, x, cs, radius, bhot, bij, bint, bref, bst, hist, step, log, in
 @njit(cache=True, parallel=True)
 def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar, bst,
               hist, dt, step, log, info, benergy, cs, record, law, coef, mat, commit, cellv,
-              img, bacc, bev, binc):
+              img, bslot, boff, bacc, bev):
     """Bond forces of one step, or of a probe (``dt`` = 0: nothing is dissipated).
 
     ``cellv``, ``img``: the periodic cell (``bondem.cell``; empty without one): particle 2
@@ -430,11 +448,14 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
     of a chunk, a break, a probe); a brittle bond needs no state between steps, and not
     writing 10 numbers per bond per step is a third of the pass's memory traffic.
 
-    ``bacc``, ``bev``: scratch of the pass (``scratch_sizes``); ``binc``: the particles'
-    incidence lists (``bonds.table``). info[0] counts the rows of ``log`` in use; a full log
-    stops logging (the caller flushes it after every step chunk and sizes it so that this
-    does not happen). ``cs`` (2, n) is scratch for the particles' cos θ and sin θ, computed
-    once per step rather than twice per bond.
+    ``bslot``, ``boff``, ``bacc``, ``bev``: the tasks and slots (``bonds.table``) and the
+    scratch of the pass (``scratch_shapes``): the loads in ``bslot`` on return are for the
+    pair pass to add (``add_bond_loads``, module doc).
+
+    info[0] counts the rows of ``log`` in use; a full log stops logging (the caller flushes
+    it after every step chunk and sizes it so that this does not happen). ``cs`` (2, n) is
+    scratch for the particles' cos θ and sin θ, computed once per step rather than twice per
+    bond.
     """
     periodic = cellv.shape[0] > 0
     if periodic:
@@ -444,12 +465,16 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
     if nb == 0:
         return
     cos_sin_all(theta, cs)
-    for c in prange((nb + BCHUNK - 1) // BCHUNK):
-        bev[nb + c] = _bonds(c * BCHUNK, min(nb, (c + 1) * BCHUNK), x, v, theta, omega, radius,
-                             bhot, bij, bint, bref, bpar, bst, dt, cs, record, law, coef, mat,
-                             commit, cellv, img, bacc, bev)
-    n = x.shape[0]
-    for pb in prange((n + PBLOCK - 1) // PBLOCK):
-        _add_loads(pb * PBLOCK, min(n, (pb + 1) * PBLOCK), force, torque, bacc, binc)
+    task = boff[boff.shape[0] - 1]  # bonds per task, a multiple of GROUP (``bonds.table``)
+    for t in prange((nb + task - 1) // task):
+        b0 = t * task
+        b1 = min(nb, b0 + task)
+        _bonds(b0, b1, x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar,
+               bst, dt, cs, record, law, coef, mat, commit, cellv, img, bslot, bacc, bev)
+        for g in range(b0 // GROUP, (b1 + GROUP - 1) // GROUP):
+            f = 0
+            for b in range(g * GROUP, min(b1, (g + 1) * GROUP)):
+                f |= bev[b]
+            bev[nb + g] = f
     _shared(x, cs, radius, bhot, bij, bint, bref, bst, hist, step, log, info, benergy, cellv,
-            img, bacc, bev)
+            img, bslot, bacc, bev)

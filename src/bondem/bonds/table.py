@@ -1,26 +1,36 @@
 """The run's tables of the bonds: the hot copy the bond pass reads, the reference state, the
-images across a periodic cell, the bonds' rows in the contact list, and each particle's list
-of bonds (the order in which the parallel pass adds their loads, ``bonds.kernel``).
+images across a periodic cell, the bonds' rows in the contact list, and the slots of the
+bonds' loads on each particle (the order in which they are added, ``bonds.kernel``).
 
 The bond pass reads, per bond and per step, a hot copy of what it needs: ``bhot`` (float64,
 NHOT columns: the reference state, then the law's and criterion's parameters) and ``bij``
-(int64: the internal positions of both particles and the law code). Read from ``bint``,
-``bref``, ``bpar`` and ``pos_of_id`` it was 224 B in three tables plus two lookups per bond;
-the copy is 160 B in two. ``bint`` / ``bref`` / ``bpar`` stay the record (checkpoints, the
-user's arrays): the copy is rebuilt at each run entry (``hot_table``), its positions at
-each list rebuild (``mark_bonds``), and the kernel updates both at a break or a re-bond.
+(int64: the internal positions of both particles, the law code, the image code and the
+load slots). Read from ``bint``, ``bref``, ``bpar`` and ``pos_of_id`` it was 224 B in three
+tables plus two lookups per bond; the copy is 184 B in two. ``bint`` / ``bref`` / ``bpar``
+stay the record (checkpoints, the user's arrays): the copy is rebuilt at each run entry
+(``hot_table``), its positions at each list rebuild (``mark_bonds``), and the kernel
+updates both at a break or a re-bond.
 In a periodic cell J_IMG is the image code of particle 2 (``bondem.cell``): the bond acts
 between x1 and x2 + h s, the minimum image, set with the positions.
 
-``binc`` (int64, n + 1 + 2 nb) is the particles' incidence lists, rebuilt with the
-positions: binc[p] .. binc[p + 1] - 1 index the entries of particle p, each 2 b + side
-(side 0: p is the bond's particle 1, side 1: its particle 2), in increasing bond index b.
+Threads: the bond pass splits the bonds into one task per thread, boff[n + 1] bonds each
+(a multiple of GROUP, ``task_size``, set at the run's entry). A particle all of whose bonds
+are in one task (most of them: a bond's particles are near in the cell order, and so are
+the bonds made in it) gets its bond loads from that task, added in place in bond order.
+Each other particle gets a slot per bond in ``bslot`` (2 nb, 3: fx, fy, torque), laid out
+particle after particle: particle p's slots are boff[p] .. boff[p + 1] - 1, one per bond of
+p in increasing bond index; bond b writes into slots bij[b, J_S1] (its particle 1) and
+bij[b, J_S2] (particle 2), -1 for a particle it loads in place. The pair pass then adds
+each particle's slots in order before its pair loads (``bonds.kernel``). Either way, every
+particle's bond loads are added in increasing bond index, as by one serial loop: the split
+changes no bit.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from ..cell import NO_SHIFT, image_code
@@ -38,12 +48,21 @@ J_P1 = 0  # internal position of body 1
 J_P2 = 1
 J_LAW = 2  # -1: broken; else inelastic kind * 16 + criterion kind
 J_IMG = 3  # image code of body 2 (NO_SHIFT outside a periodic cell)
-NBIJ = 4
+J_S1 = 4  # slot of the bond's loads on body 1 in ``bslot`` (-1: in place; module doc)
+J_S2 = 5  # on body 2
+NBIJ = 6
+GROUP = 256  # bonds per group of the pass's event flags (``bonds.kernel``)
 
 
-def incidence_size(n: int, nb: int) -> int:
-    """Length of ``binc`` for n particles and nb bonds."""
-    return n + 1 + 2 * nb
+def offsets_size(n: int, nb: int) -> int:
+    """Length of ``boff`` for n particles and nb bonds (0 without bonds)."""
+    return n + 2 if nb else 0
+
+
+def task_size(nb: int, threads: int) -> int:
+    """Bonds per task of the bond pass on ``threads`` threads (module doc)."""
+    task = (nb + threads - 1) // max(threads, 1)
+    return max(GROUP, (task + GROUP - 1) // GROUP * GROUP)
 
 
 @keyed
@@ -64,15 +83,15 @@ def hot_row(b, bint, bref, bpar, bhot, bij):
 
 @keyed
 @njit(cache=True)
-def hot_table(bint, bref, bpar, pos_of_id, bhot, bij, x, cellv, binc):
-    """Fill the hot copy of every bond (see NHOT) from the record and ``pos_of_id``, and the
-    incidence lists ``binc``."""
+def hot_table(bint, bref, bpar, pos_of_id, bhot, bij, x, cellv, boff):
+    """Fill the hot copy of every bond (see NHOT) from the record and ``pos_of_id``, and lay
+    out the load slots (``incidence``)."""
     for b in range(bint.shape[0]):
         hot_row(b, bint, bref, bpar, bhot, bij)
         bij[b, J_P1] = pos_of_id[bint[b, L.I_ID1]]
         bij[b, J_P2] = pos_of_id[bint[b, L.I_ID2]]
     bond_images(bij, x, cellv)
-    incidence(bij, binc)
+    incidence(bij, boff)
 
 
 @keyed
@@ -91,32 +110,50 @@ def bond_images(bij, x, cellv):
 
 @keyed
 @njit(cache=True)
-def incidence(bij, binc):
-    """Each particle's bonds (module doc), by a counting sort of the bonds in their order:
-    O(n + nb), at each list rebuild. Positions not yet set (a run entry before its rebuild,
-    ``pos_of_id`` stale) leave every list empty: the rebuild makes them."""
+def incidence(bij, boff):
+    """The tasks of the bond pass and the slots of the particles whose bonds are in more than
+    one (module doc), in O(n + nb), at each list rebuild. Positions not yet set (a run entry
+    before its rebuild, ``pos_of_id`` stale) leave every particle without slots: the rebuild
+    makes them."""
     nb = bij.shape[0]
-    n = binc.shape[0] - 1 - 2 * nb
-    for p in range(n + 1):
-        binc[p] = 0
+    n = boff.shape[0] - 2
+    if n < 0:  # no bonds
+        return
+    boff[: n + 1] = 0
+    task = boff[n + 1]
     for b in range(nb):
         if not (0 <= bij[b, J_P1] < n and 0 <= bij[b, J_P2] < n):
-            binc[: n + 1] = n + 1
+            bij[:, J_S1] = -1
+            bij[:, J_S2] = -1
             return
+    first = np.full(n, -1, np.int64)  # the task of each particle's first bond
+    shared = np.zeros(n, np.bool_)  # bonds in more than one task
     for b in range(nb):
-        binc[bij[b, J_P1] + 1] += 1
-        binc[bij[b, J_P2] + 1] += 1
-    binc[0] = n + 1
-    for p in range(n):
-        binc[p + 1] += binc[p]
-    for b in range(nb):  # binc[p] is the next free entry of p ...
+        t = b // task
         for side in range(2):
             p = bij[b, J_P1 + side]
-            binc[binc[p]] = 2 * b + side
-            binc[p] += 1
-    for p in range(n, 0, -1):  # ... and ends at the start of p + 1
-        binc[p] = binc[p - 1]
-    binc[0] = n + 1
+            if first[p] < 0:
+                first[p] = t
+            elif first[p] != t:
+                shared[p] = True
+    for b in range(nb):
+        for side in range(2):
+            p = bij[b, J_P1 + side]
+            if shared[p]:
+                boff[p + 1] += 1
+    for p in range(n):
+        boff[p + 1] += boff[p]
+    for b in range(nb):  # boff[p] is the next free slot of p ...
+        for side in range(2):
+            p = bij[b, J_P1 + side]
+            if shared[p]:
+                bij[b, J_S1 + side] = boff[p]
+                boff[p] += 1
+            else:
+                bij[b, J_S1 + side] = -1
+    for p in range(n, 0, -1):  # ... and ends at the first of p + 1
+        boff[p] = boff[p - 1]
+    boff[0] = 0
 
 
 @keyed
@@ -166,11 +203,10 @@ def broken_offset(r1, r2, d0):
 
 @keyed
 @njit(cache=True)
-def mark_bonds(bint, bref, radius, pos_of_id, start, partner, hist, bij, x, cellv, binc):
+def mark_bonds(bint, bref, radius, pos_of_id, start, partner, hist, bij, x, cellv, boff):
     """After a list rebuild: find each bond's row in the list (the lower particle's row, or
     across a periodic boundary the other's); flag the intact ones so the contact law skips
-    them; refresh the internal positions and images of the hot copy, and the incidence
-    lists."""
+    them; refresh the internal positions and images of the hot copy, and the load slots."""
     npair = start[pos_of_id.shape[0]] if pos_of_id.shape[0] > 0 else 0
     for k in range(npair):
         hist[k, H_BOND] = 0.0
@@ -195,5 +231,5 @@ def mark_bonds(bint, bref, radius, pos_of_id, start, partner, hist, bij, x, cell
             hist[slot, H_BOND] = BONDED if bint[b, L.I_INTACT] == 1 else broken_offset(
                 radius[i], radius[j], bref[b, L.R_D0])
     bond_images(bij, x, cellv)
-    incidence(bij, binc)
+    incidence(bij, boff)
 

@@ -8,6 +8,7 @@ import math
 
 from numba import njit, prange
 
+from ..bonds.kernel import add_bond_loads
 from ..cell import CV_AFFINE, CV_L
 from ..contact.normal import LUDING
 from ..contact.pair import H_BOND, H_DMAX, H_FD, H_FT, H_MR, contact_force, contact_reach
@@ -20,8 +21,13 @@ def make_pair_forces(LAW: int, PERIODIC: bool = False):
 
     @njit(cache=True, parallel=True)
     def pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist, strips,
-                    nstrip, coef, dt, estrip, pshift, img, cellv):
+                    nstrip, coef, dt, estrip, pshift, img, cellv, bslot, boff):
         """Add the pair contact forces into ``force``/``torque`` (strip scheme, see module doc).
+
+        First, in phase 0, each even strip's task adds the bonds' loads (``bslot``, ``boff``:
+        ``bonds.kernel.add_bond_loads``) on the particles of its strip and the next: no other
+        task of the phase touches those, and the next phase comes after, so every particle
+        gets its bond loads before its pair loads, in bond order (the serial bond loop's).
 
         Only a law with a memory of the overlap (Luding) has the history column H_DMAX, and
         only a model with rolling resistance (or Luding's) the column H_MR.
@@ -36,6 +42,9 @@ def make_pair_forces(LAW: int, PERIODIC: bool = False):
             nh = (nstrip - phase + 1) // 2
             for hs in prange(nh):
                 s = 2 * hs + phase
+                if phase == 0:
+                    add_bond_loads(strips[s], strips[min(s + 2, nstrip)], force, torque,
+                                   bslot, boff)
                 e_damp = 0.0
                 e_slip = 0.0
                 e_roll = 0.0

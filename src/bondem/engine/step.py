@@ -204,7 +204,7 @@ def kernels(LAW: int, PERIODIC: bool = False) -> SimpleNamespace:
                   start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips, info,
                   coef, wall_p, wall_geo, wall_vt, wall_mat, wall_force, gravity, alpha,
                   energy, estrip, eblock, wblock, bint, bref, bpar, bst, blog, blog_info,
-                  benergy, bhot, bij, bacc, bev, binc, step0, cs, wchunk, wtouch, cellv, img,
+                  benergy, bhot, bij, bslot, boff, bacc, bev, step0, cs, wchunk, wtouch, cellv, img,
                   pshift, pshift2):
         """Advance ``nsteps`` velocity-Verlet steps; ``wall_vt[k]``: wall velocities of step k.
 
@@ -260,7 +260,7 @@ def kernels(LAW: int, PERIODIC: bool = False) -> SimpleNamespace:
                                dof, fext, text, xbuild, wall_hist, wtouch, cull, in_list_order,
                                skin, start,
                                partner, hist, start2, partner2, hist2, pos_of_id, hist_flip,
-                               cell_start, strips, info, bint, bref, bij, binc, cellv, pshift,
+                               cell_start, strips, info, bint, bref, bij, boff, cellv, pshift,
                                pshift2, img):
                     return k, OVERFLOW
                 if cull:
@@ -269,9 +269,10 @@ def kernels(LAW: int, PERIODIC: bool = False) -> SimpleNamespace:
                 cell_images(cellv, img)
             bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar, bst,
                       hist, dt, step0 + k + 1, blog, blog_info, benergy, cs, k == nsteps - 1,
-                      LAW, coef, mat, True, cellv, img, bacc, bev, binc)
+                      LAW, coef, mat, True, cellv, img, bslot, boff, bacc, bev)
             pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist,
-                        strips, info[I_NSTRIP], coef, dt, estrip, pshift, img, cellv)
+                        strips, info[I_NSTRIP], coef, dt, estrip, pshift, img, cellv, bslot,
+                        boff)
             log_full = blog_info[0] > blog.shape[0] - bint.shape[0]
             fused = k < nsteps - 1 and not log_full
             if PERIODIC:
@@ -292,8 +293,8 @@ def kernels(LAW: int, PERIODIC: bool = False) -> SimpleNamespace:
     def probe_forces(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
                      wall_hist, start, partner, hist, strips, info, coef, wall_p, wall_geo,
                      wall_v, wall_mat, wall_force, gravity, estrip, eblock, wblock, pos_of_id,
-                     bint, bref, bpar, bst, blog, blog_info, benergy, bhot, bij, bacc, bev, binc,
-                     cs, wchunk, wtouch, step, failure, cellv, img, pshift):
+                     bint, bref, bpar, bst, blog, blog_info, benergy, bhot, bij, bslot, boff,
+                     bacc, bev, cs, wchunk, wtouch, step, failure, cellv, img, pshift):
         """Forces of the current configuration without advancing time or springs; with
         ``failure``, bonds fail (logged at ``step``), damage and yield at this state.
         PERIODIC: the virials of this state (the next step's trapezoid starts from them)."""
@@ -306,9 +307,9 @@ def kernels(LAW: int, PERIODIC: bool = False) -> SimpleNamespace:
             cell_images(cellv, img)
         bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar, bst,
                   hist, 0.0, step, blog, blog_info, benergy, cs, True, LAW, coef, mat, failure,
-                  cellv, img, bacc, bev, binc)
+                  cellv, img, bslot, boff, bacc, bev)
         pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist, strips,
-                    info[I_NSTRIP], coef, 0.0, estrip, pshift, img, cellv)
+                    info[I_NSTRIP], coef, 0.0, estrip, pshift, img, cellv, bslot, boff)
         if PERIODIC:
             w = _cell_virial(cellv, estrip, info[I_NSTRIP])
             for c in range(4):
