@@ -362,13 +362,52 @@ def test_older_checkpoints_are_read_with_their_history_columns_moved(tmp_path, r
     assert np.array_equal(a._hist[:, 2], b._hist[:, 2])  # the next step's dashpot forces
 
 
+def test_version_3_checkpoint_is_read_with_the_bond_dashpot_loads_0(tmp_path):
+    # version 3 had no dashpot loads in the bond state (16 columns, the new ones are the
+    # last three): the same state written that way loads with them 0 and continues bitwise;
+    # only the first step's bond dashpot booking differs (it has no old loads)
+    from bondem.bonds import layout as BL
+
+    sys.path.insert(0, str(Path(__file__).parent / "bonds"))
+    from test_sample import glued_sample
+
+    sim = glued_sample()  # bond dashpots (damping ratio 0.1)
+    sim.run(400)
+    saved = checkpoint.save(tmp_path / "ck.npz", sim)
+    with np.load(saved) as z:
+        arrays = {k: z[k] for k in z.files}
+    doc = json.loads(arrays["manifest"].tobytes())
+    key = doc["simulation"]["state"]["bonds"]["state"]["state"]["key"]
+    arrays[key] = np.ascontiguousarray(arrays[key][:, :BL.S_FDN])
+    doc["version"] = 3
+    doc["simulation"]["state"]["bonds"]["state"]["state"]["shape"] = list(arrays[key].shape)
+    arrays["manifest"] = np.frombuffer(json.dumps(doc).encode(), np.uint8)
+    old = tmp_path / "v3.npz"
+    with open(old, "wb") as f:
+        np.savez(f, **arrays)
+    a, b = checkpoint.load(saved)[0], checkpoint.load(old)[0]
+    assert np.abs(a.bonds.state[:, BL.S_FDN]).max() > 0
+    assert b.bonds.state.shape == a.bonds.state.shape
+    assert (b.bonds.state[:, BL.S_FDN:] == 0).all()
+    assert np.array_equal(b.bonds.state[:, :BL.S_FDN], a.bonds.state[:, :BL.S_FDN])
+    a.run(30)
+    b.run(30)
+    pa, pb = a.particles, b.particles
+    for k in ("x", "v", "theta", "omega", "force", "torque"):
+        assert np.array_equal(getattr(pa, k), getattr(pb, k)), k
+    assert np.array_equal(a.bonds.state, b.bonds.state)  # the dashpot loads caught up
+    ea, eb = a.energy(), b.energy()
+    assert {k for k in ea if ea[k] != eb[k]} <= {"dissipated_bond_damping", "dissipated",
+                                                  "balance"}
+
+
 def test_wrong_format_or_version_gives_a_clear_error(saved, tmp_path):
     def version(v):
         return lambda d: d.update(version=v)
 
-    newer = rewrite(saved, tmp_path / "v4.npz", version(4))
+    newer = rewrite(saved, tmp_path / "v5.npz", version(5))
     with pytest.raises(BondemInputError,
-                       match=r"format version 4 .*reads versions \(1, 2, 3\).*upgrade"):
+                       match=r"format version 5 .*reads versions \(1, 2, 3, 4\).*upgrade"):
         checkpoint.load(newer)
     for bad in (0, "1", None, 1.0):
         with pytest.raises(BondemInputError, match="format version .* not supported"):

@@ -180,6 +180,14 @@ def test_rates_are_the_time_derivatives_of_the_displacements(rng):
     np.testing.assert_allclose(fd, exact, rtol=1e-6, atol=1e-9)
 
 
+def _shadow(sim):
+    """Σ (|F|² / m + τ² / I) dt² / 8 [J]: velocity Verlet's kinetic energy at full steps
+    differs from the trapezoid of the work by the change of this (telescoped) term."""
+    p = sim.particles
+    return float(((p.force ** 2).sum(1) / p.mass + p.torque ** 2 / p.inertia).sum()
+                 * sim.dt ** 2 / 8)
+
+
 def test_damped_pair_books_what_its_dashpots_dissipate():
     # bond dashpots through the exact rates: kinetic + elastic + dissipated stays E0 to the
     # integrator's error (the dashpots' work is booked at the half-step rates: O(dt²))
@@ -191,10 +199,77 @@ def test_damped_pair_books_what_its_dashpots_dissipate():
     sim.compute_forces()
     e0 = sim.energy()
     total0 = e0["kinetic"] + e0["elastic"]
+    s0 = _shadow(sim)
     sim.run(20000)
     e = sim.energy()
     assert e["dissipated_bond_damping"] > 0.5 * total0  # most of it is gone by now
-    # the dissipation is booked from the half-step rates, the dashpot works on them too: the
-    # books differ at O(dt²) over the decay (measured 1.6e-4 of E0 at dt = 0.2 × critical;
-    # 1e-3 leaves a factor 6)
-    assert abs(e["balance"] - e0["balance"]) <= 1e-3 * total0
+    # the dashpots are booked with the trapezoid of their old and new loads, as velocity
+    # Verlet books the kinetic energy: the balance then moves by the change of the
+    # integrator's O(dt²) shadow term Σ (|F|² / m + τ² / I) dt² / 8 (here -1.15 % of E0 at
+    # dt = 0.2 × critical, a quarter of that at half the step, the initial stretch, bend and
+    # spin loads decaying), and closes to 5.5e-5 of E0 once it is counted (3e-4: a factor 5;
+    # the end-of-step loads' booking came to 1.6e-4 here, by a cancellation of its O(dt)
+    # error with the shadow term over a full decay, and to 11x the bound mid-oscillation in
+    # the test below)
+    drift = e["balance"] - e0["balance"]
+    assert abs(drift - (_shadow(sim) - s0)) <= 3e-4 * total0
+
+
+def test_damped_pair_closes_its_books_at_every_step_to_second_order():
+    """Two equal disks, a bond with a normal dashpot (ζ = 0.2), released at rest from a
+    stretch δ0 along x: the motion stays on the line (no shear, no rotation).
+
+    Error bound. Velocity Verlet gives each particle, per step, exactly
+    KE_{n+1} - KE_n = (F_n + F_{n+1})/2 · Δx + (F_{n+1}² - F_n²) dt²/(8 m). On a fixed line
+    the spring's trapezoid work is exactly minus the change of ½ k_n δn², and Δδn is exactly
+    δ̇n dt at the half-step rate the dashpot reads, so booking the dashpot with the trapezoid
+    of its old and new loads leaves only the telescoped last term: after n steps the balance
+    moved by (F_n² - F_0²) dt² / (4 m) (two particles, |F| alike). With |F| <= (1 + 2 ζ) k_n δ0
+    (spring plus dashpot at most) and ω0² = k_n / m_eff = 2 k_n / m, that is at most
+    (1 + 2 ζ)² (ω0 dt)² / 4 of E0 = ½ k_n δ0², at every step.
+
+    The end-of-step loads alone (the first-order booking, c δ̇n² dt) differ from the
+    trapezoid by Σ ½ (f_d,n+1 - f_d,n) δ̇n dt ≈ ¼ c dt δ̇n²: ζ ω0 dt of E0 where the pair moves
+    fastest, first order in dt. It is reconstructed here from the recorded dashpot loads and
+    must break the bound (11x at ω0 dt = 0.02, ζ = 0.2)."""
+    from bondem.bonds import layout as BL
+
+    r, rho, kn, zeta, d0, w0dt = 1e-3, 2500.0, 1e6, 0.2, 1e-5, 0.02
+    m = rho * math.pi * r * r
+    w0 = math.sqrt(kn / (0.5 * m))
+    dt = w0dt / w0
+    sim = bondem.Simulation(contact=bondem.contact.Linear(kn=kn, friction=0.0), dt=dt)
+    sim.add_particles(x=[[0.0, 0.0], [2 * r, 0.0]], radius=r, density=rho)
+    law = bondem.bonds.LinearElastic(kn=kn, kt=0.5 * kn, kr=0.1, damping_ratio=zeta)
+    sim.bond([[0, 1]], bondem.bonds.BondModel(law=law, criterion=bondem.bonds.Unbreakable()))
+    sim.particles.x[1, 0] += d0
+    sim.compute_forces()
+    e0 = sim.energy()
+    E0 = 0.5 * kn * d0 * d0
+    assert e0["elastic_bonds"] == pytest.approx(E0, rel=1e-9)
+    cn = sim.bonds.par[0, BL.P_CN]
+    f0 = sim.particles.force[0, 0]
+    drift, fd, dissipated, shadow = [], [], [], []
+
+    def sample(s):
+        e = s.energy()
+        drift.append(e["balance"] - e0["balance"])
+        shadow.append((s.particles.force[0, 0] ** 2 - f0 * f0) * dt * dt / (4 * m))
+        fd.append(s.bonds.state[0, BL.S_FDN])
+        dissipated.append(e["dissipated_bond_damping"])
+
+    sim.run(round(3 * 2 * math.pi / w0dt), callback=sample, every=1)  # three periods
+    p = sim.particles
+    assert np.abs(p.x[:, 1]).max() == 0.0 and np.abs(p.theta).max() == 0.0  # on the line
+    assert dissipated[-1] > 0.99 * E0  # E0 is gone after three periods (measured 0.9994)
+    bound = (1 + 2 * zeta) ** 2 * (w0 * dt) ** 2 / 4 * E0
+    err = np.abs(drift).max()
+    assert err <= bound  # measured 0.51 of it: F_n -> 0, the drift is -F_0² dt² / (4 m)
+    # and the books close to round-off once that shadow term is counted
+    assert np.abs(np.array(drift) - shadow).max() <= 1e-6 * bound  # measured 1e-9
+    # the first-order booking, from the same dashpot loads f_d = c δ̇n
+    f = np.array([0.0, *fd])
+    first = np.cumsum(f[1:] ** 2 / cn * dt)
+    trap = np.cumsum(0.5 * (f[:-1] + f[1:]) * f[1:] / cn * dt)
+    np.testing.assert_allclose(trap, dissipated, rtol=1e-9, atol=1e-12 * E0)
+    assert np.abs(np.array(drift) + first - trap).max() > 5 * bound  # measured 11x

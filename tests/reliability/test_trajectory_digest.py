@@ -20,10 +20,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bonds"))
 from test_sample import glued_sample  # noqa: E402
 
 # recorded at commit d2dbcf9 (+ this test); the energy terms changed on purpose when slip
-# and the walls' work (issue 20), then the contact dashpots, were booked with the trapezoid:
-# the trajectory itself (positions, velocities, forces, bond state) digests to
-# 0x8A2DD87E4F2D970D before and after both
-EXPECTED = 0x543E7A369CBE6449
+# and the walls' work (issue 20), then the contact dashpots, then the bond dashpots (issue
+# 28, which also added the last dashpot loads to the bond state) were booked with the
+# trapezoid: the trajectory itself (positions, velocities, forces, the bond state's first
+# 16 columns) digests to 0x8A2DD87E4F2D970D before and after all three, with the serial
+# bond pass and the parallel one
+EXPECTED = 0x6263FBB8B7F7DB7E
 
 
 def trajectory_digest(threads: int = 1) -> int:

@@ -275,13 +275,20 @@ def _bonds(b0, b1, x, v, theta, omega, force, torque, radius, bhot, bij, bint, b
             dn_dot, dt_dot, th_dot = conjugate_rates(
                 v[i, 0], v[i, 1], omega[i], v2x, v2y, omega[j], nx, ny, g,
                 r1x, r1y, r2x, r2y)
-            N += cn * dn_dot
-            T += ct * dt_dot
-            W += cr * th_dot
-            if dt > 0.0:
-                bacc[b, A_E] = (cn * dn_dot * dn_dot + ct * dt_dot * dt_dot
-                                + cr * th_dot * th_dot) * dt
+            nd = cn * dn_dot
+            td = ct * dt_dot
+            wd = cr * th_dot
+            N += nd
+            T += td
+            W += wd
+            if dt > 0.0:  # trapezoid of the last and new dashpot loads over the step
+                bacc[b, A_E] = 0.5 * ((bst[b, L.S_FDN] + nd) * dn_dot
+                                      + (bst[b, L.S_FDT] + td) * dt_dot
+                                      + (bst[b, L.S_FDM] + wd) * th_dot) * dt
                 ev |= EV_DAMP
+            bst[b, L.S_FDN] = nd
+            bst[b, L.S_FDT] = td
+            bst[b, L.S_FDM] = wd
         if keep:
             bst[b, L.S_FN] = N
             bst[b, L.S_FT] = T

@@ -61,7 +61,13 @@ S_DPN = 12  # plastic displacements δn^p [m], δt^p [m], θ^p [rad]
 S_DPT = 13
 S_DPR = 14
 S_P = 15  # accumulated plastic measure p [-]
-NSTATE = 16
+# the dashpots' loads of the last step (c_n δ̇n [N], c_t δ̇t [N], c_r θ̇ [N m]), so that the
+# step's dissipation is booked with the trapezoid of the old and new loads, as velocity
+# Verlet books the kinetic energy (checkpoint format 4; older ones read them as 0)
+S_FDN = 16
+S_FDT = 17
+S_FDM = 18
+NSTATE = 19
 
 # break log rows
 L_STEP = 0

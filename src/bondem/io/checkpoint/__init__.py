@@ -5,8 +5,8 @@
 simulation and gets back bitwise: NumPy arrays, numbers, strings, None, lists, tuples and
 (nested) dicts.
 
-File format (format name ``bondem-checkpoint``, version 3; versions 1 and 2 are read too)
-------------------------------------------------------------------------------------------
+File format (format name ``bondem-checkpoint``, version 4; versions 1 to 3 are read too)
+-----------------------------------------------------------------------------------------
 An uncompressed NumPy ``.npz`` archive (a zip of ``.npy`` files), written exactly at the path
 given (no suffix is added; ``.npz`` is the convention). Its entries are
 
@@ -15,7 +15,7 @@ given (no suffix is added; ``.npz`` is the convention). Its entries are
   ``sim/walls/3/point`` or ``extra/<key>``; dtype, shape and bytes are the
   simulation's own (``np.save``), so floats are exact.
 
-The manifest is ``{"format": "bondem-checkpoint", "version": 3, "bondem": "<version>",
+The manifest is ``{"format": "bondem-checkpoint", "version": 4, "bondem": "<version>",
 "numpy": "<version>", "simulation": <value>, "extra": <value>}`` where a value is encoded as
 
 * JSON ``null``, ``true``/``false``, an integer, a string, or a finite float (written with
@@ -63,7 +63,8 @@ run may reuse the list. The contact-coefficient cache key (an ``id()``) is store
 The code, by part: ``classes`` (what may be stored, and as which state), ``encode`` /
 ``decode`` (values to and from the manifest and its arrays), ``names`` (locations, array
 keys, function references), ``run_state`` (what a Simulation needs beyond its generic state:
-the cache key, the break log, version 1's history columns, the checks before a resume).
+the cache key, the break log, older versions' history and bond state columns, the checks
+before a resume).
 
 Reading a checkpoint with plain NumPy::
 
@@ -100,12 +101,13 @@ if TYPE_CHECKING:
     from ...simulation import Simulation
 
 FORMAT = "bondem-checkpoint"
-# 3: contact history columns (tangential force, bond flag / reference overlap, last dashpot
-# force, rolling moment, Luding's δmax), the rolling moment only with rolling resistance;
-# 2 had no dashpot column (read with it 0); 1 had (tangential force, rolling moment, bond
-# flag, δmax), read by moving its columns
-VERSION = 3
-READABLE = (1, 2, 3)
+# 4: the bond state has the last step's dashpot loads (bonds/layout.py S_FDN..S_FDM);
+# 3 had not (read with them 0). 3: contact history columns (tangential force, bond flag /
+# reference overlap, last dashpot force, rolling moment, Luding's δmax), the rolling moment
+# only with rolling resistance; 2 had no dashpot column (read with it 0); 1 had (tangential
+# force, rolling moment, bond flag, δmax), read by moving its columns
+VERSION = 4
+READABLE = (1, 2, 3, 4)
 
 
 def save(path: str | os.PathLike, sim: Simulation, extra: dict | None = None) -> Path:

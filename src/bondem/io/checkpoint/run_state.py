@@ -1,6 +1,7 @@
 """What a checkpoint does for a ``Simulation`` beyond its generic state: the coefficient
 cache key re-bound to the loaded contact model, the break log packed into one array, the
-contact history columns of version 1 moved, and the checks that the run can resume here."""
+contact history columns of versions 1 and 2 moved, the bond state of versions 1 to 3
+widened, and the checks that the run can resume here."""
 
 from __future__ import annotations
 
@@ -69,6 +70,19 @@ def history_columns_from_version_2(sim: Simulation) -> None:
         sim._nhist += 1
 
 
+def bond_state_from_version_3(sim: Simulation) -> None:
+    """Versions 1 to 3 kept no dashpot loads in the bond state: its columns S_FDN..S_FDM
+    (the last ones) are read as 0 (the first step after the resume books its bond dashpots
+    from the new loads alone; the trajectory does not depend on them)."""
+    from ...bonds import layout as BL
+
+    b = getattr(sim, "bonds", None)
+    st = getattr(b, "state", None)
+    if isinstance(st, np.ndarray) and st.ndim == 2 and st.shape[1] == BL.S_FDN:
+        b.state = np.ascontiguousarray(
+            np.hstack([st, np.zeros((st.shape[0], BL.NSTATE - BL.S_FDN))]))
+
+
 def upgrade_state(sim: Simulation) -> None:
     """Attributes a checkpoint written before the periodic cell lacks: no cell, no image
     codes, no controller, the cell's energy term 0."""
@@ -101,6 +115,8 @@ def finish(path: Path, sim: Simulation, doc: dict) -> None:
         history_columns_from_version_2(sim)
         if left:
             sim._fingerprint = sim._fingerprint_now()
+    if doc.get("version") in (1, 2, 3):
+        bond_state_from_version_3(sim)
     upgrade_state(sim)
     fresh = type(sim)(contact=sim.contact).__getstate__()
     missing = sorted(set(fresh) - set(sim.__dict__))
