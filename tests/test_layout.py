@@ -231,6 +231,7 @@ ROOT_MODULES = {
     "bondem.shapes": "the walls' gap kernels, shared by the step, energies and measures",
     "bondem.neighbors": "the 2D cell list shared by the engine and ``periodic_cell``",
     "bondem.trig": "the vectorised cos/sin of every particle, for the bond kernel",
+    "bondem.kernel_cache": "numba's disk cache for every package's kernels (imports nothing)",
 }
 # shims: old import paths of moved modules (module -> where it moved). Each is only a
 # docstring "Moved to ``bondem.X``; kept for old import paths." and imports from X.
@@ -247,9 +248,7 @@ SHIMS = {
 # the modules that still import through a shim: the files being rewritten on the issue-28
 # branch (engine/, bonds/, run_context, simulation), fixed after its merge. Remove a name
 # once it imports from the new place; a module of bondem must not start using a shim.
-SHIM_USERS = {"bondem.engine.step", "bondem.engine.rebuild", "bondem.engine.pairs",
-              "bondem.engine.particles", "bondem.bonds.kernel", "bondem.run_context",
-              "bondem.simulation"}
+SHIM_USERS: set[str] = set()  # no module of bondem imports an old path
 
 
 def shim_target(path: Path) -> str | None:
@@ -294,7 +293,7 @@ def test_every_shim_is_a_thin_re_export_of_where_its_module_moved():
     assert not others, f"modules with a 'Moved to' docstring not listed in SHIMS: {others}"
 
 
-def test_no_module_of_bondem_imports_a_shim_but_those_awaiting_the_issue_28_merge():
+def test_no_module_of_bondem_imports_a_shim():
     graph = import_graph()
     users = {name for name, deps in graph.items() if deps & set(SHIMS) and name not in SHIMS}
     assert users <= SHIM_USERS, (

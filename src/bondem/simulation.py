@@ -12,15 +12,15 @@ import numpy as np
 
 from . import engine
 from .bonds import layout as BL
-from .bonds.kernel import set_reference
 from .bonds.model import BondModel
 from .bonds.store import Bonds, break_table
+from .bonds.table import set_reference
 from .contact.model import ContactModel
 from .integrator import DEFAULT_SAFETY, bond_critical_time_step, critical_time_step
 from .io import checkpoint
 from .materials import Material
 from .neighbors import pairs_within
-from .periodic import PeriodicMixin
+from .periodic_cell.view import PeriodicMixin
 from .run_context import DERIVED, MAX_CHUNK, SCRATCH, RunContext
 from .state import FIX_ROT, FIX_X, FIX_Y, Particles
 from .state_checks import StateChecks, disk_masses
@@ -479,7 +479,7 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
         """Touching non-bonded particle pairs (by id) with their overlap [m], stored tangential
         force [N], rolling moment [N m] (pair orientation: first id's frame) and, for Luding's
         law, the memory δmax [m]."""
-        from .energy import contact_table
+        from .measure.energy import contact_table
 
         p = self.particles
         return contact_table(p, self._start, self._partner, self._hist, self._internal_pid,
@@ -490,7 +490,7 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
         system (gravity, external: forces, walls, prescribed DOFs) and energy dissipated
         (dashpots, Coulomb slip, rolling friction, local damping). ``balance`` = kinetic +
         elastic + dissipated - work, constant in time up to integration error."""
-        from .energy import energy_terms
+        from .measure.energy import energy_terms
 
         return energy_terms(self)
 

@@ -1,4 +1,4 @@
-"""numba's disk cache shared by several processes (``bondem.engine.cache``): a race between
+"""numba's disk cache shared by several processes (``bondem.kernel_cache``): a race between
 two writers may lose an entry, but never maps one kernel's key to another's machine code
 (which once made every later Hertz run between walls load a periodic Linear kernel)."""
 
@@ -9,7 +9,7 @@ import itertools
 import pytest
 
 caching = pytest.importorskip("numba.core.caching")
-from bondem.engine.cache import KeyedDataFile  # noqa: E402
+from bondem.kernel_cache import KeyedDataFile  # noqa: E402
 
 KEYS = {("hertz", "walls"): b"hertz machine code", ("linear", "periodic"): b"linear code"}
 
@@ -80,7 +80,7 @@ def test_every_law_and_periodic_variant_of_an_engine_kernel_has_its_own_name():
 TOY = '''
 import numpy as np
 from numba import njit
-from bondem.engine.cache import keyed
+from bondem.kernel_cache import keyed
 
 
 def make(LAW):
@@ -129,3 +129,107 @@ def test_two_laws_cached_by_two_processes_load_as_themselves_in_a_third(tmp_path
     call("print(RUN[0](d, f))")
     call("print(RUN[1](d, f))")
     assert call("print(RUN[1](d, f), RUN[0](d, f))") == ["27.0", "18.0"]
+
+
+def test_the_bond_kernels_are_keyed_on_the_package_sources():
+    """``hot_table`` and ``mark_bonds`` compile in ``bonds.layout``'s columns (and the other
+    kernels of ``bonds`` other files' code): numba's stamp of their own file would let an
+    edit of the layout leave them reading old columns. Every cached kernel of ``bonds`` has
+    the keyed cache, whose index key holds the digest of the sources."""
+    from numba.core.registry import CPUDispatcher
+
+    from bondem.bonds import conjugates, criteria, inelastic, kernel, table
+    from bondem.kernel_cache import SOURCES, KernelCache
+
+    dispatchers = [d for m in (kernel, table, criteria, inelastic, conjugates)
+                   for d in vars(m).values()
+                   if isinstance(d, CPUDispatcher) and d.py_func.__module__ == m.__name__]
+    names = {d.py_func.__name__ for d in dispatchers}
+    assert {"hot_table", "mark_bonds", "incidence", "bond_pass", "add_bond_loads"} <= names
+    for d in dispatchers:
+        assert isinstance(d._cache, KernelCache), d.py_func.__name__
+
+    class Codegen:  # what _index_key reads of numba's code generator
+        @staticmethod
+        def magic_tuple():
+            return ("target",)
+
+    key = table.hot_table._cache._index_key(("sig",), Codegen())
+    assert SOURCES in key[2]
+
+
+def _referenced(fn) -> list:
+    """The objects a kernel's code names: its globals (by the names in its code objects,
+    nested ones included) and its closure cells."""
+    import types
+
+    names, codes = set(), [fn.__code__]
+    while codes:
+        code = codes.pop()
+        names.update(code.co_names)
+        codes.extend(c for c in code.co_consts if isinstance(c, types.CodeType))
+    out = [fn.__globals__[n] for n in names if n in fn.__globals__]
+    out += [c.cell_contents for c in (fn.__closure__ or ())]
+    return out
+
+
+def _undigested(digest: set) -> list[str]:
+    """What the keyed kernels compile in (followed through their calls) from files that are
+    not in ``digest``."""
+    import importlib
+    import inspect
+    import pkgutil
+    import sys
+    from pathlib import Path
+
+    from numba.core.registry import CPUDispatcher
+
+    import bondem
+    from bondem import kernel_cache
+    from bondem.engine import KERNELS, PERIODIC_KERNELS
+
+    for info in pkgutil.walk_packages(bondem.__path__, "bondem."):
+        if not info.name.startswith("bondem.campaign"):  # no kernel there (and Dask)
+            importlib.import_module(info.name)
+    keyed = [d for name, m in list(sys.modules.items()) if name.startswith("bondem")
+             for d in vars(m).values()
+             if isinstance(d, CPUDispatcher) and isinstance(d._cache, kernel_cache.KernelCache)]
+    keyed += [d for table in (KERNELS, PERIODIC_KERNELS) for ns in table.values()
+              for d in vars(ns).values() if isinstance(d, CPUDispatcher)]
+    assert len(keyed) > 20  # the engine's, the bonds', the measures', the cell's
+    missing, seen, todo = [], set(), [d.py_func for d in keyed]
+    while todo:
+        fn = todo.pop()
+        if fn in seen:
+            continue
+        seen.add(fn)
+        path = Path(inspect.getfile(fn)).resolve()
+        if "bondem" not in path.parts:
+            continue
+        if path not in digest:
+            missing.append(f"{fn.__qualname__} ({path.name})")
+        for obj in _referenced(fn):
+            if isinstance(obj, CPUDispatcher):
+                todo.append(obj.py_func)
+            elif (inspect.ismodule(obj) and obj.__name__.startswith("bondem")
+                  and Path(obj.__file__).resolve() not in digest):
+                missing.append(f"{fn.__qualname__} reads {obj.__name__}")
+    return missing
+
+
+def test_every_file_a_keyed_kernel_compiles_in_is_in_the_digest():
+    """The digest (``kernel_cache.sources()``) is derived from the imports, not listed by
+    hand (issue 29, point 4): every keyed kernel of the package (the engine's with the
+    contact laws' closures, the bonds', the measures', the cell's), every kernel it calls
+    and every module it reads (``layout`` as ``L``...) come from files of the digest,
+    followed through the calls. A module left out (as one moved behind a shim at its old
+    path would be, in a hand-written list) is found: the check is shown to fail without
+    the cell's file."""
+    from pathlib import Path
+
+    from bondem import kernel_cache
+
+    digest = set(kernel_cache.sources())
+    assert _undigested(digest) == []
+    cell = Path(kernel_cache.__file__).resolve().parent / "periodic_cell" / "cell.py"
+    assert any("cell" in m for m in _undigested(digest - {cell}))

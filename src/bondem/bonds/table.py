@@ -1,0 +1,235 @@
+"""The run's tables of the bonds: the hot copy the bond pass reads, the reference state, the
+images across a periodic cell, the bonds' rows in the contact list, and the slots of the
+bonds' loads on each particle (the order in which they are added, ``bonds.kernel``).
+
+The bond pass reads, per bond and per step, a hot copy of what it needs: ``bhot`` (float64,
+NHOT columns: the reference state, then the law's and criterion's parameters) and ``bij``
+(int64: the internal positions of both particles, the law code, the image code and the
+load slots). Read from ``bint``, ``bref``, ``bpar`` and ``pos_of_id`` it was 224 B in three
+tables plus two lookups per bond; the copy is 184 B in two. ``bint`` / ``bref`` / ``bpar``
+stay the record (checkpoints, the user's arrays): the copy is rebuilt at each run entry
+(``hot_table``), its positions at each list rebuild (``mark_bonds``), and the kernel
+updates both at a break or a re-bond.
+In a periodic cell J_IMG is the image code of particle 2 (``bondem.cell``): the bond acts
+between x1 and x2 + h s, the minimum image, set with the positions.
+
+Threads: the bond pass splits the bonds into one task per thread, boff[n + 1] bonds each
+(a multiple of GROUP, ``task_size``, set at the run's entry). A particle all of whose bonds
+are in one task (most of them: a bond's particles are near in the cell order, and so are
+the bonds made in it) gets its bond loads from that task, added in place in bond order.
+Each other particle gets a slot per bond in ``bslot`` (2 nb, 3: fx, fy, torque), laid out
+particle after particle: particle p's slots are boff[p] .. boff[p + 1] - 1, one per bond of
+p in increasing bond index; bond b writes into slots bij[b, J_S1] (its particle 1) and
+bij[b, J_S2] (particle 2), -1 for a particle it loads in place. The pair pass then adds
+each particle's slots in order before its pair loads (``bonds.kernel``). Either way, every
+particle's bond loads are added in increasing bond index, as by one serial loop: the split
+changes no bit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..contact.pair import BONDED, H_BOND
+from ..kernel_cache import keyed
+from ..periodic_cell.cell import NO_SHIFT, image_code
+from . import layout as L
+from .criteria import MODE_NONE, inverse_strength
+
+HOT_REF = 0  # columns HOT_REF + R_*: bref[:, :NREF]
+HOT_PAR = L.NREF  # columns HOT_PAR + P_*: bpar[:, :P_MC + 1], the strengths P_FN..P_MC
+# as their inverses (``inverse_strength``: the brittle criterion multiplies, see
+# ``kappa_terms_inv``); damage and plasticity read the strengths from ``bpar``
+NHOT = L.NREF + L.P_MC + 1
+J_P1 = 0  # internal position of body 1
+J_P2 = 1
+J_LAW = 2  # -1: broken; else inelastic kind * 16 + criterion kind
+J_IMG = 3  # image code of body 2 (NO_SHIFT outside a periodic cell)
+J_S1 = 4  # slot of the bond's loads on body 1 in ``bslot`` (-1: in place; module doc)
+J_S2 = 5  # on body 2
+NBIJ = 6
+GROUP = 256  # bonds per group of the pass's event flags (``bonds.kernel``)
+
+
+def offsets_size(n: int, nb: int) -> int:
+    """Length of ``boff`` for n particles and nb bonds (0 without bonds)."""
+    return n + 2 if nb else 0
+
+
+def task_size(nb: int, threads: int) -> int:
+    """Bonds per task of the bond pass on ``threads`` threads (module doc)."""
+    task = (nb + threads - 1) // max(threads, 1)
+    return max(GROUP, (task + GROUP - 1) // GROUP * GROUP)
+
+
+@keyed
+@njit(cache=True)
+def hot_row(b, bint, bref, bpar, bhot, bij):
+    """The hot copy of bond b's reference, parameters and law code (not its positions)."""
+    for c in range(L.NREF):
+        bhot[b, HOT_REF + c] = bref[b, c]
+    for c in range(L.P_FN):
+        bhot[b, HOT_PAR + c] = bpar[b, c]
+    for c in range(L.P_FN, L.P_MC + 1):
+        bhot[b, HOT_PAR + c] = inverse_strength(bpar[b, c])
+    if bint[b, L.I_INTACT] == 1:
+        bij[b, J_LAW] = bint[b, L.I_INELASTIC] * 16 + bint[b, L.I_CRIT]
+    else:
+        bij[b, J_LAW] = -1
+
+
+@keyed
+@njit(cache=True)
+def hot_table(bint, bref, bpar, pos_of_id, bhot, bij, x, cellv, boff):
+    """Fill the hot copy of every bond (see NHOT) from the record and ``pos_of_id``, and lay
+    out the load slots (``incidence``)."""
+    for b in range(bint.shape[0]):
+        hot_row(b, bint, bref, bpar, bhot, bij)
+        bij[b, J_P1] = pos_of_id[bint[b, L.I_ID1]]
+        bij[b, J_P2] = pos_of_id[bint[b, L.I_ID2]]
+    bond_images(bij, x, cellv)
+    incidence(bij, boff)
+
+
+@keyed
+@njit(cache=True)
+def bond_images(bij, x, cellv):
+    """The image code of each bond's second particle: its minimum image (a bond is far
+    shorter than the cell), NO_SHIFT without a periodic cell."""
+    periodic = cellv.shape[0] > 0
+    for b in range(bij.shape[0]):
+        if periodic:
+            i, j = bij[b, J_P1], bij[b, J_P2]
+            bij[b, J_IMG] = image_code(cellv, x[i, 0] - x[j, 0], x[i, 1] - x[j, 1])
+        else:
+            bij[b, J_IMG] = NO_SHIFT
+
+
+@keyed
+@njit(cache=True)
+def incidence(bij, boff):
+    """The tasks of the bond pass and the slots of the particles whose bonds are in more than
+    one (module doc), in O(n + nb), at each list rebuild. Positions not yet set (a run entry
+    before its rebuild, ``pos_of_id`` stale) leave every particle without slots: the rebuild
+    makes them."""
+    nb = bij.shape[0]
+    n = boff.shape[0] - 2
+    if n < 0:  # no bonds
+        return
+    boff[: n + 1] = 0
+    task = boff[n + 1]
+    for b in range(nb):
+        if not (0 <= bij[b, J_P1] < n and 0 <= bij[b, J_P2] < n):
+            bij[:, J_S1] = -1
+            bij[:, J_S2] = -1
+            return
+    first = np.full(n, -1, np.int64)  # the task of each particle's first bond
+    shared = np.zeros(n, np.bool_)  # bonds in more than one task
+    for b in range(nb):
+        t = b // task
+        for side in range(2):
+            p = bij[b, J_P1 + side]
+            if first[p] < 0:
+                first[p] = t
+            elif first[p] != t:
+                shared[p] = True
+    for b in range(nb):
+        for side in range(2):
+            p = bij[b, J_P1 + side]
+            if shared[p]:
+                boff[p + 1] += 1
+    for p in range(n):
+        boff[p + 1] += boff[p]
+    for b in range(nb):  # boff[p] is the next free slot of p ...
+        for side in range(2):
+            p = bij[b, J_P1 + side]
+            if shared[p]:
+                bij[b, J_S1 + side] = boff[p]
+                boff[p] += 1
+            else:
+                bij[b, J_S1 + side] = -1
+    for p in range(n, 0, -1):  # ... and ends at the first of p + 1
+        boff[p] = boff[p - 1]
+    boff[0] = 0
+
+
+@keyed
+@njit(cache=True, inline="always")
+def rot(c, s, bx, by):
+    """(bx, by) rotated by the angle of cosine c and sine s."""
+    return c * bx - s * by, s * bx + c * by
+
+
+@keyed
+@njit(cache=True)
+def set_reference(b, i, j, x, theta, radius, bint, bref, ox=0.0, oy=0.0):
+    """Take the current configuration as the bond's reference (unstressed) state.
+
+    The cohesion point is on the line of centres, where the two disks touch (middle of the
+    overlap, or of the gap for a bond across an interposed binder); I1 and I2 coincide there.
+    (ox, oy) [m]: the image shift h s of particle j in a periodic cell.
+    """
+    xj, yj = x[j, 0] + ox, x[j, 1] + oy
+    dx = x[i, 0] - xj
+    dy = x[i, 1] - yj
+    d = math.sqrt(dx * dx + dy * dy)
+    nx, ny = dx / d, dy / d
+    # point at distance R1 + (d - R1 - R2)/2 from C1 towards C2
+    a1 = radius[i] + 0.5 * (d - radius[i] - radius[j])
+    px = x[i, 0] - a1 * nx
+    py = x[i, 1] - a1 * ny
+    c1, s1 = math.cos(theta[i]), math.sin(theta[i])
+    c2, s2 = math.cos(theta[j]), math.sin(theta[j])
+    bref[b, L.R_B1X], bref[b, L.R_B1Y] = rot(c1, -s1, px - x[i, 0], py - x[i, 1])
+    bref[b, L.R_B2X], bref[b, L.R_B2Y] = rot(c2, -s2, px - xj, py - yj)
+    bref[b, L.R_D0] = d
+    bref[b, L.R_TH1] = theta[i]
+    bref[b, L.R_TH2] = theta[j]
+    bint[b, L.I_INTACT] = 1
+    bint[b, L.I_MODE] = MODE_NONE
+
+
+@keyed
+@njit(cache=True)
+def broken_offset(r1, r2, d0):
+    """Reference overlap [m] of the contact that replaces a broken bond made at distance d0:
+    the contact law then measures from where the bond stood (no force jump at failure); a
+    bond made across a gap hands over to an ordinary contact (0)."""
+    return max(0.0, r1 + r2 - d0)
+
+
+@keyed
+@njit(cache=True)
+def mark_bonds(bint, bref, radius, pos_of_id, start, partner, hist, bij, x, cellv, boff):
+    """After a list rebuild: find each bond's row in the list (the lower particle's row, or
+    across a periodic boundary the other's); flag the intact ones so the contact law skips
+    them; refresh the internal positions and images of the hot copy, and the load slots."""
+    npair = start[pos_of_id.shape[0]] if pos_of_id.shape[0] > 0 else 0
+    for k in range(npair):
+        hist[k, H_BOND] = 0.0
+    for b in range(bint.shape[0]):
+        i = pos_of_id[bint[b, L.I_ID1]]
+        j = pos_of_id[bint[b, L.I_ID2]]
+        bij[b, J_P1] = i
+        bij[b, J_P2] = j
+        lo, hi = (i, j) if i < j else (j, i)
+        slot = -1
+        for k in range(start[lo], start[lo + 1]):
+            if partner[k] == hi:
+                slot = k
+                break
+        if slot < 0 and cellv.shape[0] > 0:
+            for k in range(start[hi], start[hi + 1]):
+                if partner[k] == lo:
+                    slot = k
+                    break
+        bint[b, L.I_SLOT] = slot
+        if slot >= 0:
+            hist[slot, H_BOND] = BONDED if bint[b, L.I_INTACT] == 1 else broken_offset(
+                radius[i], radius[j], bref[b, L.R_D0])
+    bond_images(bij, x, cellv)
+    incidence(bij, boff)
+
