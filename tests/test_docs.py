@@ -193,7 +193,8 @@ def test_the_site_builds_offline_without_a_warning_and_holds_the_reference(tmp_p
 UNITLESS = re.compile(
     r"^\s*(optional|bool|str|int|path|callable|none|dict|mapping|simulation|generator"
     r"|numpy\.random|np\.random|\w*model|material|contact|criterion|list of (str|int)"
-    r"|sequence of (str|int)|iterable of (str|int)|argparse|scenario)\b", re.I)
+    r"|sequence of (str|int)|iterable of (str|int)|argparse|scenario|options|packing|outcome"
+    r"|campaign|case)\b", re.I)
 UNIT = re.compile(r"\[[^\]]+\]")
 # pending: issue 28 branch (the bond kernels' modules are being rewritten there; their
 # docstrings are fixed with that branch). Empty today: add a "module.name" only with a

@@ -14,6 +14,21 @@ class Material:
     density [kg/m³]; young E [Pa] and poisson ν [-] (Hertz contacts); friction μ [-] and
     restitution e [-], used by a contact model that does not set them itself. Pair values are
     mixed as YADE does: μ = min(μ1, μ2); e = min(e1, e2) (the more dissipative).
+
+    Parameters
+    ----------
+    density : float, optional
+        Density [kg/m³], > 0; default 2500.
+    young : float, optional
+        Young's modulus E [Pa], > 0 (Hertz contacts).
+    poisson : float, optional
+        Poisson's ratio ν [-], in (-1, 0.5) (Hertz contacts).
+    friction : float, optional
+        Coulomb friction coefficient μ [-], >= 0.
+    restitution : float, optional
+        Normal restitution e [-], in [0, 1].
+    name : str, optional
+        A label, used in messages.
     """
 
     density: float = 2500.0

@@ -104,7 +104,21 @@ class Wall:
 
 class Line(Wall):
     """An infinite wall through ``point`` [m] with ``normal`` (normalised here), one-sided:
-    the particles are on the side the normal points to. Motion and material: ``Wall``."""
+    the particles are on the side the normal points to. Motion and material: ``Wall``.
+
+    Parameters
+    ----------
+    point : tuple of float, optional
+        A point of the line [m]; default (0, 0).
+    normal : tuple of float, optional
+        The normal [-], non-zero (normalised here), pointing to the particles' side;
+        default (0, 1).
+    velocity : tuple of float or callable, optional
+        Constant (vx, vy) [m/s] or a function of time t [s] returning (vx, vy); default
+        (0, 0).
+    material : Material, optional
+        The wall's material; default: the particle's own.
+    """
 
     def __init__(self, point=(0.0, 0.0), normal=(0.0, 1.0), velocity: Velocity = (0.0, 0.0),
                  material: Material | None = None):
@@ -138,7 +152,24 @@ class Box(Wall):
     of ``size`` = (width, height) [m] along its axes (e1 at ``angle`` [rad] from x, e2
     normal to it), with its corners rounded by ``rounding`` [m] (0: sharp). Two-sided: a
     particle touches whichever face or corner is nearest. It translates and never rotates.
-    Motion and material: ``Wall``."""
+    Motion and material: ``Wall``.
+
+    Parameters
+    ----------
+    point : tuple of float, optional
+        The centre [m]; default (0, 0).
+    size : tuple of float, optional
+        (width, height) [m], both > 0; default (1, 1).
+    angle : float, optional
+        Angle of the width's axis e1 from x [rad]; default 0.
+    rounding : float, optional
+        Corner radius [m], >= 0 (0: sharp corners); default 0.
+    velocity : tuple of float or callable, optional
+        Constant (vx, vy) [m/s] or a function of time t [s] returning (vx, vy); default
+        (0, 0).
+    material : Material, optional
+        The wall's material; default: the particle's own.
+    """
 
     def __init__(self, point=(0.0, 0.0), size=(1.0, 1.0), angle: float = 0.0,
                  rounding: float = 0.0, velocity: Velocity = (0.0, 0.0),
@@ -183,7 +214,20 @@ class Box(Wall):
 class Circle(Wall):
     """A rigid disk of ``radius`` R [m] centred at ``point`` [m] (a Brinell-like indenter):
     a particle of radius r meets it with the disk–disk contact law of effective radius
-    R r / (R + r) and infinite mass. Motion and material: ``Wall``."""
+    R r / (R + r) and infinite mass. Motion and material: ``Wall``.
+
+    Parameters
+    ----------
+    point : tuple of float, optional
+        The centre [m]; default (0, 0).
+    radius : float, optional
+        The radius R [m], > 0; default 1.
+    velocity : tuple of float or callable, optional
+        Constant (vx, vy) [m/s] or a function of time t [s] returning (vx, vy); default
+        (0, 0).
+    material : Material, optional
+        The wall's material; default: the particle's own.
+    """
 
     def __init__(self, point=(0.0, 0.0), radius: float = 1.0, velocity: Velocity = (0.0, 0.0),
                  material: Material | None = None):
@@ -202,3 +246,6 @@ class Circle(Wall):
 
     def __repr__(self) -> str:
         return f"Circle(point={self.point.tolist()}, radius={self.radius})"
+
+
+__all__ = ["Box", "Circle", "Line", "Wall"]

@@ -110,7 +110,19 @@ def failure_mode(N, tn, tt, tm):
 
 
 class Criterion:
-    """Host-side description of a failure criterion: its code and thresholds (SI)."""
+    """Host-side description of a failure criterion: its code and thresholds (SI).
+
+    Parameters
+    ----------
+    fn_c : float, optional
+        Tensile strength [N], > 0 (inf: never reached); default inf.
+    fc_c : float, optional
+        Compressive strength [N], > 0; default inf.
+    ft_c : float, optional
+        Shear strength [N], > 0; default inf.
+    m_c : float, optional
+        Moment strength [N m], > 0; default inf.
+    """
 
     kind: int = -1
 
@@ -134,7 +146,13 @@ def _strength(name, value):
 
 
 class TensionOnly(Criterion):
-    """Fig. 4a: breaks when the tensile force reaches fn_c [N]; never in shear or torsion."""
+    """Fig. 4a: breaks when the tensile force reaches fn_c [N]; never in shear or torsion.
+
+    Parameters
+    ----------
+    fn_c : float
+        Tensile strength [N], > 0 (inf: never reached).
+    """
 
     kind = TENSION
 
@@ -145,7 +163,15 @@ class TensionOnly(Criterion):
 class Thresholds(Criterion):
     """Fig. 4b: independent thresholds: tension fn_c, compression fc_c (binder crushing),
     shear ft_c [N], moment m_c [N m]; κ = max of the ratios - 1. An omitted threshold is
-    infinite (``Thresholds()`` never breaks: say ``Unbreakable()``)."""
+    infinite (``Thresholds()`` never breaks: say ``Unbreakable()``).
+
+    Parameters
+    ----------
+    fn_c, fc_c, ft_c : float, optional
+        Tensile, compressive and shear strengths [N], > 0; default inf.
+    m_c : float, optional
+        Moment strength [N m], > 0; default inf.
+    """
 
     kind = THRESHOLDS
 
@@ -166,14 +192,32 @@ class Unbreakable(Criterion):
 
 class Elliptic(Criterion):
     """Fig. 4c: κ = (N/c)² + (f_t/ft_c)² + (M/m_c)² - 1, c = fn_c in tension, fc_c in
-    compression (infinite: compression never contributes)."""
+    compression (infinite: compression never contributes).
+
+    Parameters
+    ----------
+    fn_c, fc_c, ft_c : float, optional
+        Tensile, compressive and shear strengths [N], > 0; default inf.
+    m_c : float, optional
+        Moment strength [N m], > 0; default inf.
+    """
 
     kind = ELLIPTIC
 
 
 class Paraboloid(Criterion):
     """Eq. 9 of the seed: κ = (f_t/ft_c)² + (M/m_c)² + N/fn_c - 1 (aluminium cylinders glued
-    with epoxy); compression strength infinite."""
+    with epoxy); compression strength infinite.
+
+    Parameters
+    ----------
+    fn_c : float
+        Tensile strength [N], > 0.
+    ft_c : float
+        Shear strength [N], > 0.
+    m_c : float
+        Moment strength [N m], > 0.
+    """
 
     kind = PARABOLOID
 

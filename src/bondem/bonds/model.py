@@ -24,6 +24,17 @@ class LinearElastic:
     kn [N/m], kt [N/m], kr [N m/rad]; damping_ratio ζ [-] of bond dashpots on the three DOFs
     (c = 2ζ sqrt(m* k), with m* and I* of the pair); while intact the bond carries tension and
     compression and the pair is excluded from the contact law.
+
+    Parameters
+    ----------
+    kn : float
+        Normal stiffness k_n [N/m], > 0.
+    kt : float
+        Tangential stiffness k_t [N/m], >= 0.
+    kr : float
+        Rotational stiffness k_r [N m/rad], >= 0.
+    damping_ratio : float, optional
+        Damping ratio ζ [-] of the bond dashpots, in [0, 1]; default 0.
     """
 
     def __init__(self, kn: float, kt: float, kr: float, damping_ratio: float = 0.0):
@@ -62,7 +73,15 @@ class LinearElastic:
 class Damage:
     """Damage η ∈ [0, 1] between the onset (κ = 0) and failure at a load factor
     ``softening_ratio`` s_f > 1 times the onset (``law`` "linear" or "exponential"); see
-    ``bondem.bonds.inelastic``. s_f = 1 is the brittle bond."""
+    ``bondem.bonds.inelastic``. s_f = 1 is the brittle bond.
+
+    Parameters
+    ----------
+    softening_ratio : float
+        Load factor at failure over the onset's, s_f [-], >= 1.
+    law : str, optional
+        The softening law, "linear" (default) or "exponential".
+    """
 
     def __init__(self, softening_ratio: float, law: str = "linear"):
         self.softening_ratio = positive("softening_ratio", softening_ratio)
@@ -76,7 +95,16 @@ class Damage:
 class Plasticity:
     """Plastic bond with linear hardening: thresholds scaled by 1 + ``hardening`` p, breaks
     at p >= ``ultimate`` (p: accumulated plastic displacement in units of the onset
-    displacements); see ``bondem.bonds.inelastic``. ultimate = 0 is the brittle bond."""
+    displacements); see ``bondem.bonds.inelastic``. ultimate = 0 is the brittle bond.
+
+    Parameters
+    ----------
+    hardening : float, optional
+        Hardening modulus h [-] (thresholds scaled by 1 + h p), >= 0; default 0.
+    ultimate : float, optional
+        Plastic displacement p at failure [-] (in units of the onset displacements), >= 0;
+        default inf (never breaks).
+    """
 
     code = PLASTIC
 
@@ -92,7 +120,21 @@ class BondModel:
     """A bond model: ``law`` (ψ), ``criterion`` (κ; None is ``Unbreakable()``: say it, a
     forgotten criterion is refused rather than silently unbreakable),
     at most one of ``damage`` or ``plasticity``, and ``rebond`` (a broken bond re-forms,
-    unstressed, when its particles touch again: reversible adhesion)."""
+    unstressed, when its particles touch again: reversible adhesion).
+
+    Parameters
+    ----------
+    law : LinearElastic
+        The elastic law ψ (stiffnesses k_n, k_t [N/m] and k_r [N m/rad]).
+    criterion : Criterion or None
+        The failure criterion κ (strengths [N], [N m]); None: ``Unbreakable()``.
+    damage : Damage, optional
+        Softening after the onset (a load factor ratio s_f [-]); not with ``plasticity``.
+    plasticity : Plasticity, optional
+        Plastic hardening after the onset (hardening and ultimate [-]); not with ``damage``.
+    rebond : bool, optional
+        A broken bond re-forms when its particles touch again; default False.
+    """
 
     def __init__(self, law: LinearElastic, criterion: Criterion | None,
                  damage: Damage | None = None, plasticity: Plasticity | None = None,

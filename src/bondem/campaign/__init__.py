@@ -21,7 +21,25 @@ __all__ = ["Campaign", "Case", "expand", "load", "scenario_key", "sweep"]
 
 def sweep(campaign, out, options=None, **kw):
     """Run a campaign (a ``Campaign`` or the path of a campaign file) into folder ``out``;
-    see ``bondem.campaign.run.sweep``."""
+    see ``bondem.campaign.run.sweep``.
+
+    Parameters
+    ----------
+    campaign : str, os.PathLike or Campaign
+        The campaign, or the path of its TOML file.
+    out : str or os.PathLike
+        The output folder (created; a folder of an earlier sweep is resumed).
+    options : None or cluster.Options
+        How to run the workers; default ``Options()`` (a local cluster).
+    **kw : dict
+        ``retry_failed`` (bool), ``progress`` (bool), ``warmup`` (bool), ``echo`` (callable)
+        of ``bondem.campaign.run.sweep``.
+
+    Returns
+    -------
+    Outcome
+        The counts of cases by status, the results table and the figures drawn.
+    """
     from . import run
 
     camp = campaign if isinstance(campaign, Campaign) else load(campaign)

@@ -80,7 +80,17 @@ def _pair_value(own, mats: Sequence[Material], attr: str, default: float, mix):
 
 
 class ContactModel:
-    """Base class of the non-cohesive contact models (shared by particle pairs and walls)."""
+    """Base class of the non-cohesive contact models (shared by particle pairs and walls).
+
+    Parameters
+    ----------
+    friction : float or None
+        Coulomb friction coefficient μ [-], >= 0; None: mixed from the materials.
+    rolling_stiffness : float
+        Rolling spring stiffness k_r [N m/rad], >= 0.
+    rolling_friction : float
+        Rolling friction coefficient μ_r [-], >= 0.
+    """
 
     law: int = normal.LINEAR
 
@@ -115,12 +125,31 @@ class ContactModel:
 class Linear(ContactModel):
     """Linear spring-dashpot contact with Coulomb friction (eq. 3 of the seed).
 
-    Parameters (SI): kn normal stiffness [N/m]; kt tangential stiffness [N/m] (default kn/2);
-    friction μ [-] (default: mixed from the materials, else 0); damping given by at most one
-    of damping_ratio ζ [-] (c = 2ζ sqrt(m* kn)), restitution e [-] (ζ solved so that the
-    *clipped* collision restitutes e exactly, see ``restitution.py``) or damping_coefficient
-    c [N s/m] (constant); rolling_stiffness k_r [N m/rad] and rolling_friction μ_r [-]
-    (moment limit μ_r R* f_n).
+    Damping is given by at most one of ``damping_ratio``, ``restitution`` and
+    ``damping_coefficient``; with none, the materials' restitution (mixed as the minimum of
+    the pair), else no damping.
+
+    Parameters
+    ----------
+    kn : float
+        Normal stiffness k_n [N/m], > 0.
+    kt : float, optional
+        Tangential stiffness k_t [N/m], >= 0; default kn/2.
+    friction : float, optional
+        Coulomb friction coefficient μ [-], >= 0; default: mixed from the materials
+        (μ = min(μ1, μ2)), else 0.
+    damping_ratio : float, optional
+        Normal damping ratio ζ [-], in [0, 0.999]: c = 2ζ sqrt(m* kn).
+    restitution : float, optional
+        Target normal restitution e [-], in [e_min, 1] where e_min is the lowest the clipped
+        dashpot reaches: ζ is solved so that the *clipped* collision restitutes e exactly
+        (see ``restitution.py``).
+    damping_coefficient : float, optional
+        Constant normal dashpot coefficient c [N s/m], >= 0.
+    rolling_stiffness : float, optional
+        Rolling spring stiffness k_r [N m/rad], >= 0; default 0 (no rolling resistance).
+    rolling_friction : float, optional
+        Rolling friction coefficient μ_r [-], >= 0 (moment limit μ_r R* f_n); default 0.
     """
 
     law = normal.LINEAR
@@ -186,6 +215,28 @@ class Hertz(ContactModel):
     (``restitution.hertz_damped_collision(sqrt(6) ζ)``); neither: the materials' restitution,
     else no damping. Rolling as for ``Linear``. ``overlap_ratio`` sets the overlap, as a
     fraction of R*, at which the stiffness used for the stable time step is evaluated.
+
+    Parameters
+    ----------
+    young : float, optional
+        Young's modulus E [Pa], > 0, for materials that lack ``young``.
+    poisson : float, optional
+        Poisson's ratio ν [-], in (-1, 0.5), for materials that lack ``poisson``.
+    friction : float, optional
+        Coulomb friction coefficient μ [-], >= 0; default: mixed from the materials
+        (μ = min(μ1, μ2)), else 0.
+    restitution : float, optional
+        Target normal restitution e [-], in [e_min, 1] where e_min is the lowest the
+        dashpot reaches; exact for any impact velocity.
+    rolling_stiffness : float, optional
+        Rolling spring stiffness k_r [N m/rad], >= 0; default 0.
+    rolling_friction : float, optional
+        Rolling friction coefficient μ_r [-], >= 0; default 0.
+    overlap_ratio : float, optional
+        Overlap, as a fraction of R* [-], in [1e-6, 1], at which the stiffness used for the
+        stable time step is evaluated; default 0.05.
+    damping_ratio : float, optional
+        Damping ratio ζ [-] on the tangent stiffness, in [0, 0.999] (Tsuji et al. 1992).
     """
 
     law = normal.HERTZ
@@ -269,6 +320,31 @@ class Luding(ContactModel):
     overlap δmax is a per-contact memory kept across neighbour-list rebuilds.
     kt [N/m] (default k1/2), friction μ with the adhesion-aware limit μ (f_n + kc ov);
     damping: damping_ratio ζ (c = 2ζ sqrt(m* k1)) or damping_coefficient c [N s/m].
+
+    Parameters
+    ----------
+    k1 : float
+        Plastic loading slope [N/m], > 0 and <= k2.
+    k2 : float
+        Elastic un/reloading slope [N/m], > 0.
+    kc : float, optional
+        Adhesive (tensile) slope [N/m], >= 0; default 0.
+    phi_f : float, optional
+        Plastic flow limit overlap φ_f [-], > 0, for the k2(δmax) option; default None
+        (k2 constant).
+    kt : float, optional
+        Tangential stiffness [N/m], >= 0; default k1/2.
+    friction : float, optional
+        Coulomb friction coefficient μ [-], >= 0; default: mixed from the materials, else 0.
+    damping_ratio : float, optional
+        Damping ratio ζ [-], in [0, 0.999]: c = 2ζ sqrt(m* k1). Not with
+        ``damping_coefficient``.
+    damping_coefficient : float, optional
+        Constant normal dashpot coefficient c [N s/m], >= 0.
+    rolling_stiffness : float, optional
+        Rolling spring stiffness k_r [N m/rad], >= 0; default 0.
+    rolling_friction : float, optional
+        Rolling friction coefficient μ_r [-], >= 0; default 0.
     """
 
     law = normal.LUDING

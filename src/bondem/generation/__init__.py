@@ -31,6 +31,29 @@ def radii(n: int, distribution: str, rng: np.random.Generator, *, rmin: float | 
 
     "uniform": R ~ U[rmin, rmax]; "lognormal": ln R ~ N(ln median, sigma²), redrawn outside
     [rmin, rmax] when given (truncated); "list": drawn with replacement from ``values``.
+
+    Parameters
+    ----------
+    n : int
+        Number of radii, >= 1.
+    distribution : str
+        "uniform", "lognormal" or "list".
+    rng : numpy.random.Generator
+        The random generator.
+    rmin, rmax : float, optional
+        Bounds of the radii [m], > 0, rmin <= rmax; required by "uniform", optional
+        truncation bounds for "lognormal".
+    median : float, optional
+        Median radius [m], > 0, in [rmin, rmax] ("lognormal").
+    sigma : float, optional
+        Standard deviation of ln R [-], >= 0 ("lognormal").
+    values : array_like, optional
+        The radii to draw from [m], positive and finite ("list").
+
+    Returns
+    -------
+    numpy.ndarray
+        The radii [m], shape (n,).
     """
     n = integer("n", n, 1)
     if distribution == "uniform":
@@ -126,7 +149,22 @@ def _place_rsa(r, box, rng, tries):
 
 def place_random(r: np.ndarray, box, rng: np.random.Generator) -> np.ndarray:
     """Centres [m] for disks of radii ``r`` placed at random without overlap in ``box`` =
-    (xmin, xmax, ymin, ymax), largest first. Raises if the disks do not fit."""
+    (xmin, xmax, ymin, ymax), largest first. Raises if the disks do not fit.
+
+    Parameters
+    ----------
+    r : numpy.ndarray
+        Radii [m], shape (n,).
+    box : tuple of float
+        The rectangle (xmin, xmax, ymin, ymax) [m].
+    rng : numpy.random.Generator
+        The random generator.
+
+    Returns
+    -------
+    numpy.ndarray
+        The centres [m], shape (n, 2), in the order of ``r``.
+    """
     box = np.asarray(box, float)
     order = np.argsort(-r, kind="stable")
     x, failed = _place_rsa(r[order], box, rng, TRIES_PER_DISK)
@@ -158,6 +196,42 @@ def compact(r: np.ndarray, box, contact: ContactModel, density: float, pressure:
     included); Cundall damping ``local_damping`` speeds up the relaxation. Finally the
     configuration is rescaled to the requested radii exactly. The process itself is
     ``compaction.WallCompaction`` (it can be stepped and checkpointed).
+
+    Parameters
+    ----------
+    r : numpy.ndarray
+        Final radii [m], shape (n,).
+    box : tuple of float
+        The walls' rectangle (xmin, xmax, ymin, ymax) [m], xmin < xmax and ymin < ymax.
+    contact : ContactModel
+        The contact law (copied; its friction replaced by ``friction``).
+    density : float
+        Particle density [kg/m³], > 0.
+    pressure : float
+        Target mean wall pressure [Pa], > 0.
+    rng : numpy.random.Generator
+        The random generator.
+    friction : float, optional
+        Friction coefficient during compaction [-], >= 0; default 0.
+    thickness : float, optional
+        Out-of-plane thickness t [m], > 0; default 1.
+    tolerance : float, optional
+        Relative pressure tolerance [-], in [1e-6, 0.5]; default 0.02.
+    stage_steps : int, optional
+        Steps per growth stage, >= 1; default 200.
+    max_stages : int, optional
+        Stages before giving up (an error), >= 1; default 2000.
+    local_damping : float, optional
+        Cundall local damping [-], in [0, 1); default 0.7.
+    porosity : float, optional
+        Target porosity [-], in (0, 0.6) instead of the pressure; default None.
+    threads : int, optional
+        Threads of the run; default: bondem's setting.
+
+    Returns
+    -------
+    Packing
+        The compacted packing.
     """
     return wall_compaction(r, box, contact, density, pressure, rng, friction=friction,
                            thickness=thickness, tolerance=tolerance, stage_steps=stage_steps,
@@ -188,7 +262,31 @@ def dense_rectangle(width: float, height: float, distribution: str, rng: np.rand
     """A dense packing filling a ``width`` × ``height`` [m] rectangle at the origin (lower
     left corner), compacted to ``pressure`` [Pa] (or to ``porosity``); ``size``: the
     parameters of ``radii``.
-    The number of disks follows from a packing fraction of 0.82."""
+    The number of disks follows from a packing fraction of 0.82.
+
+    Parameters
+    ----------
+    width, height : float
+        The rectangle's sides [m], > 0.
+    distribution : str
+        The size distribution (see ``radii``).
+    rng : numpy.random.Generator
+        The random generator.
+    contact : ContactModel, optional
+        The contact law; default ``Linear(kn=1e8, damping_ratio=0.3)``.
+    density : float, optional
+        Particle density [kg/m³], > 0; default 2500.
+    pressure : float, optional
+        Target wall pressure [Pa], > 0; default 1e5.
+    friction : float, optional
+        Friction coefficient during compaction [-], >= 0; default 0.
+    thickness : float, optional
+        Out-of-plane thickness t [m], > 0; default 1.
+    porosity : float, optional
+        Target porosity [-] instead of the pressure (see ``compact``).
+    **size : dict
+        ``rmin``, ``rmax``, ``median``, ``sigma`` [m or -] or ``values`` [m] of ``radii``.
+    """
     width, height = positive("width", width), positive("height", height)
     contact = contact or Linear(kn=1e8, damping_ratio=0.3)
     r = radii(_disk_count(width, height, distribution, size), distribution, rng, **size)
@@ -212,7 +310,17 @@ def carve_disk(packing: Packing, diameter: float | None = None,
     (default: the box's smaller side) centred in the box, with two flats at the top and
     bottom of half-angle ``flat_angle`` [degrees] (the flattened Brazilian disc: a platen
     then bears on several disks, not on one; 0 keeps the full circle). Porosity and
-    coordination are not recomputed (NaN)."""
+    coordination are not recomputed (NaN).
+
+    Parameters
+    ----------
+    packing : Packing
+        The packing to carve (centres and radii [m], its box [m]).
+    diameter : float, optional
+        The circle's diameter [m], > 0; default the box's smaller side.
+    flat_angle : float, optional
+        Half-angle of each flat [degrees], in [0, 45]; default 10.
+    """
     b = packing.box
     c = np.array([(b[0] + b[1]) / 2, (b[2] + b[3]) / 2])
     d = min(b[1] - b[0], b[3] - b[2]) if diameter is None else positive("diameter", diameter)
@@ -239,7 +347,39 @@ def compact_periodic(r: np.ndarray, aspect: float, contact: ContactModel, densit
     target and the unbalanced-force ratio is below 1e-2. ``friction`` applies during
     compaction only. The packing's box is the final cell (0, Lx, 0, Ly), its centres
     wrapped into it; ``info["periodic"]`` is True. The process is
-    ``compaction.CellCompaction``."""
+    ``compaction.CellCompaction``.
+
+    Parameters
+    ----------
+    r : numpy.ndarray
+        Radii [m], shape (n,).
+    aspect : float
+        Width/height of the initial cell [-], > 0.
+    contact : ContactModel
+        The contact law (copied; its friction replaced by ``friction``).
+    density : float
+        Particle density [kg/m³], > 0.
+    pressure : float
+        Target isotropic pressure [Pa], > 0.
+    rng : numpy.random.Generator
+        The random generator.
+    friction : float, optional
+        Friction coefficient during compaction [-], >= 0; default 0.
+    thickness : float, optional
+        Out-of-plane thickness t [m], > 0; default 1.
+    tolerance : float, optional
+        Relative stress tolerance [-], in [1e-6, 0.5]; default 0.01.
+    every : int, optional
+        Steps between two servo updates of the cell; default 50.
+    max_steps : int, optional
+        Steps before giving up (an error), >= 1; default 2e6.
+    local_damping : float, optional
+        Cundall local damping [-], in [0, 1); default 0.7.
+    max_rate : float, optional
+        Cap of the cell's strain rate [1/s]; default the quasi-static limit.
+    threads : int, optional
+        Threads of the run; default: bondem's setting.
+    """
     return cell_compaction(r, aspect, contact, density, pressure, rng, friction=friction,
                            thickness=thickness, tolerance=tolerance, every=every,
                            max_steps=max_steps, local_damping=local_damping,
@@ -266,7 +406,29 @@ def dense_cell(width: float, height: float, distribution: str, rng: np.random.Ge
     """A dense periodic packing of about ``width`` × ``height`` [m] compacted to
     ``pressure`` [Pa] (``compact_periodic``; the number of disks follows from a packing
     fraction of 0.82, the final cell from the compaction); ``size``: the parameters of
-    ``radii``."""
+    ``radii``.
+
+    Parameters
+    ----------
+    width, height : float
+        The cell's approximate sides [m], > 0.
+    distribution : str
+        The size distribution (see ``radii``).
+    rng : numpy.random.Generator
+        The random generator.
+    contact : ContactModel, optional
+        The contact law; default ``Linear(kn=1e8, damping_ratio=0.3)``.
+    density : float, optional
+        Particle density [kg/m³], > 0; default 2500.
+    pressure : float, optional
+        Target pressure [Pa], > 0; default 1e5.
+    friction : float, optional
+        Friction coefficient during compaction [-], >= 0; default 0.
+    thickness : float, optional
+        Out-of-plane thickness t [m], > 0; default 1.
+    **size : dict
+        ``rmin``, ``rmax``, ``median``, ``sigma`` [m or -] or ``values`` [m] of ``radii``.
+    """
     width, height = positive("width", width), positive("height", height)
     contact = contact or Linear(kn=1e8, damping_ratio=0.3)
     r = radii(_disk_count(width, height, distribution, size), distribution, rng, **size)
@@ -275,7 +437,22 @@ def dense_cell(width: float, height: float, distribution: str, rng: np.random.Ge
 
 
 def weibull_factors(n: int, modulus: float, rng: np.random.Generator) -> np.ndarray:
-    """Strength factors of mean 1 following a Weibull law of ``modulus`` m: w / Γ(1 + 1/m)."""
+    """Strength factors of mean 1 following a Weibull law of ``modulus`` m: w / Γ(1 + 1/m).
+
+    Parameters
+    ----------
+    n : int
+        Number of factors.
+    modulus : float
+        Weibull modulus m [-], > 0.
+    rng : numpy.random.Generator
+        The random generator.
+
+    Returns
+    -------
+    numpy.ndarray
+        The factors [-], shape (n,).
+    """
     m = positive("weibull_modulus", modulus)
     return rng.weibull(m, n) / math.gamma(1.0 + 1.0 / m)
 
@@ -285,7 +462,25 @@ def bond_packing(sim, model, gap: float = 0.0, weibull_modulus: float | None = N
     """Bond every pair of ``sim`` closer than R_i + R_j + ``gap`` [m] with ``model``; with a
     ``weibull_modulus`` m each bond's thresholds (f_n^c, f_c^c, f_t^c, M^c) are multiplied by
     one Weibull factor of mean 1 (``weibull_factors``), so every bond keeps its own strength.
-    Returns the bond indices."""
+
+    Parameters
+    ----------
+    sim : Simulation
+        The simulation holding the packing.
+    model : BondModel
+        The bond model of the new bonds.
+    gap : float, optional
+        Largest surface gap bonded [m], >= 0; default 0 (touching pairs only).
+    weibull_modulus : float, optional
+        Weibull modulus m [-], > 0, of the strength scatter; default None (none).
+    rng : numpy.random.Generator, optional
+        The random generator; required with ``weibull_modulus``.
+
+    Returns
+    -------
+    numpy.ndarray
+        The indices of the new bonds.
+    """
     if weibull_modulus and rng is None:
         raise BondemInputError("bond_packing: a Weibull scatter needs rng=")
     new = sim.bond_touching(model, gap=gap)

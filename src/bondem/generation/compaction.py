@@ -35,7 +35,29 @@ class Packing:
     """A compacted packing: centres x [m] (n, 2), radii [m], the box (xmin, xmax, ymin, ymax)
     [m] it fills, and what the compaction reached: mean wall pressure [Pa] (before the final
     rescaling, which leaves it unchanged for a linear contact law only), porosity [-],
-    coordination number [-], stages and steps it took."""
+    coordination number [-], stages and steps it took.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Centres [m], shape (n, 2).
+    radius : numpy.ndarray
+        Radii [m], shape (n,).
+    box : tuple of float
+        The rectangle (xmin, xmax, ymin, ymax) [m] it fills (a periodic packing: its cell).
+    pressure : float
+        Mean wall (or cell) pressure reached [Pa].
+    porosity : float
+        Porosity reached [-] (NaN where not computed, e.g. after ``carve_disk``).
+    coordination : float
+        Mean coordination number reached [-] (NaN where not computed).
+    stages : int
+        Compaction stages it took.
+    steps : int
+        Time steps it took.
+    info : dict, optional
+        Further facts (``info["periodic"]``: True for a periodic cell).
+    """
 
     x: np.ndarray
     radius: np.ndarray

@@ -1,5 +1,6 @@
 """Measurements on a simulation: average stress, coordination, porosity, elastic constants,
-unbalanced force and inertial number.
+unbalanced force and inertial number; the measures of a stress–strain curve (``peak``,
+``elastic_constants``) are in ``measure.curves``, re-exported here.
 
 Conventions
 -----------
@@ -31,6 +32,7 @@ from ..bonds import layout as BL
 from ..kernel_cache import keyed
 from ..state import FIX_X, FIX_Y
 from ..validation import BondemInputError, positive
+from .curves import elastic_constants, peak
 from .interaction_forces import bond_loads, pair_force, wall_contact
 
 if TYPE_CHECKING:
@@ -204,15 +206,25 @@ def stress(sim: Simulation, area: float | None = None) -> np.ndarray:
     cancel), so σ is symmetric; off equilibrium it is not (no symmetrisation is applied).
     Inertial terms of moving particles are not included.
 
-    area: A [m²], the 2D area of the sample (e.g. between the walls) when known; default,
-    the bounding box of the disks, (max(x + r) - min(x - r)) (max(y + r) - min(y - r)), or
-    the area of the periodic cell (``sim.cell.stress()`` also gives this one per kind).
-    The volume is A t with t = ``sim.thickness``.
-
     Forces: tangential, bond and rolling values as the last evaluation stored them; normal
     contact forces re-evaluated from the current state (the engine does not store them), so
     right after a run their dashpot parts use v(t), not the step's v(t - dt/2): a difference
     of c dt/2 |dv/dt| per contact, nil in quasi-static states.
+
+    Parameters
+    ----------
+    sim : Simulation
+        The simulation, its forces current (after ``sim.run`` or ``sim.compute_forces``).
+    area : float, optional
+        The sample's 2D area A [m²] (e.g. between the walls), > 0; the volume is A t with
+        t = ``sim.thickness``. Default: the disks' bounding box, (max(x + r) - min(x - r))
+        (max(y + r) - min(y - r)), or the area of the periodic cell (``sim.cell.stress()``
+        also gives this one per kind).
+
+    Returns
+    -------
+    numpy.ndarray
+        σ [Pa], shape (2, 2), tension-positive.
     """
     it = _interactions(sim)
     if area is None and sim.cell is not None:
@@ -237,6 +249,16 @@ def coordination_number(sim: Simulation) -> dict:
 
     Also returned: ``contacts`` (C), ``bonds`` (B), ``wall_contacts``, ``particles`` (N),
     ``rattlers`` (N0 + N1) and ``per_particle`` (interactions of each particle, by id).
+
+    Parameters
+    ----------
+    sim : Simulation
+        The simulation, its contact list current.
+
+    Returns
+    -------
+    dict
+        ``mean`` and ``mechanical`` [-], the counts above, ``per_particle`` (an array).
     """
     it = _interactions(sim)
     n = sim.particles.n
@@ -278,7 +300,22 @@ def disk_area_in_box(x: ArrayLike, radius: ArrayLike,
     """Exact area [m²] of each disk (centres ``x`` (n, 2), ``radius`` (n,) [m]) inside the
     rectangle ``box`` = (xmin, xmax, ymin, ymax) [m], by inclusion–exclusion of the
     closed-form quarter-plane areas F: A = F(x1, y1) - F(x0, y1) - F(x1, y0) + F(x0, y0)
-    (coordinates relative to the centre)."""
+    (coordinates relative to the centre).
+
+    Parameters
+    ----------
+    x : array_like
+        Disk centres [m], shape (n, 2).
+    radius : array_like
+        Disk radii [m], shape (n,) or a scalar.
+    box : tuple of float
+        The rectangle (xmin, xmax, ymin, ymax) [m].
+
+    Returns
+    -------
+    numpy.ndarray
+        Area [m²] of each disk inside the box, shape (n,).
+    """
     x = np.asarray(x, float).reshape(-1, 2)
     r = np.broadcast_to(np.asarray(radius, float), (x.shape[0],))
     x0, x1, y0, y1 = box
@@ -308,6 +345,19 @@ def porosity(sim: Simulation, box: tuple[float, float, float, float] | None = No
     between disks are counted twice (as in every DEM porosity). Default box: the bounding
     box of the disks (x ± r); in a periodic cell, the cell itself (1 - Σ π r² / area: the
     disks' images fill it exactly). The thickness cancels out.
+
+    Parameters
+    ----------
+    sim : Simulation
+        The simulation.
+    box : tuple of float, optional
+        The rectangle (xmin, xmax, ymin, ymax) [m], finite, xmin < xmax and ymin < ymax;
+        default: the disks' bounding box, or the periodic cell.
+
+    Returns
+    -------
+    float
+        Porosity n [-].
     """
     p = sim.particles
     if box is None and sim.cell is not None:
@@ -318,87 +368,6 @@ def porosity(sim: Simulation, box: tuple[float, float, float, float] | None = No
 
 
 # ---------------------------------------------------------------------------- curves
-def _curve(name: str, values: ArrayLike, n: int | None = None) -> np.ndarray:
-    try:
-        a = np.asarray(values, dtype=float).ravel()
-    except (TypeError, ValueError):
-        raise BondemInputError(f"{name}: expected numbers") from None
-    if n is not None and a.shape[0] != n:
-        raise BondemInputError(f"{name}: expected {n} values, got {a.shape[0]}")
-    if not np.isfinite(a).all():
-        raise BondemInputError(f"{name}: must be finite (no NaN or Inf)")
-    return a
-
-
-def peak(strain: ArrayLike, stress: ArrayLike) -> dict:
-    """Peak of a stress–strain curve: the point of largest |stress| (so that compression in
-    the tension-positive convention, negative stresses, works as well as positive ones).
-
-    Returns ``stress`` [Pa] (with its sign), ``strain`` [-] at it and its ``index`` (the first
-    one on a tie).
-    """
-    s = _curve("stress", stress)
-    e = _curve("strain", strain, s.shape[0])
-    if s.shape[0] == 0:
-        raise BondemInputError("stress: empty curve")
-    k = int(np.argmax(np.abs(s)))
-    return {"stress": float(s[k]), "strain": float(e[k]), "index": k}
-
-
-def _slope(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
-    """Least-squares line y = a x + b: a = Σ(x - x̄)(y - ȳ) / Σ(x - x̄)², b = ȳ - a x̄."""
-    xm, ym = x.mean(), y.mean()
-    dx = x - xm
-    den = float(np.dot(dx, dx))
-    if den == 0.0:
-        raise BondemInputError("elastic_constants: the strain does not vary in the window")
-    a = float(np.dot(dx, y - ym)) / den
-    return a, float(ym - a * xm)
-
-
-def elastic_constants(axial_strain: ArrayLike, axial_stress: ArrayLike,
-                      lateral_strain: ArrayLike | None = None,
-                      window: tuple[float, float] = (0.1, 0.5)) -> dict:
-    """Young's modulus and Poisson's ratio from the loading branch of a test.
-
-    The loading branch is the curve up to its peak (largest |stress|, see ``peak``); of it,
-    the points whose stress lies between ``window[0]`` and ``window[1]`` times the peak
-    stress are kept (the toe and the pre-peak curvature are left out). On those points:
-
-    * E [Pa] = least-squares slope dσ_ax/dε_ax (with an intercept);
-    * ν [-] = -dε_lat/dε_ax, least-squares slope, when ``lateral_strain`` is given (NaN
-      otherwise).
-
-    Signs: stresses and strains with any consistent sign convention (compression negative or
-    positive) give E > 0; ν > 0 when the lateral strain has the opposite sign to the axial.
-    Returns ``young``, ``poisson``, ``intercept`` [Pa] of the stress line, ``n_points`` used,
-    ``peak_stress`` [Pa], ``peak_strain`` [-].
-    """
-    s = _curve("axial_stress", axial_stress)
-    e = _curve("axial_strain", axial_strain, s.shape[0])
-    lo, hi = (float(w) for w in window)
-    if not 0.0 <= lo < hi <= 1.0:
-        raise BondemInputError(f"window={window!r}: expected 0 <= window[0] < window[1] <= 1")
-    pk = peak(e, s)
-    if pk["stress"] == 0.0:
-        raise BondemInputError("axial_stress: the curve has no non-zero stress")
-    k = pk["index"]
-    ratio = s[: k + 1] / pk["stress"]
-    sel = np.flatnonzero((ratio >= lo) & (ratio <= hi))
-    if sel.shape[0] < 2:
-        raise BondemInputError(f"elastic_constants: {sel.shape[0]} point(s) of the loading "
-                               f"branch between {lo} and {hi} of the peak; need at least 2 "
-                               "(record the curve more densely or widen the window)")
-    young, b = _slope(e[sel], s[sel])
-    nu = math.nan
-    if lateral_strain is not None:
-        lat = _curve("lateral_strain", lateral_strain, s.shape[0])
-        nu = -_slope(e[sel], lat[sel])[0]
-    return {"young": young, "poisson": nu, "intercept": b, "n_points": int(sel.shape[0]),
-            "peak_stress": pk["stress"], "peak_strain": pk["strain"]}
-
-
-# ---------------------------------------------------------------------------- quasi-statics
 def unbalanced_force_ratio(sim: Simulation) -> float:
     """YADE's unbalanced force [-]: mean |net force| of the free particles divided by the mean
     magnitude of the interaction forces,
@@ -411,6 +380,16 @@ def unbalanced_force_ratio(sim: Simulation) -> float:
     the touching contacts, intact bonds and wall contacts (forces as in ``stress``). 0 in
     static equilibrium, also when no force acts at all (nothing is unbalanced); NaN when
     there is no free particle, or net forces but no interaction force to compare them with.
+
+    Parameters
+    ----------
+    sim : Simulation
+        The simulation, its forces current.
+
+    Returns
+    -------
+    float
+        The ratio u [-].
     """
     it = _interactions(sim)
     p = sim.particles
@@ -428,9 +407,23 @@ def inertial_number(strain_rate: float, diameter: float, density: float,
                     pressure: float) -> float:
     """Inertial number I = |ε̇| d sqrt(ρ / P) [-] (GDR MiDi 2004; da Cruz et al. 2005).
 
-    strain_rate ε̇ [1/s] (its magnitude is used), diameter d [m] (mean particle diameter),
-    density ρ [kg/m³] of the grains, pressure P [Pa] (> 0, the confining stress). I < 1e-3 is
-    commonly taken as quasi-static.
+    I < 1e-3 is commonly taken as quasi-static.
+
+    Parameters
+    ----------
+    strain_rate : float
+        Strain rate ε̇ [1/s], finite (its magnitude is used).
+    diameter : float
+        Mean particle diameter d [m], > 0.
+    density : float
+        Grain density ρ [kg/m³], > 0.
+    pressure : float
+        Confining pressure P [Pa], > 0.
+
+    Returns
+    -------
+    float
+        I [-].
     """
     rate = float(strain_rate)
     if not math.isfinite(rate):

@@ -163,13 +163,32 @@ def run(sc: Scenario, out: str | Path, progress: bool = True, resume: bool = Fal
         stop_after: int | None = None, packings: str | Path | None = None,
         functions: dict | None = None) -> dict:
     """Run scenario ``sc`` into folder ``out`` (or continue it with ``resume``); returns the
-    summary. ``stop_after`` [steps] stops as an interrupted run would (for tests and batch
-    systems with time limits); ``packings``: a folder of prepared packings to take the
-    sample from, or to store it in (``preparation``); ``functions``: wall velocity
-    functions for the checkpoint (``checkpoint.load``). The run holds the folder's lock and
-    lists what it writes in its manifest (``out_folder``). Raises ``health.BlowUpError``
-    (after writing what is good), ``RunInterruptedError``, or ``BondemInputError`` (another
-    process runs in ``out``...)."""
+    summary. The run holds the folder's lock and lists what it writes in its manifest
+    (``out_folder``). Raises ``health.BlowUpError`` (after writing what is good),
+    ``RunInterruptedError``, or ``BondemInputError`` (another process runs in ``out``...).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The validated scenario.
+    out : str or pathlib.Path
+        The output folder.
+    progress : bool, optional
+        Print progress; default True.
+    resume : bool, optional
+        Continue from the folder's checkpoint; default False.
+    stop_after : int, optional
+        Stop after this many steps, as an interrupted run would (tests, batch time limits).
+    packings : str or pathlib.Path, optional
+        A folder of prepared packings to take the sample from, or to store it in.
+    functions : dict, optional
+        Wall velocity functions for the checkpoint (``checkpoint.load``).
+
+    Returns
+    -------
+    dict
+        The run's summary (``summary.json``).
+    """
     with O.run_lock(out), recording(out):
         return _run(sc, Path(out), progress, resume, stop_after, packings, functions)
 
@@ -323,8 +342,24 @@ def _run(sc: Scenario, out: Path, progress: bool, resume: bool, stop_after: int 
 def resume(out: str | Path, progress: bool = True, stop_after: int | None = None,
            functions: dict | None = None) -> dict:
     """Continue the run in folder ``out`` from its checkpoint (under the folder's lock).
-    ``functions``: ``{"module:qualname": function}`` for the wall velocity functions the
-    checkpoint names (``checkpoint.load``: loading imports nothing)."""
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        The run folder (it holds ``scenario.json``; a finished run is refused).
+    progress : bool, optional
+        Print progress; default True.
+    stop_after : int, optional
+        Stop after this many steps, as an interrupted run would.
+    functions : dict, optional
+        ``{"module:qualname": function}`` for the wall velocity functions the checkpoint
+        names (``checkpoint.load``: loading imports nothing).
+
+    Returns
+    -------
+    dict
+        The run's summary.
+    """
     out = Path(out)
     path = out / "scenario.json"
     if not path.exists():
@@ -455,3 +490,6 @@ def _figures(sim, state: _Run, lab: dict) -> None:
     report.sample_picture(out / "sample.png", sim,
                           f"{test}: {lab['n_particles']} disks, {lab['n_bonds']} bonds, "
                           f"{int(h['broken'][-1])} broken")
+
+
+__all__ = ["CHECKPOINT", "OUTPUTS", "RunInterruptedError", "resume", "run"]

@@ -117,7 +117,22 @@ def save(path: str | os.PathLike, sim: Simulation, extra: dict | None = None) ->
     """Write ``sim`` (and ``extra``) to the checkpoint ``path``, atomically: the file is
     written to a temporary file in the same folder, fsynced and renamed, so an interrupted
     save leaves the previous checkpoint intact. The file is written at exactly ``path`` (no
-    ``.npz`` is appended). Returns the path. See the module docstring for the format."""
+    ``.npz`` is appended). Returns the path. See the module docstring for the format.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The checkpoint file to write (replaced atomically if it exists).
+    sim : Simulation
+        The simulation to save.
+    extra : dict, optional
+        The caller's own data (JSON-like values and NumPy arrays), returned by ``load``.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     if not isinstance(sim, simulation_class()):
         raise BondemInputError(f"sim={sim!r}: expected a bondem.Simulation")
     if extra is not None and not isinstance(extra, dict):
