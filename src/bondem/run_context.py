@@ -22,7 +22,7 @@ import numba
 import numpy as np
 
 from . import engine
-from .bonds import kernel as bond_kernel
+from .bonds import events as bond_events
 from .bonds import layout as BL
 from .bonds import table as bond_table
 from .neighbors import cell_capacity, suggested_capacity
@@ -334,13 +334,15 @@ class RunContext:
         b = self.bonds
         self._bhot = np.empty((len(b), bond_table.NHOT))
         self._bij = np.empty((len(b), bond_table.NBIJ), np.int64)
-        slot, off, acc, nev = bond_kernel.scratch_shapes(self.particles.n, len(b),
+        slot, off, acc, nev = bond_events.scratch_shapes(self.particles.n, len(b),
                                                          self._cellv.shape[0] > 0)
         self._bslot = np.zeros(slot)
         self._boff = np.zeros(off, np.int64)
         if len(b):  # one task of the bond pass per thread (bonds.table)
             self._boff[-1] = bond_table.task_size(len(b), numba.get_num_threads())
-        self._bacc = np.zeros(acc)
+        self._bacc = np.zeros(acc)  # with the bonds' last dashpot loads (bonds.kernel)
+        self._bacc[:len(b), bond_events.A_FDN:bond_events.A_FDM + 1] = (
+            b.state[:, BL.S_FDN:BL.S_FDM + 1])
         self._bev = np.zeros(nev, np.int8)
         bond_table.hot_table(b.int, b.ref, b.par, self._pos_of_id, self._bhot, self._bij,
                              self.particles.x, self._cellv, self._boff)

@@ -138,14 +138,15 @@ def test_the_bond_kernels_are_keyed_on_the_package_sources():
     the keyed cache, whose index key holds the digest of the sources."""
     from numba.core.registry import CPUDispatcher
 
-    from bondem.bonds import conjugates, criteria, inelastic, kernel, table
+    from bondem.bonds import conjugates, criteria, events, inelastic, kernel, table
     from bondem.kernel_cache import SOURCES, KernelCache
 
-    dispatchers = [d for m in (kernel, table, criteria, inelastic, conjugates)
+    dispatchers = [d for m in (kernel, events, table, criteria, inelastic, conjugates)
                    for d in vars(m).values()
                    if isinstance(d, CPUDispatcher) and d.py_func.__module__ == m.__name__]
     names = {d.py_func.__name__ for d in dispatchers}
-    assert {"hot_table", "mark_bonds", "incidence", "bond_pass", "add_bond_loads"} <= names
+    assert {"hot_table", "mark_bonds", "incidence", "bond_pass", "add_bond_loads",
+            "shared_part"} <= names
     for d in dispatchers:
         assert isinstance(d._cache, KernelCache), d.py_func.__name__
 

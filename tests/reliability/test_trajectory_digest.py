@@ -25,7 +25,7 @@ from test_sample import glued_sample  # noqa: E402
 # trapezoid: the trajectory itself (positions, velocities, forces, the bond state's first
 # 16 columns) digests to 0x8A2DD87E4F2D970D before and after all three, with the serial
 # bond pass and the parallel one
-EXPECTED = 0x6263FBB8B7F7DB7E
+EXPECTED = 0x3819F09AC8B89DBD
 
 
 def trajectory_digest(threads: int = 1) -> int:
