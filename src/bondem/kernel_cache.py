@@ -7,13 +7,14 @@ the one file that defines it. A kernel compiles in code and constants of other f
 ``pair_forces``, every engine kernel reads ``engine.layout``, the bond kernels read
 ``bonds.layout``), which that stamp does not cover: the key therefore holds a digest of all
 of them (``SOURCES``), so that editing any of them recompiles every keyed kernel. The
-digest covers the files of ``engine``, ``contact`` and ``bonds``, ``neighbors*``, ``cell``,
-``trig``, ``shapes``, ``interaction_forces`` and this one. The kernels of ``engine`` and
-``bonds`` are keyed (a kernel of ``bonds`` compiled from Python, or as the callee of an
-engine kernel, loads its own cache entry: ``hot_table`` and ``mark_bonds`` compile in
-``bonds.layout``'s columns, and numba's stamp of ``bonds/kernel.py`` alone would let an
-edit of the layout leave them reading the old ones). The kernels of ``energy``,
-``measure``, ``measure_particles`` and ``cell_control`` compile in the history columns of
+digest covers the files ``sources()`` finds from the imports: every module that uses
+``keyed`` and what it imports of the package at module level, transitively, and this one.
+The kernels of ``engine`` and ``bonds`` are keyed (a kernel of ``bonds`` compiled from
+Python, or as the callee of an engine kernel, loads its own cache entry: ``hot_table`` and
+``mark_bonds`` compile in ``bonds.layout``'s columns, and numba's stamp of
+``bonds/kernel.py`` alone would let an edit of the layout leave them reading the old ones).
+The kernels of ``measure.energy``, ``measure``, ``measure.particles`` and
+``periodic_cell.control`` compile in the history columns of
 ``contact.pair`` and the measures' inline functions, so they are ``keyed`` too (numba's own
 stamp of their file missed an edit of those: a new history column once left
 ``sim.energy()`` reading the old layout).
@@ -57,13 +58,59 @@ except ImportError:  # pragma: no cover - Windows: the digest names alone preven
     fcntl = None
 
 
+def _module_file(pkg: Path, name: str) -> Path | None:
+    """The file of module ``name`` (dotted, below the package folder ``pkg``), or None."""
+    base = pkg.joinpath(*name.split("."))
+    for path in (base.with_suffix(".py"), base / "__init__.py"):
+        if path.is_file():
+            return path
+    return None
+
+
+def _imports(pkg: Path, path: Path) -> set[Path]:
+    """The package's files that ``path`` imports at module level (``from .x import y``:
+    the module ``x``, and ``y`` too where it is a module), read with ``ast``: nothing is
+    imported. Imports inside functions are left out: a kernel compiles in the globals of
+    its module, which module-level imports bind."""
+    import ast
+
+    here = list(path.relative_to(pkg).parts[:-1])  # the package a relative import starts in
+    out = set()
+    for node in ast.parse(path.read_text(encoding="utf-8")).body:
+        if not isinstance(node, ast.ImportFrom) or not node.level:
+            continue
+        parts = here[: len(here) - (node.level - 1)] if node.level > 1 else list(here)
+        mod = ".".join(parts + ([node.module] if node.module else []))
+        for name in [mod] + [f"{mod}.{a.name}" if mod else a.name for a in node.names]:
+            f = _module_file(pkg, name) if name else None
+            if f is not None:
+                out.add(f)
+    return out
+
+
+def sources() -> list[Path]:
+    """The files the keyed kernels compile in: every module that uses ``keyed``, and the
+    package's modules they import at module level, transitively (derived from the imports,
+    not listed: a module moved or added is covered as soon as a kernel's module imports it;
+    a shim at an old path leads to the module it re-exports). Sorted."""
+    pkg = Path(__file__).resolve().parent
+    seen: set[Path] = set()
+    todo = [p for p in pkg.rglob("*.py")
+            if "kernel_cache import keyed" in p.read_text(encoding="utf-8")]
+    todo.append(Path(__file__).resolve())
+    while todo:
+        path = todo.pop()
+        if path in seen:
+            continue
+        seen.add(path)
+        todo.extend(_imports(pkg, path) - seen)
+    return sorted(seen)
+
+
 def _sources_digest() -> str:
     h = hashlib.sha256()
     pkg = Path(__file__).resolve().parent
-    files = [*pkg.glob("engine/*.py"), *pkg.glob("contact/*.py"), *pkg.glob("bonds/*.py"),
-             *pkg.glob("neighbors*.py"), pkg / "cell.py", pkg / "trig.py", pkg / "shapes.py",
-             pkg / "interaction_forces.py", Path(__file__).resolve()]
-    for path in sorted(files):
+    for path in sources():
         h.update(path.relative_to(pkg).as_posix().encode())
         h.update(path.read_bytes())
     return h.hexdigest()

@@ -279,7 +279,7 @@ class RunContext:
         cell grown too narrow for the search."""
         needed = int(self._info[engine.I_NEEDED])
         if needed < 0:
-            from .cell import CV_H, widths
+            from .periodic_cell.cell import CV_H, widths
 
             h = self._cellv[CV_H:CV_H + 4].reshape(2, 2)
             raise BondemInputError(

@@ -20,7 +20,7 @@ from .integrator import DEFAULT_SAFETY, bond_critical_time_step, critical_time_s
 from .io import checkpoint
 from .materials import Material
 from .neighbors import pairs_within
-from .periodic import PeriodicMixin
+from .periodic_cell.view import PeriodicMixin
 from .run_context import DERIVED, MAX_CHUNK, SCRATCH, RunContext
 from .state import FIX_ROT, FIX_X, FIX_Y, Particles
 from .state_checks import StateChecks, disk_masses
@@ -434,16 +434,16 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
         plain NumPy, no pickle; written at exactly ``path`` (``.npz`` by convention). A wall
         moving with a Python function is stored by its ``module:qualname``: it must be a
         module-level function (not a lambda or closure). ``bondem.io.checkpoint.save`` also
-        stores a caller's ``extra`` dict.
-        """
+        stores a caller's ``extra`` dict."""
         checkpoint.save(path, self)
 
     @staticmethod
-    def load_checkpoint(path) -> Simulation:
-        """Read a checkpoint written by ``save_checkpoint`` (or ``bondem.io.checkpoint.save``,
-        whose ``extra`` ``bondem.io.checkpoint.load`` returns). A corrupt or truncated file,
-        or an unknown format version, raises ``BondemInputError``."""
-        return checkpoint.load(path)[0]
+    def load_checkpoint(path, *, functions=None) -> Simulation:
+        """Read a checkpoint written by ``save_checkpoint`` (``extra``: through
+        ``bondem.io.checkpoint.load``). Nothing is imported: a wall velocity function resolves
+        from ``functions`` ({"module:qualname": f}) or a module already imported. A corrupt
+        or truncated file, or an unknown format version, raises ``BondemInputError``."""
+        return checkpoint.load(path, functions=functions)[0]
 
     def __getstate__(self):
         """The state saved by checkpoints (and pickle, copy): everything but scratch."""
@@ -479,7 +479,7 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
         """Touching non-bonded particle pairs (by id) with their overlap [m], stored tangential
         force [N], rolling moment [N m] (pair orientation: first id's frame) and, for Luding's
         law, the memory δmax [m]."""
-        from .energy import contact_table
+        from .measure.energy import contact_table
 
         p = self.particles
         return contact_table(p, self._start, self._partner, self._hist, self._internal_pid,
@@ -490,7 +490,7 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
         system (gravity, external: forces, walls, prescribed DOFs) and energy dissipated
         (dashpots, Coulomb slip, rolling friction, local damping). ``balance`` = kinetic +
         elastic + dissipated - work, constant in time up to integration error."""
-        from .energy import energy_terms
+        from .measure.energy import energy_terms
 
         return energy_terms(self)
 

@@ -157,3 +157,80 @@ def test_the_bond_kernels_are_keyed_on_the_package_sources():
 
     key = table.hot_table._cache._index_key(("sig",), Codegen())
     assert SOURCES in key[2]
+
+
+def _referenced(fn) -> list:
+    """The objects a kernel's code names: its globals (by the names in its code objects,
+    nested ones included) and its closure cells."""
+    import types
+
+    names, codes = set(), [fn.__code__]
+    while codes:
+        code = codes.pop()
+        names.update(code.co_names)
+        codes.extend(c for c in code.co_consts if isinstance(c, types.CodeType))
+    out = [fn.__globals__[n] for n in names if n in fn.__globals__]
+    out += [c.cell_contents for c in (fn.__closure__ or ())]
+    return out
+
+
+def _undigested(digest: set) -> list[str]:
+    """What the keyed kernels compile in (followed through their calls) from files that are
+    not in ``digest``."""
+    import importlib
+    import inspect
+    import pkgutil
+    import sys
+    from pathlib import Path
+
+    from numba.core.registry import CPUDispatcher
+
+    import bondem
+    from bondem import kernel_cache
+    from bondem.engine import KERNELS, PERIODIC_KERNELS
+
+    for info in pkgutil.walk_packages(bondem.__path__, "bondem."):
+        if not info.name.startswith("bondem.campaign"):  # no kernel there (and Dask)
+            importlib.import_module(info.name)
+    keyed = [d for name, m in list(sys.modules.items()) if name.startswith("bondem")
+             for d in vars(m).values()
+             if isinstance(d, CPUDispatcher) and isinstance(d._cache, kernel_cache.KernelCache)]
+    keyed += [d for table in (KERNELS, PERIODIC_KERNELS) for ns in table.values()
+              for d in vars(ns).values() if isinstance(d, CPUDispatcher)]
+    assert len(keyed) > 20  # the engine's, the bonds', the measures', the cell's
+    missing, seen, todo = [], set(), [d.py_func for d in keyed]
+    while todo:
+        fn = todo.pop()
+        if fn in seen:
+            continue
+        seen.add(fn)
+        path = Path(inspect.getfile(fn)).resolve()
+        if "bondem" not in path.parts:
+            continue
+        if path not in digest:
+            missing.append(f"{fn.__qualname__} ({path.name})")
+        for obj in _referenced(fn):
+            if isinstance(obj, CPUDispatcher):
+                todo.append(obj.py_func)
+            elif (inspect.ismodule(obj) and obj.__name__.startswith("bondem")
+                  and Path(obj.__file__).resolve() not in digest):
+                missing.append(f"{fn.__qualname__} reads {obj.__name__}")
+    return missing
+
+
+def test_every_file_a_keyed_kernel_compiles_in_is_in_the_digest():
+    """The digest (``kernel_cache.sources()``) is derived from the imports, not listed by
+    hand (issue 29, point 4): every keyed kernel of the package (the engine's with the
+    contact laws' closures, the bonds', the measures', the cell's), every kernel it calls
+    and every module it reads (``layout`` as ``L``...) come from files of the digest,
+    followed through the calls. A module left out (as one moved behind a shim at its old
+    path would be, in a hand-written list) is found: the check is shown to fail without
+    the cell's file."""
+    from pathlib import Path
+
+    from bondem import kernel_cache
+
+    digest = set(kernel_cache.sources())
+    assert _undigested(digest) == []
+    cell = Path(kernel_cache.__file__).resolve().parent / "periodic_cell" / "cell.py"
+    assert any("cell" in m for m in _undigested(digest - {cell}))

@@ -27,10 +27,10 @@ import math
 
 from numba import njit, prange
 
-from ..cell import CV_L, CV_VIRB
 from ..contact.normal import elastic_normal_energy
 from ..contact.pair import C_KN, contact_reach
 from ..kernel_cache import keyed
+from ..periodic_cell.cell import CV_L, CV_VIRB
 from ..trig import cos_sin_all
 from . import layout as L
 from .conjugates import conjugate_loads, conjugate_rates, lever_factor

@@ -33,9 +33,9 @@ import math
 import numpy as np
 from numba import njit
 
-from ..cell import NO_SHIFT, image_code
 from ..contact.pair import BONDED, H_BOND
 from ..kernel_cache import keyed
+from ..periodic_cell.cell import NO_SHIFT, image_code
 from . import layout as L
 from .criteria import MODE_NONE, inverse_strength
 

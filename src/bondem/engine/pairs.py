@@ -9,10 +9,10 @@ import math
 from numba import njit, prange
 
 from ..bonds.kernel import add_bond_loads
-from ..cell import CV_AFFINE, CV_L
 from ..contact.normal import LUDING
 from ..contact.pair import H_BOND, H_DMAX, H_FD, H_FT, H_MR, contact_force, contact_reach
 from ..kernel_cache import keyed
+from ..periodic_cell.cell import CV_AFFINE, CV_L
 
 
 def make_pair_forces(LAW: int, PERIODIC: bool = False):

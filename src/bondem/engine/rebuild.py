@@ -10,10 +10,10 @@ import numpy as np
 from numba import njit
 
 from ..bonds.table import mark_bonds
-from ..cell import cell_images, remap_and_wrap
 from ..kernel_cache import keyed
 from ..neighbors import build_pairs, make_strips, remap_history, spatial_order
-from ..neighbors_periodic import build_pairs_periodic, periodic_order
+from ..periodic_cell.cell import cell_images, remap_and_wrap
+from ..periodic_cell.neighbors import build_pairs_periodic, periodic_order
 from .layout import I_NBUILD, I_NEEDED, I_NPAIR, I_NSTRIP, I_NX, I_NY
 
 

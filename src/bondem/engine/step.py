@@ -10,9 +10,9 @@ from types import SimpleNamespace
 from numba import njit, prange
 
 from ..bonds.kernel import bond_pass
-from ..cell import CV_L, CV_VIRB, CV_VIRC, CV_VIRP, advance_cell, cell_images
-from ..cell import half_skin2 as affine_half_skin2
 from ..kernel_cache import keyed
+from ..periodic_cell.cell import CV_L, CV_VIRB, CV_VIRC, CV_VIRP, advance_cell, cell_images
+from ..periodic_cell.cell import half_skin2 as affine_half_skin2
 from .layout import (
     BLOCK,
     BLOWUP,

@@ -5,18 +5,21 @@ checks, and a cache of packings shared by the runs that need the same one.
 random generator in the state the packing left it (the bonding draws its Weibull strengths
 from it next), so a cached or resumed packing gives bitwise the run a fresh one gives:
 
-* the compaction (``bondem.compaction``) runs with ``sc.threads``, shows a progress bar of
+* the compaction (``generation.compaction``) runs with ``sc.threads``, shows a progress bar of
   its own ("compaction": the pressure against its target) and writes ``preparation.npz`` in
   ``out`` every ``output.checkpoint_every`` compaction steps; a run killed meanwhile
   continues from there (``bondem resume``, or a campaign's next attempt);
 * the packing is written to ``out`` as ``packing.csv`` (``x_m, y_m, radius_m``: floats
   written exactly) and ``packing.json`` (box, pressure, porosity, coordination, the
-  random generator's state, the key), open formats a user can read or feed elsewhere;
+  random generator's state, the key, and ``sha256``: a checksum of the content, see
+  ``checksum``), open formats a user can read or feed elsewhere;
 * with a ``cache`` folder it is first looked up there under its ``packing_key`` — the hash
   of everything it depends on (``[sample]``, the contact law it is compacted with, the
   seed, walls or periodic cell, and this module's ``FORMAT``), not the test nor the bonds —
   and stored there once made (``bondem run --packings DIR``; campaigns use
-  ``DIR/packings``);
+  ``DIR/packings``); a cached packing whose checksum does not match its content, or that
+  is unreadable, has wrong types, no checksum (an older bondem's) or leads out of the
+  folder, is named in a warning and compacted again (``read``);
 * the prepared packing is checked before anything is bonded (``check``): porosity in
   (0, 1), largest overlap at most ``MAX_OVERLAP`` of the smaller radius, unbalanced force
   ratio at most ``MAX_UNBALANCED``, each refusal naming its likely cause.
@@ -29,14 +32,17 @@ import json
 import math
 import sys
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .. import compaction, generation
+from .. import generation
+from ..generation import compaction
 from ..io import atomic_write, checkpoint
+from ..io.paths import inside, plain_name
 from ..validation import BondemInputError
 from .contact_match import hertz_twin
 from .schema import Scenario
@@ -78,9 +84,12 @@ def compaction_contact(sc: Scenario) -> dict:
     ``match_hertz`` scenario is compacted as its Hertz twin (``contact_match.hertz_twin``):
     the Hertz run's key. For Hertz the linear-only keys (kn, kt: ignored by the law) take
     their defaults, so the twin's key does not depend on them."""
-    if sc.contact.match_hertz:
-        sc = hertz_twin(sc)
-    contact = sc.contact.model_dump(exclude={"friction", "match_hertz"})
+    if sc.sample.compaction_contact is not None:  # the compaction's own law
+        contact = sc.sample.compaction_contact.model_dump()
+    else:
+        if sc.contact.match_hertz:
+            sc = hertz_twin(sc)
+        contact = sc.contact.model_dump(exclude={"friction", "match_hertz"})
     if contact["law"] == "hertz":
         fields = type(sc.contact).model_fields
         contact.update({k: fields[k].default for k in ("kn", "kt")})
@@ -88,9 +97,12 @@ def compaction_contact(sc: Scenario) -> dict:
 
 
 def packing_key(sc: Scenario) -> str:
-    """The hash of everything the packing of ``sc`` depends on (hex, 64 characters)."""
+    """The hash of everything the packing of ``sc`` depends on (hex, 64 characters). The
+    compaction's law enters as ``compaction_contact`` gives it: the same law given in
+    ``[sample.compaction_contact]`` or taken from ``[contact]`` is the same packing."""
     contact = compaction_contact(sc)
-    doc = {"format": FORMAT, "domain": domain(sc), "sample": sc.sample.model_dump(),
+    sample = sc.sample.model_dump(exclude={"compaction_contact"})
+    doc = {"format": FORMAT, "domain": domain(sc), "sample": sample,
            "contact": contact, "seed": sc.seed}
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
@@ -225,6 +237,44 @@ def _check_overlap(proc, sc: Scenario) -> None:
                                + _cause(sc))
 
 
+# the keys of a contact law that set an unbonded packing's overlaps at a given pressure (its
+# static state: the tangential and rolling springs and the dashpots start from rest when the
+# test starts, whatever their keys)
+STIFFNESS_KEYS = ("law", "kn", "young", "poisson", "unloading_kn", "adhesion_kn",
+                  "plastic_limit")
+
+
+def needs_reequilibration(sc: Scenario) -> bool:
+    """True when ``sc`` compacts with its own ``[sample.compaction_contact]`` whose
+    stiffness (``STIFFNESS_KEYS``) differs from the test's ``[contact]``."""
+    if sc.sample.compaction_contact is None:
+        return False
+    own = compaction_contact(sc)
+    test = compaction_contact(sc.model_copy(update={
+        "sample": sc.sample.model_copy(update={"compaction_contact": None})}))
+    return any(own[k] != test[k] for k in STIFFNESS_KEYS)
+
+
+def reequilibrate(sc: Scenario, packing: generation.Packing, contact) -> generation.Packing:
+    """``packing`` brought to equilibrium under the test's law ``contact`` at the
+    compaction's target (``sample.compaction_pressure``, or ``compaction_porosity``): the
+    compaction process started from the packing as it is (radius scale 1), with the
+    compaction's friction, so that a stiffer or softer test law starts its test from rest
+    at the pressure the sample was made at, not at the overlaps of another stiffness."""
+    s, kind = sc.sample, domain(sc)["kind"]
+    common = {"friction": s.compaction_friction, "thickness": s.thickness,
+              "threads": sc.threads}
+    if kind == "cell":
+        proc = compaction.CellCompaction(packing.x, packing.radius, packing.box[1],
+                                         packing.box[3], contact, s.density,
+                                         s.compaction_pressure, **common)
+    else:
+        proc = compaction.WallCompaction(packing.x, 1.0, packing.radius, packing.box,
+                                         contact, s.density, s.compaction_pressure,
+                                         porosity=s.compaction_porosity, **common)
+    return proc.run_to_end()
+
+
 def check(packing: generation.Packing, sc: Scenario) -> None:
     """Refuse a prepared packing that is not a sample (the module's text)."""
     info = packing.info
@@ -260,21 +310,81 @@ def write(folder: Path, packing: generation.Packing, rng: np.random.Generator, k
            "steps": packing.steps, "info": packing.info,
            "rng_state": rng.bit_generator.state,
            "columns": {"x_m": "centre x [m]", "y_m": "centre y [m]", "radius_m": "radius [m]"}}
+    doc = json.loads(json.dumps(doc))  # as read back (tuples as lists), for the checksum
+    doc["sha256"] = checksum(packing.x, packing.radius, doc)
     atomic_write(folder / f"{stem}.json", json.dumps(doc, indent=1).encode())
 
 
-def read(folder: Path, key: str) -> tuple[generation.Packing, np.random.Generator] | None:
-    """The packing stored under ``key`` in ``folder`` (None: not there, or unreadable)."""
-    try:
-        doc = json.loads((folder / f"{key}.json").read_text())
-        a = np.loadtxt(folder / f"{key}.csv", delimiter=",", skiprows=1, ndmin=2)
-    except (OSError, ValueError):
-        return None
-    if doc.get("key") != key or doc.get("format") != FORMAT or a.shape != (doc["n"], 3):
-        return None
+def checksum(x: np.ndarray, radius: np.ndarray, doc: dict) -> str:
+    """SHA-256 (hex) of a packing file's content: the centres then the radii as little-endian
+    float64 in row order, then the JSON document's other fields as canonical JSON (sorted
+    keys, no spaces). Apart from the key (which hashes the inputs): a content checksum."""
+    h = hashlib.sha256()
+    h.update(np.ascontiguousarray(x, "<f8").tobytes())
+    h.update(np.ascontiguousarray(radius, "<f8").tobytes())
+    rest = {k: v for k, v in doc.items() if k != "sha256"}
+    h.update(json.dumps(rest, sort_keys=True, separators=(",", ":")).encode())
+    return h.hexdigest()
+
+
+def _number(doc: dict, k: str, kind: type | tuple = (int, float)):
+    v = doc[k]
+    if not isinstance(v, kind) or isinstance(v, bool):
+        raise TypeError(f"{k} = {v!r}")
+    return v
+
+
+def _from_file(doc, a: np.ndarray, key: str
+               ) -> tuple[generation.Packing, np.random.Generator]:
+    """The packing of a file's ``doc`` and ``a`` (its CSV rows); ``ValueError`` (or
+    ``TypeError``, ``KeyError``) saying what is wrong when they are not one bondem wrote."""
+    if not isinstance(doc, dict):
+        raise TypeError(f"the JSON document is a {type(doc).__name__}, not an object")
+    if doc.get("key") != key or doc.get("format") != FORMAT:
+        raise ValueError(f"key {doc.get('key')!r}, format {doc.get('format')!r} (expected "
+                         f"{key!r}, {FORMAT})")
+    n = _number(doc, "n", int)
+    if a.shape != (n, 3):
+        raise ValueError(f"{a.shape[0]} rows of {a.shape[1]} columns, n = {n}")
+    box = doc["box_m"]
+    if not (isinstance(box, list) and len(box) == 4
+            and all(isinstance(b, int | float) and not isinstance(b, bool) for b in box)):
+        raise TypeError(f"box_m = {box!r}")
+    if not isinstance(doc["info"], dict) or not isinstance(doc["rng_state"], dict):
+        raise TypeError("info and rng_state must be objects")
+    if "sha256" not in doc:
+        raise ValueError("no checksum (sha256): written by an older bondem")
+    x, radius = np.ascontiguousarray(a[:, :2]), np.ascontiguousarray(a[:, 2])
+    if doc["sha256"] != checksum(x, radius, doc):
+        raise ValueError("checksum mismatch (sha256): its content changed after bondem "
+                         "wrote it")
     packing = generation.Packing(
-        x=np.ascontiguousarray(a[:, :2]), radius=np.ascontiguousarray(a[:, 2]),
-        box=tuple(doc["box_m"]), pressure=doc["pressure_Pa"], porosity=doc["porosity"],
-        coordination=doc["coordination"], stages=doc["stages"], steps=doc["steps"],
-        info=doc["info"])
+        x=x, radius=radius, box=tuple(float(b) for b in box),
+        pressure=_number(doc, "pressure_Pa"), porosity=_number(doc, "porosity"),
+        coordination=_number(doc, "coordination"), stages=_number(doc, "stages", int),
+        steps=_number(doc, "steps", int), info=doc["info"])
     return packing, _generator(doc["rng_state"])
+
+
+def read(folder: Path, key: str) -> tuple[generation.Packing, np.random.Generator] | None:
+    """The packing stored under ``key`` in ``folder``; None when it is not there, or when
+    its files are unusable: unreadable, wrong types, a checksum that does not match its
+    content (``checksum``), no checksum (written by a bondem before checksums), or a file
+    that leads outside ``folder`` (a symbolic link). An unusable packing is named in a
+    warning and treated as absent: it is compacted again (bitwise the same packing) and
+    rewritten."""
+    folder = Path(folder)
+    plain_name(key, "packing key")
+    meta, rows = folder / f"{key}.json", folder / f"{key}.csv"
+    if not meta.exists() and not meta.is_symlink():
+        return None
+    try:
+        for f in (meta, rows):
+            inside(folder, f.name, "packing cache")
+        doc = json.loads(meta.read_text())
+        a = np.loadtxt(rows, delimiter=",", skiprows=1, ndmin=2)
+        return _from_file(doc, a, key)
+    except (BondemInputError, OSError, ValueError, TypeError, KeyError, IndexError) as e:
+        warnings.warn(f"packing cache: {meta} is unusable ({type(e).__name__}: {e}); "
+                      "treated as absent: the packing is compacted again", stacklevel=2)
+        return None
