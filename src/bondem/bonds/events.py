@@ -6,9 +6,9 @@ from __future__ import annotations
 
 from numba import njit
 
-from ..cell import CV_VIRB
 from ..contact.pair import BONDED, H_BOND, H_FD
 from ..kernel_cache import keyed
+from ..periodic_cell.cell import CV_VIRB
 from . import layout as L
 from .table import GROUP, HOT_REF, J_IMG, J_P1, J_P2, broken_offset, offsets_size, rot
 
