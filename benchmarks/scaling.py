@@ -7,13 +7,18 @@ polydisperse, nearly touching disks in a walled box with small random velocities
 granular gas: ~Z 4 neighbours, collisions everywhere, the same rebuild rate at every size),
 linear spring-dashpot + Coulomb friction, 1 thread. Cost is relative to the first size.
 
+``--bonded``: a bonded triangular lattice instead (touching disks, every touching pair
+bonded: 3 bonds a disk, LinearElastic bonds that do not break, small random velocities, no
+walls), the bonds' share of the step; ``--threads`` runs each size on that many threads
+(trajectories do not depend on it).
+
 This machine's speed drifts by tens of percent over minutes (shared virtual cores), so one
 timing per size measures the neighbours as much as the code: each process times ``--chunks``
 runs of ``--steps`` and keeps its fastest, and the sizes are run ``--rounds`` times in turn
 (small to large, then again), keeping each size's fastest round.
 
 Usage: python benchmarks/scaling.py [--sizes 10000 100000 1000000] [--steps 300]
-       [--chunks 3] [--rounds 2]
+       [--chunks 3] [--rounds 2] [--bonded] [--threads 1]
 """
 
 from __future__ import annotations
@@ -49,11 +54,33 @@ def build(n: int, seed: int = 0):
     return sim
 
 
-def child(n: int, steps: int, chunks: int) -> None:
-    small = build(100)
+def build_bonded(n: int, seed: int = 0):
+    """A triangular lattice of ~n touching disks, every touching pair bonded."""
+    import bondem
+
+    rng = np.random.default_rng(seed)
+    ncol = max(2, int(round(np.sqrt(n))))
+    nrow = max(2, n // ncol)
+    r = 1.0e-3
+    i, j = np.meshgrid(np.arange(ncol), np.arange(nrow))
+    x = np.column_stack([((i + 0.5 * (j % 2)) * 2 * r).ravel(),
+                         (j * np.sqrt(3) * r).ravel()])
+    sim = bondem.Simulation(contact=bondem.contact.Linear(kn=1e5, friction=0.5), threads=1)
+    sim.add_particles(x=x, radius=r, density=2500.0,
+                      v=rng.normal(0.0, 1e-4, (len(x), 2)))
+    law = bondem.bonds.LinearElastic(kn=1e5, kt=5e4, kr=0.05, damping_ratio=0.05)
+    sim.bond_touching(bondem.bonds.BondModel(law=law, criterion=bondem.bonds.Unbreakable()),
+                      gap=1e-6 * r)
+    return sim
+
+
+def child(n: int, steps: int, chunks: int, bonded: bool, threads: int) -> None:
+    make = build_bonded if bonded else build
+    small = make(100)
     small.run(10)  # compile (or load the cache) before the baseline
     base_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    sim = build(n)
+    sim = make(n)
+    sim.threads = threads
     sim.run(20)
     wall = float("inf")
     for _ in range(chunks):
@@ -61,8 +88,12 @@ def child(n: int, steps: int, chunks: int) -> None:
         sim.run(steps)
         wall = min(wall, time.perf_counter() - t0)
     peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    print(json.dumps(dict(n=n, steps=steps, ns_per_particle_step=wall / (n * steps) * 1e9,
+    n = sim.particles.n
+    print(json.dumps(dict(n=n, steps=steps, threads=threads, bonds=len(sim.bonds),
+                          ns_per_particle_step=wall / (n * steps) * 1e9,
                           bytes_per_particle=(peak_kb - base_kb) * 1024 / n,
+                          bytes_per_bond=((peak_kb - base_kb) * 1024 / len(sim.bonds)
+                                          if len(sim.bonds) else None),
                           pairs_per_particle=sim.n_pairs_listed / n,
                           rebuilds=sim.n_rebuilds)))
 
@@ -73,16 +104,19 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=300, help="steps per timed chunk")
     ap.add_argument("--chunks", type=int, default=3, help="timed chunks per process")
     ap.add_argument("--rounds", type=int, default=2, help="passes over the sizes")
+    ap.add_argument("--bonded", action="store_true", help="a bonded lattice (module doc)")
+    ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--child", type=int, default=None, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.child:
-        child(a.child, a.steps, a.chunks)
+        child(a.child, a.steps, a.chunks, a.bonded, a.threads)
         return 0
     best: dict[int, dict] = {}
     for _ in range(a.rounds):
         for n in a.sizes:
             out = subprocess.run([sys.executable, __file__, "--child", str(n), "--steps",
-                                  str(a.steps), "--chunks", str(a.chunks)],
+                                  str(a.steps), "--chunks", str(a.chunks), "--threads",
+                                  str(a.threads), *(["--bonded"] if a.bonded else [])],
                                  capture_output=True, text=True, check=True)
             row = json.loads(out.stdout.strip().splitlines()[-1])
             print(json.dumps(row), flush=True)
@@ -90,13 +124,15 @@ def main(argv=None) -> int:
                 best[n] = row
     rows = [best[n] for n in a.sizes]
     ref = rows[0]["ns_per_particle_step"]
+    print(f"\n{'bonded lattice' if a.bonded else 'granular gas'}, {a.threads} thread(s)")
     print("\n| n | ns per particle-step | relative to first | bytes per particle | "
-          "listed pairs per particle |")
-    print("|---|---|---|---|---|")
+          "listed pairs per particle | bonds per particle | bytes per bond |")
+    print("|---|---|---|---|---|---|---|")
     for r in rows:
+        per_bond = f"{r['bytes_per_bond']:.0f}" if r["bytes_per_bond"] else "-"
         print(f"| {r['n']} | {r['ns_per_particle_step']:.1f} | "
               f"{r['ns_per_particle_step'] / ref:.2f} | {r['bytes_per_particle']:.0f} | "
-              f"{r['pairs_per_particle']:.2f} |")
+              f"{r['pairs_per_particle']:.2f} | {r['bonds'] / r['n']:.2f} | {per_bond} |")
     costs = [r["ns_per_particle_step"] for r in rows]
     print(f"\nspread of the cost (slowest / fastest - 1): {max(costs) / min(costs) - 1:.0%}")
     return 0
