@@ -333,7 +333,7 @@ class RunContext:
         clean = self._to_internal(validated, unchanged)
         b = self.bonds
         self._bhot = np.empty((len(b), bond_table.NHOT))
-        self._bij = np.empty((len(b), bond_table.NBIJ), np.int64)
+        self._bij = np.empty((len(b), bond_table.NBIJ), np.int32)  # (24 B a bond)
         slot, off, acc, nev = bond_events.scratch_shapes(self.particles.n, len(b),
                                                          self._cellv.shape[0] > 0)
         self._bslot = np.zeros(slot)
@@ -341,8 +341,8 @@ class RunContext:
         if len(b):  # one task of the bond pass per thread (bonds.table)
             self._boff[-1] = bond_table.task_size(len(b), numba.get_num_threads())
         self._bacc = np.zeros(acc)  # with the bonds' last dashpot loads (bonds.kernel)
-        self._bacc[:len(b), bond_events.A_FDN:bond_events.A_FDM + 1] = (
-            b.state[:, BL.S_FDN:BL.S_FDM + 1])
+        self._bacc[bond_events.A_FDN:bond_events.A_FDM + 1, :len(b)] = (
+            b.state[:, BL.S_FDN:BL.S_FDM + 1].T)
         self._bev = np.zeros(nev, np.int8)
         bond_table.hot_table(b.int, b.ref, b.par, self._pos_of_id, self._bhot, self._bij,
                              self.particles.x, self._cellv, self._boff)

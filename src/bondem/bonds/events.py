@@ -17,9 +17,10 @@ SL_FX = 0  # force on the particle [N]
 SL_FY = 1
 SL_T = 2  # torque on the particle [N m]
 NSLOT = 3
-# the pass's rows ``bacc`` (nb + one per group, NACC; NACC_PERIODIC in a periodic cell):
-# per bond, the run's copy of its last dashpot loads (S_FDN..S_FDM of the bond state, which
-# gets them back when the state is recorded), then its step's terms; per group, its sum
+# the pass's ``bacc`` (NACC rows, NACC_PERIODIC in a periodic cell; nb + one per group
+# columns: each quantity contiguous, so a step streams only what it uses): per bond, the
+# run's copy of its last dashpot loads (S_FDN..S_FDM of the bond state, which gets them back
+# when the state is recorded), then its step's terms; per group, its sum
 A_FDN = 0  # the bond's dashpot loads of the last step [N], [N], [N m]
 A_FDT = 1
 A_FDM = 2
@@ -41,7 +42,7 @@ EV_REBOND = 16
 def scratch_shapes(n: int, nb: int, periodic: bool):
     """Shapes of ``bslot``, ``boff``, ``bacc`` and ``bev`` for n particles and nb bonds."""
     return ((2 * nb, NSLOT), (offsets_size(n, nb),),
-            (nb + (nb + GROUP - 1) // GROUP, NACC_PERIODIC if periodic else NACC),
+            (NACC_PERIODIC if periodic else NACC, nb + (nb + GROUP - 1) // GROUP),
             (nb + (nb + GROUP - 1) // GROUP,))
 
 
@@ -65,25 +66,25 @@ def shared_part(x, cs, radius, bhot, bij, bint, bref, bst, hist, step, log, info
     e_dashpot = 0.0  # summed in a register: the groups' sums in group order
     vxx = vxy = vyx = vyy = 0.0
     for g in range((nb + GROUP - 1) // GROUP):
-        e_dashpot += bacc[nb + g, A_E]
+        e_dashpot += bacc[A_E, nb + g]
         if bev[nb + g] == 0 and not periodic:
             continue
         for b in range(g * GROUP, min(nb, (g + 1) * GROUP)):
             if periodic:  # f1 ⊗ r12, r12 = -d (zero for a bond that did not act)
-                fx = bacc[b, A_FX]
-                fy = bacc[b, A_FY]
-                vxx -= fx * bacc[b, A_DX]
-                vxy -= fx * bacc[b, A_DY]
-                vyx -= fy * bacc[b, A_DX]
-                vyy -= fy * bacc[b, A_DY]
+                fx = bacc[A_FX, b]
+                fy = bacc[A_FY, b]
+                vxx -= fx * bacc[A_DX, b]
+                vxy -= fx * bacc[A_DY, b]
+                vyx -= fy * bacc[A_DX, b]
+                vyy -= fy * bacc[A_DY, b]
             ev = bev[b]
             if ev == 0:
                 continue
             bev[b] = 0
             if ev & EV_DAMAGE:
-                benergy[L.B_DAMAGE] += bacc[b, A_EI]
+                benergy[L.B_DAMAGE] += bacc[A_EI, b]
             if ev & EV_PLASTIC:
-                benergy[L.B_PLASTIC] += bacc[b, A_EI]
+                benergy[L.B_PLASTIC] += bacc[A_EI, b]
             slot = bint[b, L.I_SLOT]
             if ev & EV_REBOND and slot >= 0:
                 hist[slot, H_BOND] = BONDED
@@ -110,7 +111,7 @@ def log_break(b, x, cs, radius, bhot, bij, bint, bref, bst, hist, step, log, inf
         # the contact's dashpot did not act while the bond stood: its trapezoid starts from
         # 0 (a value from before the bond was made is stale)
         hist[slot, H_FD] = 0.0
-    benergy[L.B_BREAK] += bacc[b, A_E]
+    benergy[L.B_BREAK] += bacc[A_E, b]
     row = info[0]
     if row < log.shape[0]:  # logged at the bond point, the middle of I1 and I2
         ox = oy = 0.0

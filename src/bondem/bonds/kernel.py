@@ -100,8 +100,8 @@ def _no_loads(b, bij, bslot, bacc):
         if e >= 0:
             for c in range(NSLOT):
                 bslot[e, c] = 0.0
-    for c in range(NACC, bacc.shape[1]):
-        bacc[b, c] = 0.0
+    for c in range(NACC, bacc.shape[0]):
+        bacc[c, b] = 0.0
 
 
 @keyed
@@ -139,7 +139,7 @@ def _bonds(b0, b1, x, v, theta, omega, force, torque, radius, bhot, bij, bint, b
                         for c in range(bst.shape[1]):
                             bst[b, c] = 0.0
                         for c in range(A_FDN, A_FDM + 1):
-                            bacc[b, c] = 0.0
+                            bacc[c, b] = 0.0
                         bev[b] = EV_REBOND
                         events |= EV_REBOND
                 continue
@@ -194,7 +194,7 @@ def _bonds(b0, b1, x, v, theta, omega, force, torque, radius, bhot, bij, bint, b
                         bst[b, L.S_DPN] += dpn
                         bst[b, L.S_DPT] += dpt
                         bst[b, L.S_DPR] += dpr
-                        bacc[b, A_EI] = N * dpn + T * dpt + W * dpr
+                        bacc[A_EI, b] = N * dpn + T * dpt + W * dpr
                         ev |= EV_PLASTIC
                         dp = 0.0
                         if fn_c < math.inf and N >= 0.0:
@@ -222,7 +222,7 @@ def _bonds(b0, b1, x, v, theta, omega, force, torque, radius, bhot, bij, bint, b
                         dn0, dt0, th0 = bst[b, L.S_DN], bst[b, L.S_DT], bst[b, L.S_TH]
                         e_prev = 0.5 * ((kn * dn0 * dn0 if dn0 > 0.0 else 0.0) + kt * dt0 * dt0
                                         + kr * th0 * th0)
-                        bacc[b, A_EI] = 0.5 * (e0 + e_prev) * (eta - bst[b, L.S_ETA])
+                        bacc[A_EI, b] = 0.5 * (e0 + e_prev) * (eta - bst[b, L.S_ETA])
                         ev |= EV_DAMAGE
                     bst[b, L.S_ETA] = eta
                     f = 1.0 - eta
@@ -255,14 +255,14 @@ def _bonds(b0, b1, x, v, theta, omega, force, torque, radius, bhot, bij, bint, b
                 bst[b, L.S_M] = W
                 for c in range(3):  # a broken bond's dashpots carry nothing
                     bst[b, L.S_FDN + c] = 0.0
-                    bacc[b, A_FDN + c] = 0.0
+                    bacc[A_FDN + c, b] = 0.0
                 # the bond's energy leaves the bond; what the contact stores at once stays stored
                 # (a stiffer or softer contact makes this negative or larger: the force jump)
                 e_release -= handover_energy(
                     law, coef[mat[i], mat[j]], radius[i], radius[j], bref[b, L.R_D0], d)
                 ev |= EV_BREAK
                 _no_loads(b, bij, bslot, bacc)
-                bacc[b, A_E] = e_release
+                bacc[A_E, b] = e_release
                 bev[b] = ev
                 events |= ev
                 continue
@@ -287,12 +287,12 @@ def _bonds(b0, b1, x, v, theta, omega, force, torque, radius, bhot, bij, bint, b
                 T += td
                 W += wd
                 if dt > 0.0:  # trapezoid of the last and new dashpot loads over the step
-                    e_group += 0.5 * ((bacc[b, A_FDN] + nd) * dn_dot
-                                      + (bacc[b, A_FDT] + td) * dt_dot
-                                      + (bacc[b, A_FDM] + wd) * th_dot) * dt
-                bacc[b, A_FDN] = nd
-                bacc[b, A_FDT] = td
-                bacc[b, A_FDM] = wd
+                    e_group += 0.5 * ((bacc[A_FDN, b] + nd) * dn_dot
+                                      + (bacc[A_FDT, b] + td) * dt_dot
+                                      + (bacc[A_FDM, b] + wd) * th_dot) * dt
+                bacc[A_FDN, b] = nd
+                bacc[A_FDT, b] = td
+                bacc[A_FDM, b] = wd
                 if keep:
                     bst[b, L.S_FDN] = nd
                     bst[b, L.S_FDT] = td
@@ -321,14 +321,14 @@ def _bonds(b0, b1, x, v, theta, omega, force, torque, radius, bhot, bij, bint, b
                 bslot[e, SL_FY] = -fy
                 bslot[e, SL_T] = tau2
             if periodic:
-                bacc[b, A_DX] = dx
-                bacc[b, A_DY] = dy
-                bacc[b, A_FX] = fx
-                bacc[b, A_FY] = fy
+                bacc[A_DX, b] = dx
+                bacc[A_DY, b] = dy
+                bacc[A_FX, b] = fx
+                bacc[A_FY, b] = fy
             if ev != 0:  # (0 already: the serial pass clears what it read)
                 bev[b] = ev
             events |= ev
-        bacc[nb + grp, A_E] = e_group
+        bacc[A_E, nb + grp] = e_group
         bev[nb + grp] = events
 
 
