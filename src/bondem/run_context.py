@@ -334,12 +334,14 @@ class RunContext:
         b = self.bonds
         self._bhot = np.empty((len(b), bond_table.NHOT))
         self._bij = np.empty((len(b), bond_table.NBIJ), np.int32)  # (24 B a bond)
+        # one task of the bond pass per thread (bonds.table)
+        task = bond_table.task_size(len(b), numba.get_num_threads())
         slot, off, acc, nev = bond_events.scratch_shapes(self.particles.n, len(b),
-                                                         self._cellv.shape[0] > 0)
+                                                         self._cellv.shape[0] > 0, task)
         self._bslot = np.zeros(slot)
         self._boff = np.zeros(off, np.int64)
-        if len(b):  # one task of the bond pass per thread (bonds.table)
-            self._boff[-1] = bond_table.task_size(len(b), numba.get_num_threads())
+        if len(b):
+            self._boff[-1] = task
         self._bacc = np.zeros(acc)  # with the bonds' last dashpot loads (bonds.kernel)
         self._bacc[bond_events.A_FDN:bond_events.A_FDM + 1, :len(b)] = (
             b.state[:, BL.S_FDN:BL.S_FDM + 1].T)

@@ -39,9 +39,10 @@ EV_BREAK = 8
 EV_REBOND = 16
 
 
-def scratch_shapes(n: int, nb: int, periodic: bool):
-    """Shapes of ``bslot``, ``boff``, ``bacc`` and ``bev`` for n particles and nb bonds."""
-    return ((2 * nb, NSLOT), (offsets_size(n, nb),),
+def scratch_shapes(n: int, nb: int, periodic: bool, task: int):
+    """Shapes of ``bslot``, ``boff``, ``bacc`` and ``bev`` for n particles, nb bonds and
+    tasks of ``task`` bonds (``bonds.table``: one task needs no slots)."""
+    return ((2 * nb if task < nb else 0, NSLOT), (offsets_size(n, nb),),
             (NACC_PERIODIC if periodic else NACC, nb + (nb + GROUP - 1) // GROUP),
             (nb + (nb + GROUP - 1) // GROUP,))
 
