@@ -376,13 +376,15 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
     ``law``, ``coef``, ``mat``: the contact law that takes a broken pair over (its elastic
     energy at the hand-over is not released: see ``handover_energy``).
 
-    ``record``: store δn, δt, θ, κ and the forces of brittle bonds in ``bst`` (the last step
-    of a chunk, a break, a probe); a brittle bond needs no state between steps, and not
-    writing 10 numbers per bond per step is a third of the pass's memory traffic.
+    ``record``: store δn, δt, θ, κ, the loads and the dashpot loads of brittle bonds in
+    ``bst`` (the last step of a chunk, a break, a probe); a brittle bond needs no state
+    between steps (its last dashpot loads live in ``bacc`` during a run), and not writing 13
+    numbers per bond per step is a third of the pass's memory traffic.
 
     ``bslot``, ``boff``, ``bacc``, ``bev``: the tasks and slots (``bonds.table``) and the
-    scratch of the pass (``events.scratch_shapes``): the loads in ``bslot`` on return are for the
-    pair pass to add (``add_bond_loads``, module doc).
+    scratch of the pass (``events.scratch_shapes``): the loads in ``bslot`` on return are for
+    the pair pass to add (``add_bond_loads``, module doc); the events in ``bev`` are cleared
+    by the serial part as it reads them.
 
     info[0] counts the rows of ``log`` in use; a full log stops logging (the caller flushes
     it after every step chunk and sizes it so that this does not happen). ``cs`` (2, n) is
@@ -402,5 +404,5 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
         _bonds(t * task, min(nb, (t + 1) * task), x, v, theta, omega, force, torque, radius,
                bhot, bij, bint, bref, bpar, bst, dt, cs, record, law, coef, mat, commit, cellv,
                img, bslot, bacc, bev)
-    shared_part(x, cs, radius, bhot, bij, bint, bref, bst, hist, step, log, info, benergy, cellv,
-            img, bslot, bacc, bev)
+    shared_part(x, cs, radius, bhot, bij, bint, bref, bst, hist, step, log, info, benergy,
+                cellv, img, bslot, bacc, bev)
