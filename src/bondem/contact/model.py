@@ -1,7 +1,14 @@
 """Host-side contact models: validate parameters and mix them into per-pair tables.
 
-A model is a composition of roles (normal, damping, tangential, rolling); its ``table``
-method returns ``coef[mat_i, mat_j, :]`` (columns in ``pair.py``) for the compiled kernel.
+A model is a composition of roles (normal, damping, tangential, rolling, and in 3D
+twisting); its ``table`` method returns ``coef[mat_i, mat_j, :]`` (columns in ``pair.py``)
+for the compiled kernel: the 2D row (``NCOEF`` columns) by default, the 3D row with the
+twisting columns ``C_KTW``, ``C_MUTW`` after the 2D ones with ``dimension=3`` (so the 2D
+tables, and every 2D result, are those of a model without twisting).
+
+Rolling and twisting resistance are the PFC/YADE form: a rotational spring whose moment is
+capped at μ_r R* f_n (rolling) and μ_tw R* f_n (twisting), R* = R1R2/(R1+R2); not
+Marshall's (2009) limit, which scales the twisting cap with the contact radius.
 """
 
 from __future__ import annotations
@@ -23,11 +30,14 @@ from .pair import (
     C_KN,
     C_KR,
     C_KT,
+    C_KTW,
     C_MU,
     C_MUR,
+    C_MUTW,
     C_PHIF,
     HIST_FLIP,
     NCOEF,
+    NCOEF3,
     NHIST,
 )
 from .restitution import (
@@ -89,10 +99,18 @@ class ContactModel:
     rolling_stiffness : float
         Rolling spring stiffness k_r [N m/rad], >= 0.
     rolling_friction : float
-        Rolling friction coefficient μ_r [-], >= 0.
+        Rolling friction coefficient μ_r [-], >= 0 (moment limit μ_r R* f_n: the PFC/YADE
+        form, not Marshall's).
+    twisting_stiffness : float
+        Twisting spring stiffness k_tw [N m/rad], >= 0 (3D only).
+    twisting_friction : float
+        Twisting friction coefficient μ_tw [-], >= 0 (moment limit μ_tw R* f_n; 3D only).
     """
 
     law: int = normal.LINEAR
+    # class defaults: the state of a model saved before twisting existed
+    twisting_stiffness: float = 0.0
+    twisting_friction: float = 0.0
 
     @property
     def nhist(self) -> int:
@@ -104,13 +122,56 @@ class ContactModel:
     def hist_flip(self) -> tuple[float, ...]:
         return HIST_FLIP[: self.nhist]
 
-    def __init__(self, friction, rolling_stiffness, rolling_friction):
+    def __init__(self, friction, rolling_stiffness, rolling_friction, twisting_stiffness=0.0,
+                 twisting_friction=0.0):
         self.friction = None if friction is None else positive("friction", friction, True)
         self.rolling_stiffness = positive("rolling_stiffness", rolling_stiffness, True)
         self.rolling_friction = positive("rolling_friction", rolling_friction, True)
+        self.twisting_stiffness = positive("twisting_stiffness", twisting_stiffness, True)
+        self.twisting_friction = positive("twisting_friction", twisting_friction, True)
 
-    def table(self, mats: Sequence[Material]) -> np.ndarray:  # pragma: no cover - abstract
+    def check_dimension(self, dimension: int) -> None:
+        """Refuse what the ``dimension`` (2 or 3) cannot model: twisting in 2D, where a
+        contact has no twisting degree of freedom."""
+        if dimension not in (2, 3):
+            raise BondemInputError(f"dimension={dimension!r}: must be 2 or 3")
+        if dimension == 2 and (self.twisting_stiffness > 0.0 or self.twisting_friction > 0.0):
+            raise BondemInputError(
+                f"{type(self).__name__}(twisting_stiffness={self.twisting_stiffness!r}, "
+                f"twisting_friction={self.twisting_friction!r}): twisting resistance acts in "
+                "3D only (bondem.spheres.Simulation); a 2D contact has no twisting degree of "
+                "freedom: leave both at 0")
+
+    def table(self, mats: Sequence[Material], dimension: int = 2) -> np.ndarray:
+        """Coefficient rows ``coef[mat_i, mat_j, :]`` of every material pair.
+
+        Parameters
+        ----------
+        mats : sequence of Material
+            The simulation's materials.
+        dimension : int
+            2: the 2D rows (``NCOEF`` columns; refuses twisting parameters); 3: the 3D rows
+            (``NCOEF3`` columns: the 2D ones, then ``C_KTW``, ``C_MUTW``).
+        """
+        self.check_dimension(dimension)
+        coef = self._table(mats)
+        if dimension == 2:
+            return coef
+        out = np.zeros(coef.shape[:2] + (NCOEF3,))
+        out[:, :, :NCOEF] = coef
+        out[:, :, C_KTW] = self.twisting_stiffness
+        out[:, :, C_MUTW] = self.twisting_friction
+        return out
+
+    def _table(self, mats: Sequence[Material]) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
+
+    @staticmethod
+    def _twisting_w2(coef_max: np.ndarray, inertia) -> list:
+        """The twisting mode's squared frequency k_tw 2/I [1/s²] of 3D rows (none in 2D)."""
+        if coef_max.shape[-1] > C_KTW:
+            return [coef_max[:, C_KTW] * 2.0 / inertia]
+        return []
 
     def _common(self, coef, mats):
         coef[:, :, C_MU] = _pair_value(self.friction, mats, "friction", 0.0, min)
@@ -149,7 +210,14 @@ class Linear(ContactModel):
     rolling_stiffness : float, optional
         Rolling spring stiffness k_r [N m/rad], >= 0; default 0 (no rolling resistance).
     rolling_friction : float, optional
-        Rolling friction coefficient μ_r [-], >= 0 (moment limit μ_r R* f_n); default 0.
+        Rolling friction coefficient μ_r [-], >= 0 (moment limit μ_r R* f_n, the PFC/YADE
+        form); default 0.
+    twisting_stiffness : float, optional
+        Twisting spring stiffness k_tw [N m/rad], >= 0; default 0. 3D only: a 2D
+        simulation refuses a nonzero value.
+    twisting_friction : float, optional
+        Twisting friction coefficient μ_tw [-], >= 0 (moment limit μ_tw R* f_n); default 0.
+        3D only.
     """
 
     law = normal.LINEAR
@@ -157,8 +225,10 @@ class Linear(ContactModel):
     def __init__(self, kn: float, kt: float | None = None, friction: float | None = None,
                  damping_ratio: float | None = None, restitution: float | None = None,
                  damping_coefficient: float | None = None, rolling_stiffness: float = 0.0,
-                 rolling_friction: float = 0.0):
-        super().__init__(friction, rolling_stiffness, rolling_friction)
+                 rolling_friction: float = 0.0, twisting_stiffness: float = 0.0,
+                 twisting_friction: float = 0.0):
+        super().__init__(friction, rolling_stiffness, rolling_friction, twisting_stiffness,
+                         twisting_friction)
         self.kn = positive("kn", kn)
         self.kt = 0.5 * self.kn if kt is None else positive("kt", kt, allow_zero=True)
         given = [p for p, v in (("damping_ratio", damping_ratio), ("restitution", restitution),
@@ -172,7 +242,7 @@ class Linear(ContactModel):
         self.damping_coefficient = None if damping_coefficient is None else positive(
             "damping_coefficient", damping_coefficient, allow_zero=True)
 
-    def table(self, mats: Sequence[Material]) -> np.ndarray:
+    def _table(self, mats: Sequence[Material]) -> np.ndarray:
         if self.restitution is None and self.damping_ratio is None \
                 and self.damping_coefficient is None:
             _check_materials(mats, "linear")
@@ -197,7 +267,8 @@ class Linear(ContactModel):
         m_eff = 0.5 * mass
         w2 = np.maximum.reduce([coef_max[:, C_KN] / m_eff,
                                 coef_max[:, C_KT] * (2.0 / mass + 2.0 * radius**2 / inertia),
-                                coef_max[:, C_KR] * 2.0 / inertia])
+                                coef_max[:, C_KR] * 2.0 / inertia]
+                               + self._twisting_w2(coef_max, inertia))
         zeta = 0.5 * coef_max[:, C_DA] + coef_max[:, C_DB] / (2.0 * np.sqrt(m_eff * self.kn))
         return w2, zeta
 
@@ -213,8 +284,8 @@ class Hertz(ContactModel):
     (Tsuji et al. 1992): c = 2ζ sqrt(m* df_e/dov) = 2ζ sqrt(m* 2E* sqrt(R* ov)), which grows
     as ov^{1/4}, so the restitution it gives does not depend on the impact velocity either
     (``restitution.hertz_damped_collision(sqrt(6) ζ)``); neither: the materials' restitution,
-    else no damping. Rolling as for ``Linear``. ``overlap_ratio`` sets the overlap, as a
-    fraction of R*, at which the stiffness used for the stable time step is evaluated.
+    else no damping. Rolling and twisting as for ``Linear``. ``overlap_ratio`` sets the
+    overlap, as a fraction of R*, at which the stiffness used for the stable time step is evaluated.
 
     Parameters
     ----------
@@ -232,6 +303,12 @@ class Hertz(ContactModel):
         Rolling spring stiffness k_r [N m/rad], >= 0; default 0.
     rolling_friction : float, optional
         Rolling friction coefficient μ_r [-], >= 0; default 0.
+    twisting_stiffness : float, optional
+        Twisting spring stiffness k_tw [N m/rad], >= 0; default 0. 3D only: a 2D
+        simulation refuses a nonzero value.
+    twisting_friction : float, optional
+        Twisting friction coefficient μ_tw [-], >= 0 (moment limit μ_tw R* f_n); default 0.
+        3D only.
     overlap_ratio : float, optional
         Overlap, as a fraction of R* [-], in [1e-6, 1], at which the stiffness used for the
         stable time step is evaluated; default 0.05.
@@ -245,8 +322,10 @@ class Hertz(ContactModel):
     def __init__(self, young: float | None = None, poisson: float | None = None,
                  friction: float | None = None, restitution: float | None = None,
                  rolling_stiffness: float = 0.0, rolling_friction: float = 0.0,
-                 overlap_ratio: float = 0.05, damping_ratio: float | None = None):
-        super().__init__(friction, rolling_stiffness, rolling_friction)
+                 overlap_ratio: float = 0.05, damping_ratio: float | None = None,
+                 twisting_stiffness: float = 0.0, twisting_friction: float = 0.0):
+        super().__init__(friction, rolling_stiffness, rolling_friction, twisting_stiffness,
+                         twisting_friction)
         self.young = None if young is None else positive("young", young)
         self.poisson = None if poisson is None else real("poisson", poisson)
         if self.poisson is not None and not -1.0 < self.poisson < 0.5:
@@ -269,7 +348,7 @@ class Hertz(ContactModel):
                 f"Hertz: material {m.name or m!r} needs young and poisson (or give them to Hertz)")
         return E, nu
 
-    def table(self, mats: Sequence[Material]) -> np.ndarray:
+    def _table(self, mats: Sequence[Material]) -> np.ndarray:
         if self.restitution is None and self.damping_ratio is None:
             _check_materials(mats, "Hertz")
         n = len(mats)
@@ -302,7 +381,8 @@ class Hertz(ContactModel):
         kn_tan = 1.5 * coef_max[:, C_KN] * a  # d f_e / d ov = 2 E* a
         w2 = np.maximum.reduce([kn_tan / m_eff,
                                 coef_max[:, C_KT] * a * (2.0 / mass + 2.0 * radius**2 / inertia),
-                                coef_max[:, C_KR] * 2.0 / inertia])
+                                coef_max[:, C_KR] * 2.0 / inertia]
+                               + self._twisting_w2(coef_max, inertia))
         # c / (2 sqrt(m* k_tan)) with c = A sqrt(m* 4/3 E* a): ζ = A sqrt(2/3) / 2 at every
         # overlap (both grow as a^{1/2}); exactly ``damping_ratio`` when it was given
         zeta = 0.5 * math.sqrt(2.0 / 3.0) * coef_max[:, C_DA]
@@ -345,6 +425,12 @@ class Luding(ContactModel):
         Rolling spring stiffness k_r [N m/rad], >= 0; default 0.
     rolling_friction : float, optional
         Rolling friction coefficient μ_r [-], >= 0; default 0.
+    twisting_stiffness : float, optional
+        Twisting spring stiffness k_tw [N m/rad], >= 0; default 0. 3D only: a 2D
+        simulation refuses a nonzero value.
+    twisting_friction : float, optional
+        Twisting friction coefficient μ_tw [-], >= 0 (moment limit μ_tw R* f_n); default 0.
+        3D only.
     """
 
     law = normal.LUDING
@@ -354,8 +440,10 @@ class Luding(ContactModel):
     def __init__(self, k1: float, k2: float, kc: float = 0.0, phi_f: float | None = None,
                  kt: float | None = None, friction: float | None = None,
                  damping_ratio: float | None = None, damping_coefficient: float | None = None,
-                 rolling_stiffness: float = 0.0, rolling_friction: float = 0.0):
-        super().__init__(friction, rolling_stiffness, rolling_friction)
+                 rolling_stiffness: float = 0.0, rolling_friction: float = 0.0,
+                 twisting_stiffness: float = 0.0, twisting_friction: float = 0.0):
+        super().__init__(friction, rolling_stiffness, rolling_friction, twisting_stiffness,
+                         twisting_friction)
         self.k1 = positive("k1", k1)
         self.k2 = positive("k2", k2)
         if self.k1 > self.k2:
@@ -371,7 +459,7 @@ class Luding(ContactModel):
         self.damping_coefficient = 0.0 if damping_coefficient is None else positive(
             "damping_coefficient", damping_coefficient, allow_zero=True)
 
-    def table(self, mats: Sequence[Material]) -> np.ndarray:
+    def _table(self, mats: Sequence[Material]) -> np.ndarray:
         n = len(mats)
         coef = np.zeros((n, n, NCOEF))
         coef[:, :, C_KN] = self.k1
@@ -389,7 +477,8 @@ class Luding(ContactModel):
         kn = np.maximum(coef_max[:, C_K2], coef_max[:, C_KC])  # stiffest branch
         w2 = np.maximum.reduce([kn / m_eff,
                                 coef_max[:, C_KT] * (2.0 / mass + 2.0 * radius**2 / inertia),
-                                coef_max[:, C_KR] * 2.0 / inertia])
+                                coef_max[:, C_KR] * 2.0 / inertia]
+                               + self._twisting_w2(coef_max, inertia))
         zeta = (0.5 * coef_max[:, C_DA] * np.sqrt(coef_max[:, C_KN] / kn)
                 + coef_max[:, C_DB] / (2.0 * np.sqrt(m_eff * kn)))
         return w2, zeta

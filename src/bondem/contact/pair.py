@@ -11,7 +11,14 @@ import math
 from numba import njit
 
 from .damping import damping_coefficient
-from .normal import LUDING, elastic_normal, luding_force
+from .normal import (
+    LUDING,
+    elastic_normal,
+    elastic_normal_energy,
+    luding_force,
+    luding_k2,
+    luding_potential,
+)
 from .rolling import rolling_spring
 from .tangential import coulomb_spring
 
@@ -26,7 +33,11 @@ C_MUR = 6  # rolling friction coefficient [-] (limit μ_r R* f_n)
 C_K2 = 7  # Luding: unloading stiffness k2 (its largest value k̂2 with the k2(δmax) option)
 C_KC = 8  # Luding: adhesive stiffness k_c [N/m]
 C_PHIF = 9  # Luding: plastic flow limit overlap φ_f [-] (0: constant k2)
-NCOEF = 10
+NCOEF = 10  # the 2D rows (``model.table(mats)``)
+# the 3D rows (``model.table(mats, dimension=3)``) add the twisting columns after the 2D ones
+C_KTW = 10  # twisting stiffness k_tw [N m/rad]
+C_MUTW = 11  # twisting friction coefficient μ_tw [-] (limit μ_tw R* f_n)
+NCOEF3 = 12
 
 # history columns of a contact
 H_FT = 0  # tangential force [N]
@@ -57,24 +68,24 @@ HIST_FLIP = (1.0, 1.0, 1.0, -1.0, 1.0)  # sign change of each column under i <->
 
 
 @njit(cache=True, inline="always")
-def contact_force(law, c, ov, vn, vt, wrel, m_eff, r_eff, ft_old, mr_old, dmax_old, fd_old,
-                  dt):
-    """Forces of a non-bonded contact with overlap ``ov`` = -δn > 0 [m].
+def normal_force(law, c, ov, vn, m_eff, r_eff, dmax_old, fd_old, dt):
+    """The normal part of a non-bonded contact with overlap ``ov`` = -δn > 0 [m], in 2D and
+    3D alike: elastic + dashpot (+ Luding's hysteresis and adhesion), the clip at 0, the
+    friction limit and the dashpot's dissipation booked with the trapezoid.
 
-    ``c`` is the pair's coefficient row (columns C_*); ``r_eff`` = R* [m] (only read by
-    Hertz, Luding's k2(δmax) option and rolling resistance).
-
-    vn: normal relative velocity [m/s] (> 0 separating); vt: tangential relative velocity of
-    the contact point [m/s]; wrel: ω_i - ω_j [rad/s]. ``dt`` = 0 evaluates without advancing
-    the springs (a probe). ``fd_old``: the dashpot force of the last step (column H_FD).
-    Returns (f_n, f_t, M_r, δmax, f_d, dissipated by dashpot, by slip, by rolling, by plastic
-    hysteresis) with f_n repulsive positive: f_n = f_e + f_d + f_c (eq. 1). The dashpot
-    dissipates -(f_d,old + f_d)/2 v_n dt over the step (v_n dt: the step's normal
-    displacement, the half-step velocities'); the end-of-step force alone is first order in
-    dt (+4 % on a settling pile at dt = 0.2 t_crit). Linear and Hertz contacts never
-    attract: f_c = 0 and the sum is clipped at 0. Luding's law splits its hysteretic force
-    into f_e = max(f, 0) and f_c = min(f, 0) and may attract; its friction limit is
-    μ (f_n + k_c ov) (Luding 2008).
+    ``c``: the pair's coefficient row (columns C_*); ``vn``: normal relative velocity [m/s]
+    (> 0 separating); ``dmax_old``: Luding's δmax (column H_DMAX) [m]; ``fd_old``: the
+    dashpot force of the last step (column H_FD) [N]; ``dt`` [s] (0: a probe).
+    Returns (f_n [N], s, limit [N], δmax [m], f_d [N], dissipated by the dashpot [J], by
+    plastic hysteresis [J]) with f_n repulsive positive, f_n = f_e + f_d + f_c (eq. 1),
+    s = a = sqrt(R* ov) [m] for Hertz (k_t = C_KT s) and 1 otherwise, and ``limit`` the
+    Coulomb limit μ f_n (Luding: μ (f_n + k_c ov)). The dashpot dissipates
+    -(f_d,old + f_d)/2 v_n dt over the step (v_n dt: the step's normal displacement, the
+    half-step velocities'); the end-of-step force alone is first order in dt (+4 % on a
+    settling pile at dt = 0.2 t_crit). Linear and Hertz contacts never attract: f_c = 0 and
+    the sum is clipped at 0. Luding's law splits its hysteretic force into f_e = max(f, 0)
+    and f_c = min(f, 0) and may attract; its friction limit is μ (f_n + k_c ov) (Luding
+    2008).
     """
     e_hyst = 0.0
     dmax = dmax_old
@@ -99,6 +110,36 @@ def contact_force(law, c, ov, vn, vt, wrel, m_eff, r_eff, ft_old, mr_old, dmax_o
         limit = c[C_MU] * fn
     fd = fn - fe - fc  # the dashpot force applied (after the clip)
     e_damp = -0.5 * (fd_old + fd) * vn * dt
+    return fn, s, limit, dmax, fd, e_damp, e_hyst
+
+
+@njit(cache=True, inline="always")
+def normal_energy(law, c, ov, r_eff, dmax):
+    """Elastic energy [J] stored by the normal spring at overlap ``ov`` > 0 [m] (Luding: on
+    the reversible branch of memory ``dmax`` [m]), in 2D and 3D alike."""
+    if law == LUDING:
+        k2 = luding_k2(c[C_KN], c[C_K2], c[C_PHIF], r_eff, dmax)
+        return luding_potential(c[C_KN], k2, c[C_KC], dmax, ov)
+    return elastic_normal_energy(law, c[C_KN], ov, r_eff)
+
+
+@njit(cache=True, inline="always")
+def contact_force(law, c, ov, vn, vt, wrel, m_eff, r_eff, ft_old, mr_old, dmax_old, fd_old,
+                  dt):
+    """Forces of a non-bonded 2D contact with overlap ``ov`` = -δn > 0 [m].
+
+    ``c`` is the pair's coefficient row (columns C_*); ``r_eff`` = R* [m] (only read by
+    Hertz, Luding's k2(δmax) option and rolling resistance).
+
+    vn: normal relative velocity [m/s] (> 0 separating); vt: tangential relative velocity of
+    the contact point [m/s]; wrel: ω_i - ω_j [rad/s]. ``dt`` = 0 evaluates without advancing
+    the springs (a probe). ``fd_old``: the dashpot force of the last step (column H_FD).
+    Returns (f_n, f_t, M_r, δmax, f_d, dissipated by dashpot, by slip, by rolling, by plastic
+    hysteresis) with f_n repulsive positive; the normal part is ``normal_force`` (shared
+    with the 3D contact, ``bondem.spheres.pair``).
+    """
+    fn, s, limit, dmax, fd, e_damp, e_hyst = normal_force(law, c, ov, vn, m_eff, r_eff,
+                                                          dmax_old, fd_old, dt)
     ft, e_slip = coulomb_spring(ft_old, c[C_KT] * s, vt, dt, limit)
     if c[C_KR] > 0.0:
         mr, e_roll = rolling_spring(mr_old, c[C_KR], wrel, dt,

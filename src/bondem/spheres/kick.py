@@ -1,0 +1,162 @@
+"""The particle passes of velocity Verlet for spheres (kick–drift–kick):
+
+* ``start_step``: v += dt/2 F/m, ω += dt/2 T/I (the first half kick, with the forces of the
+  last step), x += dt v, q <- exp(ω dt) ⊗ q renormalised (``quaternion.drift_orientation``:
+  the exact rotation of a constant ω over the step, ω in the world frame at the half step:
+  spheres have isotropic inertia, so ω obeys I dω/dt = T in the world frame);
+* ``finish_step``: the particle's pair forces summed in the list's fixed order
+  (``spheres.forces``), its walls, gravity and external loads, then (``kick``) the second
+  half kick.
+
+Cundall's local damping acts per DOF, f - α |f| sign(v), on both half kicks, and dissipates
+α |f| |v| dt/2 per half kick. A prescribed DOF (``dof`` bits) keeps its velocity: forces do
+not move it, gravity does not act on it, and the driver's work is the trapezoid of the
+reaction over the two half steps, as in 2D.
+"""
+
+from __future__ import annotations
+
+from numba import njit, prange
+
+from ..engine.particles import _local_damping  # Cundall's damping: the 2D law, shared
+from ..kernel_cache import keyed
+from .forces import wall_contacts
+from .layout import BLOCK, EB_DMAX, EB_EXT, EB_GRAV, EB_LOCAL
+from .quaternion import drift_orientation
+
+
+@njit(cache=True, inline="always")
+def _half_kick(vel, f, fext, inv_m, fixed, alpha, h):
+    """One DOF's half kick: (new velocity, local damping, prescribed work of this half)."""
+    if fixed:
+        return vel, 0.0, -(f - fext) * vel * h
+    f2, e = _local_damping(f, vel, alpha, h)
+    return vel + h * inv_m * f2, e, 0.0
+
+
+@keyed
+@njit(cache=True, parallel=True)
+def start_step(x, v, q, omega, force, torque, mass, inertia, dof, fext, text, xbuild, alpha,
+               dt, eblock):
+    """The first half of a step (module doc); per block into ``eblock``: local damping,
+    prescribed work, largest squared displacement since the last rebuild. Returns the
+    latter's maximum."""
+    n = x.shape[0]
+    nb = (n + BLOCK - 1) // BLOCK
+    h = 0.5 * dt
+    for b in prange(nb):
+        eloc = 0.0
+        wext = 0.0
+        dm = 0.0
+        for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
+            fl = dof[i]
+            inv_m = 1.0 / mass[i]
+            inv_i = 1.0 / inertia[i]
+            for c in range(3):
+                nv, e, we = _half_kick(v[i, c], force[i, c], fext[i, c], inv_m,
+                                       fl & (1 << c), alpha, h)
+                v[i, c] = nv
+                eloc += e
+                wext += we
+                nw, e, we = _half_kick(omega[i, c], torque[i, c], text[i, c], inv_i,
+                                       fl & (8 << c), alpha, h)
+                omega[i, c] = nw
+                eloc += e
+                wext += we
+            d2 = 0.0
+            for c in range(3):
+                x[i, c] += dt * v[i, c]
+                dd = x[i, c] - xbuild[i, c]
+                d2 += dd * dd
+            drift_orientation(q, i, omega[i, 0], omega[i, 1], omega[i, 2], dt)
+            dm = max(dm, d2)
+        eblock[b, EB_LOCAL] = eloc
+        eblock[b, EB_EXT] = wext
+        eblock[b, EB_DMAX] = dm
+    return eblock[:nb, EB_DMAX].max()
+
+
+@keyed
+@njit(cache=True, parallel=True)
+def finish_step(law, x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext,
+                text, start, rstart, rpair, fpair, tpi, tpj, wall_p, wall_geo, wall_v,
+                wall_mat, wall_hist, coef, gravity, alpha, dt, kick, eblock, wblock):
+    """The second half of a step (module doc): the net force and torque of each particle
+    (pairs, walls, gravity, loads) into ``force``/``torque``, then, with ``kick``, the
+    second half kick. Adds the walls' dissipation, local damping and prescribed work to the
+    block partials ``eblock`` (set by ``start_step`` and ``pair_forces``), sets the gravity
+    and load work; the walls' reactions per block into ``wblock``. ``dt`` = 0: a probe."""
+    n = x.shape[0]
+    nb = (n + BLOCK - 1) // BLOCK
+    nw = wall_p.shape[0]
+    h = 0.5 * dt
+    for b in prange(nb):
+        for w in range(nw):
+            for c in range(3):
+                wblock[b, w, c] = 0.0
+        eloc = 0.0
+        wext = 0.0
+        wg = 0.0
+        for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
+            fx = 0.0
+            fy = 0.0
+            fz = 0.0
+            tx = 0.0
+            ty = 0.0
+            tz = 0.0
+            for k in range(start[i], start[i + 1]):
+                fx += fpair[k, 0]
+                fy += fpair[k, 1]
+                fz += fpair[k, 2]
+                tx += tpi[k, 0]
+                ty += tpi[k, 1]
+                tz += tpi[k, 2]
+            for r in range(rstart[i], rstart[i + 1]):
+                k = rpair[r]
+                fx -= fpair[k, 0]
+                fy -= fpair[k, 1]
+                fz -= fpair[k, 2]
+                tx += tpj[k, 0]
+                ty += tpj[k, 1]
+                tz += tpj[k, 2]
+            if nw:
+                fx, fy, fz, tx, ty, tz = wall_contacts(
+                    law, i, b, x, v, omega, radius, mass, mat, wall_p, wall_geo, wall_v,
+                    wall_mat, wall_hist, coef, dt, wblock, eblock, fx, fy, fz, tx, ty, tz)
+            force[i, 0] = fx
+            force[i, 1] = fy
+            force[i, 2] = fz
+            torque[i, 0] = tx
+            torque[i, 1] = ty
+            torque[i, 2] = tz
+            fl = dof[i]
+            mi = mass[i]
+            for c in range(3):
+                if fl & (1 << c):  # the driver supplies the reaction
+                    wext -= force[i, c] * v[i, c] * h
+                    force[i, c] += fext[i, c]
+                else:
+                    g = mi * gravity[c]
+                    force[i, c] += g + fext[i, c]
+                    wg += g * v[i, c] * dt
+                    wext += fext[i, c] * v[i, c] * dt
+                if fl & (8 << c):
+                    wext -= torque[i, c] * omega[i, c] * h
+                else:
+                    wext += text[i, c] * omega[i, c] * dt
+                torque[i, c] += text[i, c]
+            if kick:
+                inv_m = 1.0 / mi
+                inv_i = 1.0 / inertia[i]
+                for c in range(3):
+                    if not fl & (1 << c):
+                        f2, e = _local_damping(force[i, c], v[i, c], alpha, h)
+                        v[i, c] += h * inv_m * f2
+                        eloc += e
+                    if not fl & (8 << c):
+                        t2, e = _local_damping(torque[i, c], omega[i, c], alpha, h)
+                        omega[i, c] += h * inv_i * t2
+                        eloc += e
+        eblock[b, EB_LOCAL] += eloc
+        eblock[b, EB_EXT] += wext
+        eblock[b, EB_GRAV] = wg

@@ -1,0 +1,113 @@
+"""The compiled time steps of spheres: ``run_steps`` (every step between two Python
+callbacks: kick and drift, rebuilds, pair forces, walls, kick, energies), which also
+evaluates the forces of the current state without advancing (mode PROBE). The contact law is a
+run-time argument: one compilation serves every law (the scalar laws branch on it)."""
+
+from __future__ import annotations
+
+from numba import njit
+
+from ..kernel_cache import keyed
+from .forces import pair_forces
+from .kick import finish_step, start_step
+from .layout import (
+    BLOWUP,
+    CONTACT_TERMS,
+    DONE,
+    E_LOCAL,
+    EB_EXT,
+    EB_GRAV,
+    EB_LOCAL,
+    MID_STEP,
+    OVERFLOW,
+    PROBE,
+    W_EXT,
+    W_GRAV,
+    W_WALL,
+)
+from .rebuild import rebuild
+
+
+@keyed
+@njit(cache=True)
+def reduce_step(energy, eblock, nb, wblock, wall_force, wall_v, dt):
+    """Fixed-order sums of the block partials into ``energy``; the walls' work over the
+    step -(F_old + F_new)/2 · v dt (trapezoid of the reactions; ``wall_force``: F_old on
+    entry, F_new on return)."""
+    for b in range(nb):
+        for c in range(5):
+            energy[CONTACT_TERMS[c]] += eblock[b, c]
+        energy[E_LOCAL] += eblock[b, EB_LOCAL]
+        energy[W_GRAV] += eblock[b, EB_GRAV]
+        energy[W_EXT] += eblock[b, EB_EXT]
+    for w in range(wall_force.shape[0]):
+        work = 0.0
+        for c in range(3):
+            f = 0.0
+            for b in range(nb):
+                f += wblock[b, w, c]
+            work += (wall_force[w, c] + f) * wall_v[w, c]
+            wall_force[w, c] = f
+        energy[W_WALL] -= 0.5 * dt * work
+
+
+@keyed
+@njit(cache=True)
+def run_steps(law, nsteps, mode, dt, x, v, q, omega, force, torque, fext, text, radius,
+              mass, inertia, mat, pid, dof, xbuild, wall_hist, skin, start, partner, hist,
+              start2, partner2, hist2, pos_of_id, hist_flip, cell_start, rstart, rpair, info,
+              fpair, tpi, tpj, coef, wall_p, wall_geo, wall_vt, wall_mat, wall_force, gravity,
+              alpha, energy, eblock, wblock):
+    """Advance ``nsteps`` velocity-Verlet steps; ``wall_vt[k]``: the wall velocities of
+    step k (at its mid-time). ``mode``: STEPS; MID_STEP: the first step has drifted already
+    (a retry after an overflow): it rebuilds, then goes on; PROBE: the forces and torques
+    of the current state, the walls' forces into ``wall_force``, nothing advanced (one
+    call site of each pass for both uses: each compiles once).
+
+    Returns (steps completed, status): on OVERFLOW the current step has drifted but has no
+    forces yet: grow the list and call again with MID_STEP; on BLOWUP a displacement was
+    NaN or beyond two radii in a step."""
+    probe = mode == PROBE
+    half_skin2 = 0.25 * skin * skin
+    rmax = 0.0
+    for i in range(radius.shape[0]):
+        rmax = max(rmax, radius[i])
+    blowup2 = (0.5 * skin + 2.0 * rmax) ** 2
+    nw = wall_p.shape[0]
+    nb = eblock.shape[0]
+    step_dt = 0.0 if probe else dt
+    for k in range(1 if probe else nsteps):
+        need = False
+        if mode == MID_STEP and k == 0:
+            need = True
+        elif not probe:
+            dmax2 = start_step(x, v, q, omega, force, torque, mass, inertia, dof, fext, text,
+                               xbuild, alpha, dt, eblock)
+            for w in range(nw):
+                for c in range(3):
+                    wall_p[w, c] += dt * wall_vt[k, w, c]
+            if not dmax2 < blowup2:  # NaN compares false
+                return k, BLOWUP
+            need = dmax2 > half_skin2
+        if need:
+            if not rebuild(x, v, q, omega, force, torque, fext, text, radius, mass, inertia,
+                           mat, dof, pid, xbuild, wall_hist, nw, skin, start, partner, hist,
+                           start2, partner2, hist2, pos_of_id, hist_flip, cell_start, rstart,
+                           rpair, info):
+                return k, OVERFLOW
+        pair_forces(law, x, v, omega, radius, mass, mat, start, partner, hist, coef, step_dt,
+                    fpair, tpi, tpj, eblock)
+        finish_step(law, x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext,
+                    text, start, rstart, rpair, fpair, tpi, tpj, wall_p, wall_geo,
+                    wall_vt[k], wall_mat, wall_hist, coef, gravity, alpha, step_dt, not probe,
+                    eblock, wblock)
+        if probe:
+            for w in range(nw):
+                for c in range(3):
+                    f = 0.0
+                    for b in range(nb):
+                        f += wblock[b, w, c]
+                    wall_force[w, c] = f
+            return 0, DONE
+        reduce_step(energy, eblock, nb, wblock, wall_force, wall_vt[k], dt)
+    return nsteps, DONE

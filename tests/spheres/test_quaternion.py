@@ -1,0 +1,69 @@
+"""The quaternion helpers of bondem.spheres against scipy's Rotation on random draws: the
+convention (scalar first, active rotation, q_a ⊗ q_b = b then a, exp map of ω dt)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bondem.spheres import quaternion as Q
+
+Rotation = pytest.importorskip("scipy.spatial.transform").Rotation
+
+# every operation is a few products of unit-size numbers: a few ulps; 1e-13 leaves room
+TOL = 1e-13
+
+
+def _ours(r) -> np.ndarray:
+    """scipy's quaternions (scalar last) in our order (scalar first), w >= 0."""
+    q = r.as_quat()[..., [3, 0, 1, 2]]
+    return q * np.where(q[..., :1] < 0, -1.0, 1.0)
+
+
+def _canon(q):
+    return q * np.where(q[..., :1] < 0, -1.0, 1.0)
+
+
+@pytest.fixture
+def draws():
+    rng = np.random.default_rng(31)
+    return rng, Rotation.random(200, random_state=rng), Rotation.random(200, random_state=rng)
+
+
+def test_product_is_composition_b_then_a(draws):
+    _, a, b = draws
+    got = _canon(Q.multiply(_ours(a), _ours(b)))
+    assert np.abs(got - _ours(a * b)).max() < TOL  # scipy's a * b: b first, then a
+
+
+def test_rotation_of_vectors_is_active(draws):
+    rng, a, _ = draws
+    v = rng.normal(size=(200, 3))
+    assert np.abs(Q.rotate(_ours(a), v) - a.apply(v)).max() < TOL * 10
+    m = Q.as_matrix(_ours(a))
+    assert np.abs(m - a.as_matrix()).max() < TOL
+
+
+def test_exp_map_is_the_rotation_vector(draws):
+    rng, _, _ = draws
+    r = rng.normal(size=(200, 3)) * rng.uniform(0, 3, (200, 1))
+    r[0] = 0.0  # the identity
+    r[1] = [1e-30, 0.0, 0.0]  # tiny angles: no 0/0
+    got = _canon(Q.from_rotvec(r))
+    assert np.abs(got - _ours(Rotation.from_rotvec(r))).max() < TOL
+    assert np.abs(np.linalg.norm(got, axis=1) - 1.0).max() < TOL
+
+
+def test_drift_composes_in_the_world_frame_and_renormalises(draws):
+    """q <- exp(ω dt) ⊗ q: the world-frame rotation of the step applied after q; a q off
+    the unit sphere by 1e-6 comes back to it."""
+    rng, a, _ = draws
+    q = _ours(a) * (1.0 + 1e-6)
+    w = rng.normal(size=(200, 3)) * 50.0
+    dt = 1e-3
+    out = q.copy()
+    for i in range(200):
+        Q.drift_orientation(out, i, w[i, 0], w[i, 1], w[i, 2], dt)
+    want = _ours(Rotation.from_rotvec(w * dt) * a)
+    assert np.abs(_canon(out) - want).max() < TOL
+    assert np.abs(np.linalg.norm(out, axis=1) - 1.0).max() < 4e-16

@@ -1,0 +1,121 @@
+"""Bitwise determinism of 3D runs: any thread count, split runs, kill and resume from a
+checkpoint."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numba
+import numpy as np
+import pytest
+from sphere_cases import pile, state
+
+from bondem.spheres import Simulation
+
+HERE = Path(__file__).resolve().parent
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 cores")
+def test_thread_count_does_not_change_the_trajectory():
+    """Each pair writes its own rows, each particle sums them in the list's order, energy
+    partials are reduced in block order: 1 and 2 threads give the same bits (the pile has
+    5 blocks of 64 owners, so both threads work)."""
+    runs = []
+    for threads in (1, 2):
+        sim = pile(threads=threads, n=(8, 8, 5))
+        sim.run(1500)
+        runs.append(state(sim))
+    assert np.array_equal(runs[0], runs[1])
+
+
+def test_split_runs_and_checkpoint_resume_are_bitwise(tmp_path):
+    one = pile()
+    one.run(1200)
+    split = pile()
+    for k in (500, 1, 299):
+        split.run(k)
+    path = tmp_path / "ck.npz"
+    split.save_checkpoint(path)
+    back = Simulation.load_checkpoint(path)
+    assert np.array_equal(state(back), state(split))
+    back.run(400)
+    assert np.array_equal(state(back), state(one))
+
+
+def test_kill_and_resume_bitwise(tmp_path):
+    """A process saves a checkpoint every 300 steps and is killed (SIGKILL) mid-run; a new
+    process resumes from the last checkpoint and reaches the state of an uninterrupted
+    run bitwise."""
+    script = tmp_path / "victim.py"
+    ck = tmp_path / "ck.npz"
+    script.write_text(f"""
+import os, signal, sys
+sys.path.insert(0, {str(HERE)!r})
+from sphere_cases import pile
+sim = pile()
+def save(s):
+    s.save_checkpoint({str(ck)!r})
+    if s.step == 900:
+        os.kill(os.getpid(), signal.SIGKILL)
+sim.run(1200, callback=save, every=300)
+""")
+    env = dict(os.environ, NUMBA_NUM_THREADS="1")
+    r = subprocess.run([sys.executable, str(script)], env=env, capture_output=True,
+                       timeout=600)
+    assert r.returncode == -9, r.stderr.decode()[-2000:]
+    back = Simulation.load_checkpoint(ck)
+    assert back.step == 900
+    back.run(300)
+    ref = pile()
+    ref.run(1200, callback=lambda s: None, every=300)
+    assert np.array_equal(state(back), state(ref))
+
+
+def test_verlet_list_is_the_brute_force_one():
+    """At a rebuild the list holds exactly the pairs closer than r_i + r_j + skin (cells of
+    2 r_max + skin: no pair is missed), each once; the sort into cell order is canonical."""
+    from bondem.spheres.neighbors import brute_force_pairs3
+
+    sim = pile(n=(7, 5, 4))
+    sim.run(400)
+    sim.particles.x[0, 0] += 1e-12  # a changed state: the next call rebuilds
+    sim.compute_forces()
+    got = {tuple(p) for p in sim.listed_pairs().tolist()}
+    assert len(got) == len(sim.listed_pairs())
+    assert got == brute_force_pairs3(sim.particles.x, sim.particles.radius, sim.skin)
+
+
+LAYER_RUN = """
+import hashlib, os, sys
+sys.path.insert(0, {here!r})
+import numba
+from sphere_cases import pile, state
+sim = pile(threads=min(2, numba.config.NUMBA_NUM_THREADS), n=(8, 8, 5))
+sim.run(800)
+print(numba.threading_layer(), hashlib.sha256(state(sim).tobytes()).hexdigest())
+sys.stdout.flush()
+os._exit(0)
+"""
+
+
+def test_threading_layers_give_the_same_trajectory():
+    """Under OpenMP and numba's workqueue (the layers bondem chooses from, each in a
+    process of its own, 2 threads) the pile's trajectory is the single-thread one."""
+    import hashlib
+
+    ref = pile(threads=1, n=(8, 8, 5))
+    ref.run(800)
+    want = hashlib.sha256(state(ref).tobytes()).hexdigest()
+    for layer in ("omp", "workqueue"):
+        env = {k: v for k, v in os.environ.items() if "THREADING_LAYER" not in k}
+        env["BONDEM_THREADING_LAYER"] = layer
+        r = subprocess.run([sys.executable, "-c", LAYER_RUN.format(here=str(HERE))], env=env,
+                           capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, r.stderr[-2000:]
+        got, digest = r.stdout.split()[-2:]
+        if got != layer:
+            pytest.skip(f"layer {layer} does not load here (got {got})")
+        assert digest == want, layer
