@@ -189,10 +189,13 @@ def test_the_site_builds_offline_without_a_warning_and_holds_the_reference(tmp_p
 
 
 # ---------------------------------------------------------------- docstrings
-# types whose parameters have no unit to state
+# types whose parameters have no unit to state (a shape may come first: "(k, 2) array_like
+# of int", particle ids)
 UNITLESS = re.compile(
-    r"^\s*(optional|bool|str|int|path|callable|none|dict|mapping|simulation|generator"
-    r"|numpy\.random|np\.random|\w*model|material|contact|criterion|list of (str|int)"
+    r"^\s*(\([^)]*\)\s*)?"
+    r"(optional|bool|str|int|path|callable|none|dict|mapping|simulation|generator"
+    r"|(array_like|ndarray|sequence) of int"
+    r"|numpy\.random|np\.random|\w*model|material|contact|criterion|wall|list of (str|int)"
     r"|sequence of (str|int)|iterable of (str|int)|argparse|scenario|options|packing|outcome"
     r"|campaign|case)\b", re.I)
 UNIT = re.compile(r"\[[^\]]+\]")
@@ -200,6 +203,9 @@ UNIT = re.compile(r"\[[^\]]+\]")
 # docstrings are fixed with that branch). Empty today: add a "module.name" only with a
 # reason, and remove it when fixed.
 PENDING: set[str] = set()
+# classes whose public methods and properties are checked too (those of their bases in
+# bondem included: the mixins' ``set_cell``, ``cell``), as the user's API
+WITH_METHODS = ("bondem.simulation.Simulation",)
 
 
 def _public_modules():
@@ -231,11 +237,48 @@ def _docstring_problems() -> list[str]:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 doc = ClassDoc(obj) if inspect.isclass(obj) else FunctionDoc(obj)
-            for p in [*doc["Parameters"], *doc["Other Parameters"]]:
-                text = f"{p.type} {' '.join(p.desc)}"
-                if not (UNIT.search(text) or UNITLESS.match(p.type or "")):
-                    problems.append(f"{where}: parameter {p.name!r} ({p.type}) states no "
-                                    "unit in brackets ([m], [Pa], [-])")
+            problems += _parameter_problems(where, doc)
+            if inspect.isclass(obj) and where in WITH_METHODS:
+                problems += _method_problems(where, obj)
+    return problems
+
+
+def _parameter_problems(where: str, doc) -> list[str]:
+    problems = []
+    for p in [*doc["Parameters"], *doc["Other Parameters"]]:
+        text = f"{p.type} {' '.join(p.desc)}"
+        if not (UNIT.search(text) or UNITLESS.match(p.type or "")):
+            problems.append(f"{where}: parameter {p.name!r} ({p.type}) states no "
+                            "unit in brackets ([m], [Pa], [-])")
+    return problems
+
+
+def _method_problems(where: str, cls: type) -> list[str]:
+    """The public methods and properties of ``cls`` and of its bases defined in bondem: a
+    docstring each, and a unit for each numpydoc parameter of a method."""
+    from numpydoc.docscrape import FunctionDoc
+
+    problems, seen = [], set()
+    for base in cls.__mro__:
+        if not base.__module__.startswith("bondem"):
+            continue
+        for name, member in vars(base).items():
+            if name.startswith("_") or name in seen:
+                continue
+            seen.add(name)
+            func = member.fget if isinstance(member, property) else (
+                member.__func__ if isinstance(member, staticmethod | classmethod) else member)
+            if not inspect.isfunction(func):
+                continue   # a class attribute: documented by the class
+            if not (func.__doc__ and func.__doc__.strip()):
+                problems.append(f"{where}.{name}: no docstring")
+                continue
+            if isinstance(member, property):
+                continue   # no parameters: its unit is in its one-line summary
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                doc = FunctionDoc(func)
+            problems += _parameter_problems(f"{where}.{name}", doc)
     return problems
 
 
@@ -272,10 +315,48 @@ def test_the_docstring_check_fails_on_a_missing_docstring_or_unit(monkeypatch):
             A switch.
         """
 
+    class Facade:
+        """A class whose methods are checked."""
+
+        def method(self, ids, length):
+            """Something.
+
+            Parameters
+            ----------
+            ids : (k, 2) array_like of int
+                Particle ids.
+            length : float
+                The length.
+            """
+
+        @property
+        def size(self):
+            return 1
+
+        def _private(self):
+            return 0
+
+    Facade.__module__ = fake.__name__
     fake.undocumented, fake.no_unit, fake.with_unit = undocumented, no_unit, with_unit
-    fake.__all__ = ["undocumented", "no_unit", "with_unit"]
+    fake.Facade = Facade
+    fake.__all__ = ["undocumented", "no_unit", "with_unit", "Facade"]
     monkeypatch.setattr(sys.modules[__name__], "_public_modules", lambda: [fake])
+    monkeypatch.setattr(sys.modules[__name__], "WITH_METHODS", ("bondem.fake_module.Facade",))
     problems = _docstring_problems()
     assert problems == ["bondem.fake_module.undocumented: no docstring",
                         "bondem.fake_module.no_unit: parameter 'length' (float) states no "
-                        "unit in brackets ([m], [Pa], [-])"]
+                        "unit in brackets ([m], [Pa], [-])",
+                        "bondem.fake_module.Facade.method: parameter 'length' (float) states "
+                        "no unit in brackets ([m], [Pa], [-])",
+                        "bondem.fake_module.Facade.size: no docstring"]
+
+
+def test_the_method_check_covers_the_simulation_s_api():
+    """Every public method and property of ``Simulation`` is looked at (its own and the
+    mixins'), so a new one without a docstring or a unit fails the check."""
+    from bondem import Simulation
+
+    names = {n for c in Simulation.__mro__ if c.__module__.startswith("bondem")
+             for n in vars(c) if not n.startswith("_")}
+    assert {"add_particles", "run", "bond", "energy", "skin", "set_cell", "cell"} <= names
+    assert _method_problems("Simulation", Simulation) == []

@@ -12,6 +12,24 @@ advance in compiled chunks, leave (back to id order).
 simulation's ``__dict__``, so a checkpoint, which saves that dict, has one flat, documented
 layout (``bondem.io.checkpoint``) and this split changed no file format. The user's API is
 in ``simulation.py``; validation of the state before a run in ``state_checks.py``.
+
+Constants
+---------
+MAX_CHUNK : int
+    Steps per compiled call when no callback is due [-] (20 000: bounds the per-step wall
+    velocity tables).
+PAIRS_PER_PARTICLE : float
+    Initial capacity of the Verlet list per particle [-] (4); the list grows on overflow.
+RUN_CONSTANT : tuple of str
+    The particle arrays a run reads but never writes (a rebuild only reorders them).
+DERIVED : tuple of str
+    Caches of the run entry, not saved by checkpoints.
+SCRATCH : tuple of str
+    Buffers remade at each run entry, not saved by checkpoints.
+PARALLEL_MIN_PARTICLES : int
+    Below this many particles [-] (2000) a run uses one thread unless ``threads`` is given:
+    a parallel region costs more than it saves there. Trajectories do not depend on the
+    thread count.
 """
 
 from __future__ import annotations
@@ -45,8 +63,13 @@ PARALLEL_MIN_PARTICLES = 2000
 
 
 class RunContext:
-    """Mixin of ``Simulation``: the run's bookkeeping (module docstring). Everything here is
-    private; the user's API calls it."""
+    """Mixin of ``Simulation``: the run's bookkeeping (see the module's docstring).
+
+    It has no public method: ``Simulation.run``, ``compute_forces``, ``bond`` and the
+    outputs call its private steps (enter, advance, leave). Its attributes live in the
+    simulation's ``__dict__`` (the layout checkpoints save), less the names of ``SCRATCH``
+    and ``DERIVED``, remade by the next run.
+    """
 
     def _flush_breaks(self) -> None:
         n = int(self._blog_info[0])

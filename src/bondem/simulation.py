@@ -1,6 +1,8 @@
 """The Simulation: particles, walls, bonds, a contact model, and the user's API to build and
 run them (a facade: the run's bookkeeping is in ``run_context.py``, the state checks in
-``state_checks.py``, the compiled step in ``engine``)."""
+``state_checks.py``, the compiled step in ``engine``). It is over 500 lines because of its
+docstrings: nearly half of it is the numpydoc reference of the user's main class
+(parameters, returns and their units, issue 30); its code stays near 400 lines."""
 
 from __future__ import annotations
 
@@ -38,15 +40,72 @@ from .walls import Wall
 
 
 class Simulation(StateChecks, RunContext, PeriodicMixin):
-    """A 2D DEM simulation of disks.
+    """A 2D DEM simulation of disks (cylinders of thickness t).
 
-    contact: the non-bonded contact model (``bondem.contact.Linear`` or ``Hertz``);
-    gravity [m/s²]; thickness t [m] of the disks (mass ρ π R² t); dt [s] (default:
-    ``safety`` × the critical step, recomputed when particles change); skin [m] of the
-    Verlet list (default: a quarter of the smallest radius); local_damping α [-] of
-    Cundall's non-viscous damping (0 = off); threads: numba threads (default: one below 2000
-    particles, else the CPUs this process may use less those other processes keep busy, see
-    ``bondem.parallel``; the trajectory is the same for any number).
+    Build it (``add_particles``, ``add_wall``, ``bond``, ``prescribe``), ``run`` it, read
+    its state (``particles``, ``bonds``, ``walls``, ``energy()``, ``contacts()``,
+    ``breaks``). Every quantity is SI.
+
+    Parameters
+    ----------
+    contact : ContactModel
+        The non-bonded contact model: ``bondem.contact.Linear``, ``Hertz`` or ``Luding``.
+    gravity : (2,) array_like of float, optional
+        Gravitational acceleration (gx, gy) [m/s²]; default (0, 0).
+    thickness : float, optional
+        Thickness t of the disks [m], > 0 (mass ρ π R² t); default 1.
+    dt : float or None, optional
+        Time step [s], > 0 and at most ``critical_dt()`` (checked at ``run``); None (the
+        default): ``safety`` × ``critical_dt()``, recomputed when the particles or bonds
+        change.
+    skin : float or None, optional
+        Skin of the Verlet list [m], > 0; None (the default): a quarter of the smallest
+        radius. It sets how often the list is rebuilt (when a particle has moved half the
+        skin), not the contacts found.
+    local_damping : float, optional
+        Coefficient α of Cundall's local non-viscous damping [-], in [0, 1); 0 (the
+        default) is off.
+    safety : float, optional
+        Fraction of the critical time step the automatic ``dt`` takes [-], in (0, 1];
+        default ``bondem.integrator.DEFAULT_SAFETY``.
+    threads : int or None, optional
+        Numba threads of a run, 1 to ``NUMBA_NUM_THREADS``; None (the default): one below
+        2000 particles, else the CPUs this process may use less those other processes keep
+        busy (``bondem.parallel``). The trajectory is bitwise the same for any number.
+
+    Attributes
+    ----------
+    particles : Particles
+        The particle arrays (structure of arrays, indexed by particle id): ``x`` [m],
+        ``v`` [m/s], ``theta`` [rad], ``omega`` [rad/s], ``force`` [N], ``torque`` [N m],
+        ``radius`` [m], ``mass`` [kg], ``inertia`` [kg m²], ``ext_force`` [N],
+        ``ext_torque`` [N m], ``material``, ``dof``, ``id``.
+    bonds : Bonds
+        The bonds' arrays, indexed by bond (``bondem.bonds.store.Bonds``).
+    walls : list of Wall
+        The walls and rigid bodies, in the order added; ``wall.force`` [N] is the force the
+        particles exert on each.
+    materials : list of Material
+        The registered materials; ``particles.material`` indexes this list.
+    contact : ContactModel
+        The contact model given.
+    gravity : (2,) ndarray of float
+        Gravitational acceleration [m/s²].
+    thickness : float
+        Thickness of the disks [m].
+    local_damping : float
+        Cundall's local damping coefficient [-].
+    threads : int or None
+        The thread count given (None: chosen at each run).
+    time : float
+        Simulated time [s].
+    step : int
+        Time steps done [-].
+
+    Raises
+    ------
+    BondemInputError
+        A parameter out of its range, or a contact model that is not a ``ContactModel``.
     """
 
     def __init__(self, contact: ContactModel, gravity=(0.0, 0.0), thickness: float = 1.0,
@@ -95,7 +154,18 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
 
     # ------------------------------------------------------------------ building
     def add_material(self, material: Material) -> int:
-        """Register a material; returns its index."""
+        """Register a material (once: a material already registered keeps its index).
+
+        Parameters
+        ----------
+        material : Material
+            Contact properties (E [Pa], ν [-], μ [-], e [-]) and density [kg/m³].
+
+        Returns
+        -------
+        int
+            Its index in ``materials`` [-].
+        """
         if not isinstance(material, Material):
             raise BondemInputError(f"material={material!r}: expected bondem.Material")
         for k, m in enumerate(self.materials):
@@ -106,19 +176,48 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
 
     def add_particles(self, x, radius, density=None, material: Material | None = None,
                       v=None, omega=None, theta=None, mass=None) -> np.ndarray:
-        """Add disks at centres ``x`` [m] (n, 2) with ``radius`` [m] (scalar or (n,)).
+        """Add n disks; returns their ids.
 
-        ``material`` (a ``bondem.Material``) gives the contact properties (E, ν, μ, e) and a
-        default density. The masses come from at most one of ``density`` [kg/m³] (scalar or
-        (n,): m = ρπR²t, t the thickness) or ``mass`` [kg] (scalar or (n,)), else from the
-        material's density; the inertia is that of a uniform disk, I = m R²/2, in every case.
-        Give at least one of the three. Without a material the disks get one whose only set
-        field is the density (``density`` itself when a scalar, else the mean of the
-        particles' densities m/(πR²t), a label: the masses are per particle). Returns their
-        ids. Coordinates must lie within ±1e9 smallest radii of the origin (float64
-        resolution). Disks with coincident centres (a duplicate) or centres on or behind a
-        wall are refused when the state is next used (``run``, ``compute_forces``, ``bond``);
-        a large overlap is not: the contact law pushes the disks apart.
+        The masses come from at most one of ``density`` or ``mass``, else from the
+        material's density; the inertia is that of a uniform disk, I = m R²/2, in every
+        case. Give at least one of ``density``, ``mass`` and ``material``. Without a
+        material the disks get one whose only set field is the density (``density`` itself
+        when a scalar, else the mean of the particles' densities m/(πR²t), a label: the
+        masses are per particle). Disks with coincident centres (a duplicate) or centres on
+        or behind a wall are refused when the state is next used (``run``,
+        ``compute_forces``, ``bond``); a large overlap is not: the contact law pushes the
+        disks apart.
+
+        Parameters
+        ----------
+        x : (n, 2) array_like of float
+            Centres [m], within ±1e9 smallest radii of the origin (float64 resolution).
+        radius : float or (n,) array_like of float
+            Radii [m], > 0.
+        density : float or (n,) array_like of float, optional
+            Densities ρ [kg/m³], > 0: m = ρ π R² t, t the ``thickness``.
+        material : Material, optional
+            Contact properties (E [Pa], ν [-], μ [-], e [-]) and a default density
+            [kg/m³].
+        v : (n, 2) array_like of float, optional
+            Initial velocities [m/s]; default 0.
+        omega : (n,) array_like of float, optional
+            Initial angular velocities [rad/s], counter-clockwise positive; default 0.
+        theta : (n,) array_like of float, optional
+            Initial rotations [rad]; default 0.
+        mass : float or (n,) array_like of float, optional
+            Masses [kg], > 0 (instead of ``density``).
+
+        Returns
+        -------
+        (n,) ndarray of int
+            The new particles' ids [-] (consecutive, from the number of particles before).
+
+        Raises
+        ------
+        BondemInputError
+            A non-finite or out-of-range value, both ``density`` and ``mass``, or none of
+            the three sources of mass.
         """
 
         x = finite_array("x", x, (2,))
@@ -173,8 +272,19 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
         return ids
 
     def add_wall(self, wall: Wall) -> int:
-        """Add a wall or rigid body (``walls.Line``, ``Box``, ``Circle``); returns its index
-        in ``walls``."""
+        """Add a wall or rigid body; returns its index in ``walls``.
+
+        Parameters
+        ----------
+        wall : Wall
+            A ``bondem.walls.Line``, ``Box`` or ``Circle``, not already added (its
+            velocity function, if any, is called once now, so a bad one is refused here).
+
+        Returns
+        -------
+        int
+            Its index in ``walls`` [-].
+        """
         if not isinstance(wall, Wall):
             raise BondemInputError(f"wall={wall!r}: expected bondem.walls.Line, Box or "
                                    "Circle")
@@ -208,10 +318,19 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
         return a.astype(np.int64, copy=False)
 
     def prescribe(self, ids, velocity=None, omega=None) -> None:
-        """Hold the velocity [m/s] and/or angular velocity [rad/s] of particles ``ids``.
+        """Hold the velocity and/or angular velocity of particles ``ids``.
 
-        A component given as None in ``velocity`` (e.g. (None, 0.0)) stays free.
-        Forces then do not move those DOFs; gravity does not act on them.
+        Forces then do not move those DOFs; gravity does not act on them. A DOF not given
+        keeps its current state (held or free); ``release`` frees them.
+
+        Parameters
+        ----------
+        ids : int or array_like of int
+            Particle ids.
+        velocity : (2,) sequence of float or None, optional
+            (vx, vy) [m/s]; a component given as None (e.g. (None, 0.0)) is left as it is.
+        omega : float, optional
+            Angular velocity [rad/s], counter-clockwise positive.
         """
         ids = self._ids(ids)
         p = self.particles
@@ -238,21 +357,46 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
             p.dof[ids] |= FIX_ROT
 
     def fix(self, ids) -> None:
-        """Fix particles ``ids`` in place (zero velocity and rotation)."""
+        """Fix particles ``ids`` in place: velocity 0 [m/s] and angular velocity 0 [rad/s].
+
+        Parameters
+        ----------
+        ids : int or array_like of int
+            Particle ids.
+        """
         self.prescribe(ids, velocity=(0.0, 0.0), omega=0.0)
 
     def release(self, ids) -> None:
-        """Free all DOFs of particles ``ids``."""
+        """Free all DOFs of particles ``ids`` (undo ``prescribe`` and ``fix``).
+
+        Parameters
+        ----------
+        ids : int or array_like of int
+            Particle ids.
+        """
         self.particles.dof[self._ids(ids)] = 0
 
     # ------------------------------------------------------------------ bonds
     def bond(self, pairs, model: BondModel) -> np.ndarray:
-        """Bond particle pairs ``pairs`` (k, 2) of ids with ``model``; returns bond indices.
+        """Bond particle pairs with ``model``; returns the new bonds' indices.
 
         Each bond takes the current configuration as its unstressed reference (eqs. 4-6): its
         material points I1, I2 coincide on the line of centres, where the disks touch (the
         middle of the overlap, or of the gap for an interposed binder), and δn is measured
         from the current distance (R1 + R2 for disks exactly in contact).
+
+        Parameters
+        ----------
+        pairs : (k, 2) array_like of int
+            Particle ids, each pair once, not already bonded, no particle with itself.
+        model : BondModel
+            The cohesion law (stiffnesses [N/m], [N m/rad]), failure criterion (strengths
+            [N], [N m]), damage and plasticity of the bonds.
+
+        Returns
+        -------
+        (k,) ndarray of int
+            The new bonds' indices in ``bonds`` [-].
         """
         if not isinstance(model, BondModel):
             raise BondemInputError(f"model={model!r}: expected bondem.bonds.BondModel")
@@ -304,8 +448,23 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
         return new
 
     def bond_touching(self, model: BondModel, gap: float = 0.0) -> np.ndarray:
-        """Bond every pair closer than r_i + r_j + ``gap`` [m] (0: touching or overlapping;
-        pairs at exact contact count, with a tolerance of 1e-9 of the smallest radius)."""
+        """Bond every pair closer than r_i + r_j + ``gap``, across the periodic cell's sides
+        too.
+
+        Parameters
+        ----------
+        model : BondModel
+            The bonds' law, criterion, damage and plasticity (see ``bond``).
+        gap : float, optional
+            Largest surface gap bonded [m], >= 0; 0 (the default): touching or overlapping
+            pairs (pairs at exact contact count, with a tolerance of 1e-9 of the smallest
+            radius).
+
+        Returns
+        -------
+        (k,) ndarray of int
+            The new bonds' indices in ``bonds`` [-].
+        """
         gap = positive("gap", gap, allow_zero=True)
         p = self.particles
         if p.n == 0:
@@ -318,20 +477,35 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
 
     @property
     def breaks(self) -> dict[str, np.ndarray]:
-        """Every bond failure so far: step, time, bond, particle ids i, j, position x, y [m],
-        mode, and the forces (tension-positive fn, ft [N], moment [N m]) and κ terms at
-        failure."""
+        """Every bond failure so far, one entry per break, as named columns (a dict of
+        arrays): ``step`` [-], ``time`` [s], ``bond`` (its index), particle ids ``i``,
+        ``j``, the bond point ``x``, ``y`` [m], ``mode`` ("tension", "compression",
+        "shear", "moment", "mixed"), the elastic loads at failure (``fn`` [N],
+        tension-positive, ``ft`` [N], ``moment`` [N m]) and the criterion's terms
+        ``kappa_n``, ``kappa_t``, ``kappa_m`` [-]."""
         return break_table(self._break_rows, self._step_time)
 
     # ------------------------------------------------------------------ parameters
     @property
     def skin(self) -> float:
+        """Skin of the Verlet list [m]: the one given, or a quarter of the smallest radius
+        (0 without particles)."""
         if self._skin_user is not None:
             return self._skin_user
         return 0.25 * float(self.particles.radius.min()) if self.particles.n else 0.0
 
     def critical_dt(self) -> float:
-        """Two-body stable time step [s] of contacts and bonds (see ``bondem.integrator``)."""
+        """The stable time step of the stiffest two-body mode of contacts and bonds.
+
+        The central-difference limit 2(sqrt(1 + ζ²) − ζ)/ω over the normal, tangential +
+        rotation and rolling modes of the lightest particles (``bondem.integrator``; for
+        Hertz the stiffness at an overlap of ``overlap_ratio`` of R*).
+
+        Returns
+        -------
+        float
+            Critical time step [s] (inf without particles or stiffness).
+        """
         p = self.particles
         dt = critical_time_step(self.contact, self._coefficients(), p.radius, p.mass,
                                 p.inertia, p.material)
@@ -339,7 +513,8 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
 
     @property
     def dt(self) -> float:
-        """Time step [s]: the user's, or ``safety`` × ``critical_dt()``."""
+        """Time step [s]: the one given (settable; None restores the default), or
+        ``safety`` × ``critical_dt()``."""
         if self._dt_user is not None:
             return self._dt_user
         return self.safety * self.critical_dt()
@@ -350,7 +525,30 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
 
     def run(self, steps: int, callback: Callable[[Simulation], object] | None = None,
             every: int | None = None) -> None:
-        """Advance ``steps`` time steps, compiled; call ``callback(sim)`` every ``every`` steps."""
+        """Advance ``steps`` time steps, in compiled chunks.
+
+        Bitwise the same trajectory for any number of threads and however the steps are
+        split between calls.
+
+        Parameters
+        ----------
+        steps : int
+            Time steps to advance, >= 0.
+        callback : callable, optional
+            ``callback(sim)``, called between compiled chunks every ``every`` steps and
+            after the last one.
+        every : int, optional
+            Steps between calls of ``callback``, >= 1; default ``steps`` (once, at the end).
+
+        Raises
+        ------
+        BondemInputError
+            Bad arguments, no particles, a ``dt`` above ``critical_dt()``, or a state the
+            kernels cannot handle (coincident centres, a centre behind a wall...).
+        FloatingPointError
+            The run blew up (a non-finite state, or a particle moving more than two radii
+            in one step); the state is that of the last step done.
+        """
         if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 0:
             raise BondemInputError(f"steps={steps!r}: must be an integer >= 0")
         steps = int(steps)
@@ -411,6 +609,11 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
         step would: bonds with κ >= 0 break (logged in ``sim.breaks`` at the current step and
         time, the pair handed over to the contact law at once), damage and plastic flow
         update, broken ``rebond`` bonds re-form; time does not advance.
+
+        Parameters
+        ----------
+        failure : bool, optional
+            Apply the bonds' failure, damage and plasticity at this state; default False.
         """
         if self.particles.n == 0:
             raise BondemInputError("compute_forces: the simulation has no particles")
@@ -434,15 +637,39 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
         plain NumPy, no pickle; written at exactly ``path`` (``.npz`` by convention). A wall
         moving with a Python function is stored by its ``module:qualname``: it must be a
         module-level function (not a lambda or closure). ``bondem.io.checkpoint.save`` also
-        stores a caller's ``extra`` dict."""
+        stores a caller's ``extra`` dict.
+
+        Parameters
+        ----------
+        path : path-like
+            The file written.
+        """
         checkpoint.save(path, self)
 
     @staticmethod
     def load_checkpoint(path, *, functions=None) -> Simulation:
         """Read a checkpoint written by ``save_checkpoint`` (``extra``: through
         ``bondem.io.checkpoint.load``). Nothing is imported: a wall velocity function resolves
-        from ``functions`` ({"module:qualname": f}) or a module already imported. A corrupt
-        or truncated file, or an unknown format version, raises ``BondemInputError``."""
+        from ``functions`` ({"module:qualname": f}) or a module already imported.
+
+        Parameters
+        ----------
+        path : path-like
+            A checkpoint file.
+        functions : mapping of str to callable, optional
+            Wall velocity functions by ``"module:qualname"`` (or a bare ``"qualname"``).
+
+        Returns
+        -------
+        Simulation
+            The simulation, as it was when saved.
+
+        Raises
+        ------
+        BondemInputError
+            A corrupt or truncated file, an unknown format version, or a name it cannot
+            resolve.
+        """
         return checkpoint.load(path, functions=functions)[0]
 
     def __getstate__(self):
@@ -459,11 +686,17 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
     # ------------------------------------------------------------------ outputs
     @property
     def n_pairs_listed(self) -> int:
+        """Pairs in the Verlet list at the last rebuild [-] (within r_i + r_j + skin)."""
         return int(self._info[engine.I_NPAIR])
 
     def listed_pairs(self) -> np.ndarray:
-        """The Verlet list as (k, 2) particle ids, lower id first (pairs within r_i+r_j+skin
-        at the last rebuild)."""
+        """The Verlet list: the pairs within r_i + r_j + ``skin`` at the last rebuild.
+
+        Returns
+        -------
+        (k, 2) ndarray of int
+            Particle ids, lower id first.
+        """
         ip = self._internal_pid
         owner = np.repeat(np.arange(self._start.shape[0] - 1)[: ip.shape[0]],
                           np.diff(self._start[: ip.shape[0] + 1]))
@@ -473,12 +706,20 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
 
     @property
     def n_rebuilds(self) -> int:
+        """Rebuilds of the Verlet list so far [-]."""
         return int(self._info[engine.I_NBUILD])
 
     def contacts(self) -> dict[str, np.ndarray]:
-        """Touching non-bonded particle pairs (by id) with their overlap [m], stored tangential
-        force [N], rolling moment [N m] (pair orientation: first id's frame) and, for Luding's
-        law, the memory δmax [m]."""
+        """The touching non-bonded particle pairs and their contact history.
+
+        Returns
+        -------
+        dict of str to ndarray
+            ``i``, ``j``: particle ids; ``overlap`` [m]; ``ft``: the stored tangential force
+            [N]; ``moment``: the rolling moment [N m] (pair orientation: the first id's
+            frame; 0 without rolling resistance); ``dmax``: Luding's memory δmax [m] (0 for
+            the other laws).
+        """
         from .measure.energy import contact_table
 
         p = self.particles
@@ -486,10 +727,24 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
                              self._pshift, self._cell_images())
 
     def energy(self) -> dict[str, float]:
-        """Energy terms [J]: kinetic, elastic (from the current contacts), work done on the
-        system (gravity, external: forces, walls, prescribed DOFs) and energy dissipated
-        (dashpots, Coulomb slip, rolling friction, local damping). ``balance`` = kinetic +
-        elastic + dissipated - work, constant in time up to integration error."""
+        """The energy books since the start.
+
+        ``balance`` = kinetic + elastic + dissipated − work is the integration's error
+        (zero for an exact integration, second order in dt).
+
+        Returns
+        -------
+        dict of str to float
+            Energies [J]: ``kinetic`` (``kinetic_translational`` + ``kinetic_rotational``),
+            ``elastic`` (``elastic_normal``, ``elastic_tangential``, ``elastic_rolling`` of
+            the current contacts, ``elastic_bonds``), ``work`` done on the system
+            (``work_gravity``, ``work_external``: external loads, walls, prescribed DOFs;
+            ``work_cell`` with a periodic cell), ``dissipated`` (``dissipated_damping``,
+            ``dissipated_friction``, ``dissipated_rolling``, ``dissipated_local_damping``,
+            ``dissipated_plastic_contacts``, ``dissipated_bond_damping``,
+            ``dissipated_bond_damage``, ``dissipated_bond_plastic``,
+            ``released_bond_breaks``) and ``balance``.
+        """
         from .measure.energy import energy_terms
 
         return energy_terms(self)

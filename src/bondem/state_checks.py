@@ -21,7 +21,15 @@ from .validation import (
 
 
 class StateChecks:
-    """Mixin of ``Simulation``: checks of particles, bonds and geometry."""
+    """Mixin of ``Simulation``: checks of particles, bonds and geometry before a run.
+
+    It has no public method: ``Simulation.run``, ``compute_forces`` and ``bond`` call
+    ``_validate_state``, which raises ``bondem.validation.BondemInputError`` naming the
+    array, the index, the value and what is allowed: non-finite state, radii, masses or
+    inertias not > 0 [m], [kg], [kg m²], a material index out of range, bond strengths not
+    > 0 [N], [N m], coordinates beyond ±1e9 smallest radii [m], coincident centres, or a
+    centre on or behind a wall.
+    """
 
     def _validate_state(self, particles: bool = True) -> None:
         """Refuse bad state with a clear message. ``particles`` False: the particle arrays
@@ -109,8 +117,31 @@ class StateChecks:
 
 
 def disk_masses(r, thickness, rho, m_given) -> tuple[np.ndarray, np.ndarray]:
-    """(mass [kg], inertia [kg m²]) of uniform disks of radii ``r`` [m]: the given masses, or
-    ρπR²t from the densities ``rho`` [kg/m³]; refused unless finite and > 0 in float64."""
+    """Masses and moments of inertia of uniform disks (cylinders of thickness t).
+
+    Parameters
+    ----------
+    r : (n,) ndarray of float
+        Radii R [m].
+    thickness : float
+        Thickness t of the disks [m].
+    rho : (n,) ndarray of float or None
+        Densities ρ [kg/m³] (m = ρ π R² t); unused when ``m_given`` is given.
+    m_given : (n,) ndarray of float or None
+        Masses [kg], or None to take them from ``rho``.
+
+    Returns
+    -------
+    mass : (n,) ndarray of float
+        Masses m [kg].
+    inertia : (n,) ndarray of float
+        Moments of inertia I = m R²/2 [kg m²].
+
+    Raises
+    ------
+    BondemInputError
+        A mass or inertia that is not a finite number > 0 in float64.
+    """
     with np.errstate(over="ignore", under="ignore", invalid="ignore"):
         mass = m_given if m_given is not None else rho * math.pi * r**2 * thickness
         inertia = 0.5 * mass * r**2
