@@ -205,7 +205,7 @@ UNIT = re.compile(r"\[[^\]]+\]")
 PENDING: set[str] = set()
 # classes whose public methods and properties are checked too (those of their bases in
 # bondem included: the mixins' ``set_cell``, ``cell``), as the user's API
-WITH_METHODS = ("bondem.simulation.Simulation",)
+WITH_METHODS = ("bondem.simulation.Simulation", "bondem.spheres.simulation.Simulation")
 
 
 def _public_modules():
