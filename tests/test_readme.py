@@ -62,3 +62,28 @@ def test_the_quick_start_energy_balance_is_second_order_as_the_readme_says():
 def test_the_readme_quick_start_is_the_first_script_page_s():
     # one example in two places (the front page, the getting-started page): the same code
     assert _snippet("## Quick start") == _snippet("## Quick start", FIRST_SCRIPT)
+
+
+def test_the_3d_quick_start_pile_comes_to_rest_on_its_walls(tmp_path, monkeypatch, capsys):
+    import meshio
+    import numpy as np
+
+    monkeypatch.chdir(tmp_path)  # the snippet writes pile3d/ where it runs
+    env: dict = {}
+    exec(_snippet("## 3D quick start"), env)  # noqa: S102 - the README's own code
+    assert capsys.readouterr().out.strip() == (
+        "t = 0.28 s, 93 contacts; of the weight the floor carries 1.006, the walls 1.000")
+    sim = env["sim"]
+    # at rest, statics: the walls' vertical forces balance the weight, sum F_z = sum m a_z;
+    # the pile's kinetic energy is 5e-5 of gravity's work, its residual accelerations a few
+    # 1e-4 g: 1e-3 of the weight bounds them
+    weight = sim.particles.mass.sum() * 9.81
+    assert abs(-sum(w.force[2] for w in sim.walls) / weight - 1.0) < 1e-3
+    e = sim.energy()
+    assert e["kinetic"] < 1e-3 * e["work"]
+    # the series: 10 frames (every 3000 steps of the run), the arrays ParaView's glyphs use
+    frames = sorted((tmp_path / "pile3d").glob("particles_*.vtu"))
+    assert len(frames) == 10 and (tmp_path / "pile3d" / "frames_particles.pvd").exists()
+    m = meshio.read(frames[-1])
+    np.testing.assert_array_equal(m.point_data["radius"], sim.particles.radius)
+    assert m.point_data["axis"].shape == (64, 3)

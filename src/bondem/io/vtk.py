@@ -77,6 +77,9 @@ In ParaView: open ``{name}_particles.pvd``, representation *Point Gaussian*, *Sc
 ``{name}_bonds.pvd`` and colour the lines by ``damage`` or ``mode``, *Threshold* on
 ``intact`` to see cracks; ``{name}_contacts.pvd`` coloured by ``overlap`` shows the force
 chains.
+
+The writer (``write_meshes``: frame names, atomic writes, field data, placeholder cells)
+and ``PvdSeries`` serve the 3D frames of ``bondem.spheres.vtk`` too.
 """
 
 from __future__ import annotations
@@ -115,6 +118,9 @@ UNITS = {  # the unit of each array [SI]; "-": none (field data ``unit:NAME [UNI
 
 
 def _xyz(a: np.ndarray) -> np.ndarray:
+    """2D rows (n, 2) as 3D points (z = 0); 3D rows (n, 3) as they are."""
+    if a.shape[1] == 3:
+        return a
     out = np.zeros((a.shape[0], 3), dtype=a.dtype)
     out[:, :2] = a
     return out
@@ -153,14 +159,16 @@ def _filler(a: np.ndarray) -> np.ndarray:
     return np.full((1, *a.shape[1:]), fill, a.dtype)
 
 
-def _field_data(kind: str, names: Iterable[str], sim) -> dict[str, np.ndarray]:
+def _field_data(kind: str, names: Iterable[str], sim, units: dict | None = None
+                ) -> dict[str, np.ndarray]:
     """Field data of every file: ``TimeValue`` [s], ``step``, ``empty`` (0; 1: the
     placeholder cell of a file with nothing to draw), ``unit:NAME [UNIT]`` for each array
-    (value: the unit's UTF-8 bytes) and, in bonds files, ``mode CODE: NAME`` (value: CODE)."""
+    (value: the unit's UTF-8 bytes; ``units``: the table of units by kind, default
+    ``UNITS``) and, in bonds files, ``mode CODE: NAME`` (value: CODE)."""
     fd = {"TimeValue": np.array([float(sim.time)]), "step": np.array([int(sim.step)], np.int64),
           "empty": np.zeros(1, np.uint8)}
     for name in names:
-        unit = UNITS[kind].get(name, "-")
+        unit = (UNITS if units is None else units)[kind].get(name, "-")
         fd[f"unit:{name} [{unit}]"] = np.frombuffer(unit.encode(), np.uint8).copy()
     if kind == "bonds":
         for code, mode in MODE_CODES.items():
@@ -169,23 +177,28 @@ def _field_data(kind: str, names: Iterable[str], sim) -> dict[str, np.ndarray]:
 
 
 def _mesh(kind: str, sim, points: np.ndarray, cell_type: str, cells: np.ndarray,
-          point_data: dict | None = None, cell_data: dict | None = None) -> meshio.Mesh:
+          point_data: dict | None = None, cell_data: dict | None = None,
+          units: dict | None = None) -> meshio.Mesh:
     """A mesh with its field data; with no cell, one placeholder cell (a degenerate line
     or a vertex on point 0, with a placeholder point if there is none) whose cell and point
     data are ``_filler`` values, and field data ``empty`` = 1: meshio 5.3 reads no VTU file
-    with zero cells."""
+    with zero cells. ``points``: (n, 2) (2D: z = 0) or (n, 3); ``units``: the table of
+    units by kind (default ``UNITS``; ``bondem.spheres.vtk`` passes its own)."""
     point_data = {k: np.ascontiguousarray(v) for k, v in (point_data or {}).items()}
     cell_data = {k: np.ascontiguousarray(v) for k, v in (cell_data or {}).items()}
-    fd = _field_data(kind, [*point_data, *cell_data], sim)
+    fd = _field_data(kind, [*point_data, *cell_data], sim, units)
     if cells.shape[0] == 0:
         fd["empty"][0] = 1
         if points.shape[0] == 0:
-            points = np.zeros((1, 2))
+            points = np.zeros((1, points.shape[1] if points.ndim == 2 else 2))
             point_data = {k: _filler(v) for k, v in point_data.items()}
         cells = np.zeros((1, cells.shape[1]), np.int64)
         cell_data = {k: _filler(v) for k, v in cell_data.items()}
     return meshio.Mesh(_xyz(points), [(cell_type, cells)], point_data=point_data,
                        cell_data={k: [v] for k, v in cell_data.items()}, field_data=fd)
+
+
+frame_mesh = _mesh  # the shared builder of a frame's mesh (also ``bondem.spheres.vtk``'s)
 
 
 def _interactions(sim) -> dict | None:
@@ -337,10 +350,7 @@ def write_frame(sim, folder: str | os.PathLike, index: int,
     if needed), each atomically; returns their paths. ``reference`` (n, 2) [m]: the
     positions by particle id that ``displacement`` is measured from (none: no such field).
     The forces are those of the last evaluation (``sim.run``, ``sim.compute_forces``)."""
-    if isinstance(index, bool) or not isinstance(index, int | np.integer) or index < 0:
-        raise BondemInputError(f"index={index!r}: must be an integer >= 0")
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
+    _check_index(index)
     it = _interactions(sim)
     meshes = {"particles": particle_mesh(sim, reference, it), "bonds": bond_mesh(sim),
               "contacts": contact_mesh(sim, it)}
@@ -350,6 +360,27 @@ def write_frame(sim, folder: str | os.PathLike, index: int,
         meshes["bodies"] = body_mesh(sim)
     if sim.cell is not None:
         meshes["cell"] = cell_mesh(sim)
+    return write_meshes(folder, index, meshes)
+
+
+def _check_index(index) -> None:
+    if isinstance(index, bool) or not isinstance(index, int | np.integer) or index < 0:
+        raise BondemInputError(f"index={index!r}: must be an integer >= 0")
+
+
+def write_meshes(folder: str | os.PathLike, index: int,
+                 meshes: dict[str, meshio.Mesh]) -> list[Path]:
+    """Write one frame's meshes, ``{kind: mesh}``, as ``{kind}_{index:06d}.vtu`` in
+    ``folder`` (created if needed), each atomically (temporary file, fsync, rename), listed
+    first in the manifest of a recorded run folder; returns their paths. A kind is a plain
+    name of letters (the frame names ``bondem.scenarios.out_folder`` accepts). Shared by
+    ``write_frame`` and the 3D ``bondem.spheres.vtk.write_frame``."""
+    _check_index(index)
+    for kind in meshes:
+        if not (isinstance(kind, str) and kind.isascii() and kind.isalpha()):
+            raise BondemInputError(f"kind={kind!r}: a frame kind is a plain name of letters")
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
     paths = [folder / f"{kind}_{int(index):06d}.vtu" for kind in meshes]
     register(*paths)  # a recorded run folder's manifest: one rewrite for the frame
     return [_write_vtu(path, mesh) for path, mesh in zip(paths, meshes.values(), strict=True)]
@@ -450,4 +481,5 @@ class PvdSeries:
 
 
 __all__ = ["KINDS", "MODE_CODES", "UNITS", "PvdSeries", "body_mesh", "bond_mesh", "cell_mesh",
-           "contact_mesh", "particle_mesh", "wall_mesh", "write_frame"]
+           "contact_mesh", "frame_mesh", "particle_mesh", "wall_mesh", "write_frame",
+           "write_meshes"]
