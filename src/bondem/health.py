@@ -20,6 +20,8 @@ critical step, within one chunk.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 OVERLAP_LIMIT = 0.5  # overlap / smaller radius: contact laws of disks mean nothing beyond
@@ -97,17 +99,9 @@ def check(sim, overlap_limit: float = OVERLAP_LIMIT,
     ``reference``: ``sim.energy()`` when the run started (its energy content and the
     accumulators then: ``balance``, ``work``, ``kinetic``, ``elastic``, ``dissipated``);
     None for a simulation that started at rest, unstressed, with empty accumulators."""
-    ids, where = _nonfinite(sim)
-    if where:
-        raise BlowUpError(f"step {sim.step}: NaN or Inf in {where} {ids}; " + _cause(sim),
-                          sim.step, ids)
+    _check_finite(sim, _nonfinite)
     p = sim.particles
-    c = sim.contacts()
-    worst, pair = 0.0, None
-    if len(c["i"]):
-        rel = c["overlap"] / np.minimum(p.radius[c["i"]], p.radius[c["j"]])
-        k = int(np.argmax(rel))
-        worst, pair = float(rel[k]), (int(c["i"][k]), int(c["j"][k]))
+    worst, pair = _contact_overlap(sim)
     b = sim.bonds
     if len(b):
         rel = -b.dn / np.minimum(p.radius[b.i], p.radius[b.j])
@@ -115,14 +109,70 @@ def check(sim, overlap_limit: float = OVERLAP_LIMIT,
         k = int(np.argmax(rel))
         if rel[k] > worst:
             worst, pair = float(rel[k]), (int(b.i[k]), int(b.j[k]))
+    _check_overlaps(sim, worst, pair, _wall_overlap, overlap_limit)
+    check_energy(sim, energy_tolerance, reference)
+
+
+def _check_finite(sim, nonfinite: Callable) -> None:
+    """``BlowUpError`` if ``nonfinite(sim)`` (the dimension's own) finds a non-finite state."""
+    ids, where = nonfinite(sim)
+    if where:
+        raise BlowUpError(f"step {sim.step}: NaN or Inf in {where} {ids}; " + _cause(sim),
+                          sim.step, ids)
+
+
+def _contact_overlap(sim) -> tuple[float, tuple[int, int] | None]:
+    """The largest overlap of the contacts / the smaller radius [-] and its pair (2D or 3D;
+    0 and None without contacts)."""
+    p = sim.particles
+    c = sim.contacts()
+    if not len(c["i"]):
+        return 0.0, None
+    rel = c["overlap"] / np.minimum(p.radius[c["i"]], p.radius[c["j"]])
+    k = int(np.argmax(rel))
+    return float(rel[k]), (int(c["i"][k]), int(c["j"][k]))
+
+
+def _check_overlaps(sim, worst: float, pair, wall_overlap: Callable,
+                    overlap_limit: float) -> None:
+    """``BlowUpError`` if the largest pair overlap ``worst`` / smaller radius (of ``pair``)
+    or the largest wall overlap / radius (``wall_overlap(sim)``, the dimension's own: it,
+    the particle, the wall) exceeds ``overlap_limit``."""
     if worst > overlap_limit:
         raise BlowUpError(f"step {sim.step}: overlap of particles {list(pair)} is {worst:.2f} of "
                      f"the smaller radius (limit {overlap_limit}); " + _cause(sim),
                      sim.step, list(pair))
-    worst, k, w = _wall_overlap(sim)
+    worst, k, w = wall_overlap(sim)
     if worst > overlap_limit:
         raise BlowUpError(f"step {sim.step}: particle {k} overlaps wall {w} by {worst:.2f} of "
                           f"its radius (limit {overlap_limit}); " + _cause(sim), sim.step, [k])
+
+
+def _speed(v: np.ndarray) -> np.ndarray:
+    """Speeds [m/s] of velocities (n, 2) or (n, 3)."""
+    return np.hypot(*v.T) if v.shape[1] == 2 else np.linalg.norm(v, axis=1)
+
+
+def check_energy(sim, energy_tolerance: float = ENERGY_TOLERANCE,
+                 reference: dict | None = None) -> None:
+    """Raise ``BlowUpError`` if the kinetic energy of ``sim`` grew without a source.
+
+    The test of ``check`` (see the module docstring), for a 2D or a 3D simulation.
+
+    Parameters
+    ----------
+    sim : Simulation
+        A ``bondem.Simulation`` or ``bondem.spheres.Simulation``, between runs.
+    energy_tolerance : float, optional
+        Largest balance drift / energy gone through [-] accepted.
+    reference : dict, optional
+        ``sim.energy()`` [J] when the run started (None: started at rest, unstressed).
+
+    Raises
+    ------
+    BlowUpError
+        Naming the step, the five fastest particles and the likely cause.
+    """
     e = sim.energy()
     r = reference or {}
     put_in = abs(e["work"] - r.get("work", 0.0)) + r.get("kinetic", 0.0) + r.get("elastic", 0.0)
@@ -132,7 +182,7 @@ def check(sim, overlap_limit: float = OVERLAP_LIMIT,
         and e["kinetic"] > energy_tolerance * through
     hidden = put_in > 0 and drift > ENERGY_INPUT_FACTOR * put_in and e["kinetic"] > put_in
     if seen or hidden:
-        speed = np.hypot(*p.v.T)
+        speed = _speed(sim.particles.v)
         ids = np.argsort(-speed)[:5].tolist()
         raise BlowUpError(f"step {sim.step}: kinetic energy {e['kinetic']:.3g} J grew without a "
                      f"source (energy balance off by {drift:.3g} J; energy put in "
@@ -145,13 +195,18 @@ def diagnose(sim, err: Exception) -> BlowUpError:
     engine stopped on a NaN or absurd displacement), or for the input error of a state that
     the run itself made invalid: its message plus the particles involved (those with a
     non-finite state, else the fastest) and the likely cause."""
+    return _diagnose(sim, err, _nonfinite)
+
+
+def _diagnose(sim, err: Exception, nonfinite: Callable) -> BlowUpError:
+    """``diagnose`` with the dimension's own ``nonfinite(sim)``."""
     if isinstance(err, BlowUpError):
         return err
     step = int(getattr(sim, "step", -1))
     try:
-        ids, _ = _nonfinite(sim)
+        ids, _ = nonfinite(sim)
         if not ids:
-            speed = np.hypot(*sim.particles.v.T)
+            speed = _speed(sim.particles.v)
             speed[~np.isfinite(speed)] = np.inf
             ids = np.argsort(-speed, kind="stable")[:5].tolist()
         what = f"particles involved (fastest or non-finite first): {ids}"

@@ -25,16 +25,16 @@ from .neighbors import pairs_within
 from .periodic_cell.view import PeriodicMixin
 from .run_context import DERIVED, MAX_CHUNK, SCRATCH, RunContext
 from .state import FIX_ROT, FIX_X, FIX_Y, Particles
-from .state_checks import StateChecks, disk_masses
+from .state_checks import StateChecks, disk_masses, label_material, particle_inputs
 from .validation import (
-    MAX_COORDINATE_RADII,
     BondemInputError,
+    check_finite_dt,
+    engine_parameters,
     finite,
     finite_array,
     has_bool,
-    integer,
     positive,
-    positive_per_particle,
+    run_arguments,
 )
 from .walls import Wall
 
@@ -118,17 +118,9 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
         self.contact = contact
         self.gravity = finite_array("gravity", [gravity], (2,))[0]
         self.thickness = positive("thickness", thickness)
-        self.safety = positive("safety", safety)
-        if self.safety > 1.0:
-            raise BondemInputError(f"safety={safety!r}: must be in (0, 1]")
-        self._dt_user = None if dt is None else positive("dt", dt)
-        self._skin_user = None if skin is None else positive("skin", skin)
-        self.local_damping = positive("local_damping", local_damping, allow_zero=True)
-        if self.local_damping >= 1.0:
-            raise BondemInputError(f"local_damping={local_damping!r}: must be in [0, 1)")
-        if threads is not None:
-            threads = integer("threads", threads, 1, numba.config.NUMBA_NUM_THREADS)
-        self.threads = threads
+        (self.safety, self._dt_user, self._skin_user, self.local_damping,
+         self.threads) = engine_parameters(safety, dt, skin, local_damping, threads,
+                                           numba.config.NUMBA_NUM_THREADS)
         self.particles = Particles()
         self.materials: list[Material] = []
         self.walls: list[Wall] = []
@@ -219,45 +211,13 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
             A non-finite or out-of-range value, both ``density`` and ``mass``, or none of
             the three sources of mass.
         """
-
-        x = finite_array("x", x, (2,))
+        x, r, rho, m_given = particle_inputs(x, radius, density, mass, material, 2,
+                                             self.particles.radius)
         n = x.shape[0]
-        if n == 0:
-            raise BondemInputError("x: no particles given (shape (0, 2))")
-        r = finite_array("radius", radius, (), n)
-        if (r <= 0).any():
-            k = int(np.argmax(r <= 0))
-            raise BondemInputError(f"radius[{k}]={float(r[k])!r}: radii must be > 0")
-        if density is not None and mass is not None:
-            raise BondemInputError("add_particles: give density= or mass=, not both "
-                                   "(material= may go with either: its contact properties)")
-        if material is None and density is None and mass is None:
-            raise BondemInputError("add_particles: give density=, mass= or material=")
-        if material is not None and not isinstance(material, Material):
-            raise BondemInputError(f"material={material!r}: expected bondem.Material")
-        rho = None if density is None else positive_per_particle("density", density, n)
-        m_given = None if mass is None else positive_per_particle("mass", mass, n)
-        rmin = min(float(r.min()), float(self.particles.radius.min()) if self.particles.n
-                   else math.inf)
-        big = np.abs(x) > MAX_COORDINATE_RADII * rmin
-        if big.any():
-            k, c = (int(v) for v in np.argwhere(big)[0])
-            raise BondemInputError(
-                f"x[{k}, {c}]={float(x[k, c])!r}: coordinates must be within "
-                f"±{MAX_COORDINATE_RADII:.0e} × the smallest radius "
-                f"({MAX_COORDINATE_RADII * rmin:.6g} m), or float64 positions cannot resolve "
-                "the overlaps; move the origin near the particles")
-        if m_given is None and rho is None:
-            rho = np.full(n, float(material.density))
         mass, inertia = disk_masses(r, self.thickness, rho, m_given)
         if material is None:
-            if rho is not None and np.ndim(density) == 0:
-                label = float(rho[0])  # the material a scalar density always made
-            else:
-                with np.errstate(over="ignore", under="ignore", invalid="ignore"):
-                    label = float(np.mean(mass / (math.pi * r**2 * self.thickness)))
-            material = Material(density=label if math.isfinite(label) and label > 0
-                                else Material.density)
+            material = label_material(density, rho, mass,
+                                      lambda: math.pi * r**2 * self.thickness)
         zeros2 = np.zeros((n, 2))
         v = zeros2 if v is None else finite_array("v", v, (2,), n)
         theta = np.zeros(n) if theta is None else finite_array("theta", theta, (), n)
@@ -288,6 +248,10 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
         if not isinstance(wall, Wall):
             raise BondemInputError(f"wall={wall!r}: expected bondem.walls.Line, Box or "
                                    "Circle")
+        return self._append_wall(wall)
+
+    def _append_wall(self, wall) -> int:
+        """``add_wall`` once the wall's type is checked (shared with the 3D simulation)."""
         if any(w is wall for w in self.walls):
             name = type(wall).__name__
             raise BondemInputError(f"wall={wall!r}: this {name} is already sim.walls"
@@ -549,26 +513,9 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
             The run blew up (a non-finite state, or a particle moving more than two radii
             in one step); the state is that of the last step done.
         """
-        if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 0:
-            raise BondemInputError(f"steps={steps!r}: must be an integer >= 0")
-        steps = int(steps)
-        if every is not None:
-            if isinstance(every, bool) or not isinstance(every, int | np.integer) or every < 1:
-                raise BondemInputError(f"every={every!r}: must be an integer >= 1")
-            every = int(every)
-        if callback is not None and not callable(callback):
-            raise BondemInputError(f"callback={callback!r:.80}: expected a function f(sim) "
-                                   "or None")
-        if callback is not None and every is None:
-            every = steps or 1
-        if self.particles.n == 0:
-            raise BondemInputError("run: the simulation has no particles")
+        steps, every = run_arguments(steps, callback, every, self.particles.n)
         dt, entry_state = self._checked_dt()
-        if not (math.isfinite(dt) and dt > 0.0):
-            raise BondemInputError(
-                f"dt={dt!r} s: the time step must be finite and > 0; the stable step "
-                f"{self.critical_dt()!r} s of these stiffnesses and masses is not (stiffness "
-                "too large or masses too small for float64: check the units)")
+        check_finite_dt(dt, self.critical_dt)
         threads_before = numba.get_num_threads()
         self._set_threads()
         try:
@@ -670,7 +617,7 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
             A corrupt or truncated file, an unknown format version, or a name it cannot
             resolve.
         """
-        return checkpoint.load(path, functions=functions)[0]
+        return checkpoint.load(path, functions=functions, kind=Simulation)[0]
 
     def __getstate__(self):
         """The state saved by checkpoints (and pickle, copy): everything but scratch."""

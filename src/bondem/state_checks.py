@@ -8,15 +8,18 @@ refused with a message naming the array, the index, the value and what is allowe
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
+from .materials import Material
 from .neighbors import pairs_within
 from .validation import (
     COINCIDENT_TOLERANCE,
-    MAX_COORDINATE_RADII,
     BondemInputError,
+    check_coordinates,
     finite_array,
+    positive_per_particle,
 )
 
 
@@ -48,14 +51,7 @@ class StateChecks:
             setattr(p, name, finite_array(f"particles.{name}", getattr(p, name), (2,), n))
         for name in ("theta", "omega", "ext_torque"):
             setattr(p, name, finite_array(f"particles.{name}", getattr(p, name), (), n))
-        for name in ("radius", "mass", "inertia"):
-            a = finite_array(f"particles.{name}", getattr(p, name), (), n)
-            if (a <= 0).any():
-                k = int(np.argmax(a <= 0))
-                raise BondemInputError(f"particles.{name}[{k}]={float(a[k])!r}: must be > 0")
-            setattr(p, name, a)
-        if n and (p.material.min() < 0 or p.material.max() >= len(self.materials)):
-            raise BondemInputError("particles.material: index out of range of sim.materials")
+        check_masses(self)
         if n:
             self._validate_geometry()
 
@@ -78,28 +74,11 @@ class StateChecks:
         a run that blows up stops with FloatingPointError)."""
         p = self.particles
         rmin = float(p.radius.min())
-        lim = MAX_COORDINATE_RADII * rmin
-        big = np.abs(p.x) > lim
-        if big.any():
-            k, c = (int(v) for v in np.argwhere(big)[0])
-            raise BondemInputError(
-                f"particles.x[{k}, {c}]={float(p.x[k, c])!r}: coordinates must be within "
-                f"±{MAX_COORDINATE_RADII:.0e} × the smallest radius ({lim:.6g} m), or float64 "
-                "positions cannot resolve the overlaps; move the origin near the particles")
+        check_coordinates("particles.x", p.x, rmin)
         if self._skin_user is not None and self._skin_user < 1e-12 * rmin:
             raise BondemInputError(f"skin={self._skin_user!r}: must be >= 1e-12 × the smallest "
                                    f"radius ({1e-12 * rmin:.6g} m)")
-        for w, wall in enumerate(self.walls):
-            dist = wall.distance(p.x, p.radius)
-            behind = ~(dist > 0.0)
-            if behind.any():
-                k = int(np.argmax(behind))
-                raise BondemInputError(
-                    f"particles.x[{k}]={p.x[k].tolist()}: the centre of particle {k} is on or "
-                    f"behind wall {w} ({wall!r}; signed distance {float(dist[k]):.6g} m to "
-                    "its surface); a wall pushes the particles on the side its normal points "
-                    "to, a rigid body outwards: move the particle or the wall, or flip the "
-                    "normal")
+        check_walls(self)
         if p.n > 1:
             pairs = pairs_within(p.x, p.radius, 0.0)
             if len(pairs):
@@ -114,6 +93,131 @@ class StateChecks:
                         f"({p.x[a].tolist()} and {p.x[b].tolist()}, distance {float(d[k])!r} m "
                         f"<= {COINCIDENT_TOLERANCE:g} × the smaller radius): a contact has no "
                         "normal; remove the duplicate or move it")
+
+
+def check_masses(sim) -> None:
+    """Refuse radii, masses or inertias that are not finite and > 0 [m], [kg], [kg m²], and
+    material indices out of the range of ``sim.materials`` (2D and 3D alike)."""
+    p = sim.particles
+    for name in ("radius", "mass", "inertia"):
+        a = finite_array(f"particles.{name}", getattr(p, name), (), p.n)
+        if (a <= 0).any():
+            k = int(np.argmax(a <= 0))
+            raise BondemInputError(f"particles.{name}[{k}]={float(a[k])!r}: must be > 0")
+        setattr(p, name, a)
+    if p.n and (p.material.min() < 0 or p.material.max() >= len(sim.materials)):
+        raise BondemInputError("particles.material: index out of range of sim.materials")
+
+
+def check_walls(sim) -> None:
+    """Refuse a particle centre on or behind a wall, or inside a rigid body (2D and 3D
+    alike: ``wall.distance(x, radius)``, the centres' signed distance [m] to its surface)."""
+    p = sim.particles
+    for w, wall in enumerate(sim.walls):
+        dist = wall.distance(p.x, p.radius)
+        behind = ~(dist > 0.0)
+        if behind.any():
+            k = int(np.argmax(behind))
+            raise BondemInputError(
+                f"particles.x[{k}]={p.x[k].tolist()}: the centre of particle {k} is on or "
+                f"behind wall {w} ({wall!r}; signed distance {float(dist[k]):.6g} m to "
+                "its surface); a wall pushes the particles on the side its normal points "
+                "to, a rigid body outwards: move the particle or the wall, or flip the "
+                "normal")
+
+
+def particle_inputs(x, radius, density, mass, material, dim: int, radius_before: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """The checked arguments of ``add_particles`` (2D and 3D alike).
+
+    Parameters
+    ----------
+    x : (n, dim) array_like of float
+        Centres [m].
+    radius : float or (n,) array_like of float
+        Radii [m], > 0.
+    density : float or (n,) array_like of float or None
+        Densities [kg/m³], > 0.
+    mass : float or (n,) array_like of float or None
+        Masses [kg], > 0 (not with ``density``).
+    material : Material or None
+        The particles' material (its density when neither ``density`` nor ``mass``).
+    dim : int
+        The dimension [-], 2 or 3.
+    radius_before : (m,) ndarray of float
+        The radii of the particles already there [m] (the coordinate limit counts them).
+
+    Returns
+    -------
+    x : (n, dim) ndarray of float
+        [m]
+    r : (n,) ndarray of float
+        [m]
+    rho : (n,) ndarray of float or None
+        Densities [kg/m³], None when the masses are given.
+    m_given : (n,) ndarray of float or None
+        Masses [kg], or None.
+
+    Raises
+    ------
+    BondemInputError
+        A non-finite or out-of-range value, both ``density`` and ``mass``, or none of the
+        three sources of mass.
+    """
+    x = finite_array("x", x, (dim,))
+    n = x.shape[0]
+    if n == 0:
+        raise BondemInputError(f"x: no particles given (shape (0, {dim}))")
+    r = finite_array("radius", radius, (), n)
+    if (r <= 0).any():
+        k = int(np.argmax(r <= 0))
+        raise BondemInputError(f"radius[{k}]={float(r[k])!r}: radii must be > 0")
+    if density is not None and mass is not None:
+        raise BondemInputError("add_particles: give density= or mass=, not both "
+                               "(material= may go with either: its contact properties)")
+    if material is None and density is None and mass is None:
+        raise BondemInputError("add_particles: give density=, mass= or material=")
+    if material is not None and not isinstance(material, Material):
+        raise BondemInputError(f"material={material!r}: expected bondem.Material")
+    rho = None if density is None else positive_per_particle("density", density, n)
+    m_given = None if mass is None else positive_per_particle("mass", mass, n)
+    rmin = min(float(r.min()), float(radius_before.min()) if radius_before.shape[0]
+               else math.inf)
+    check_coordinates("x", x, rmin)
+    if m_given is None and rho is None:
+        rho = np.full(n, float(material.density))
+    return x, r, rho, m_given
+
+
+def label_material(density, rho: np.ndarray | None, mass: np.ndarray,
+                   volume: Callable[[], np.ndarray]) -> Material:
+    """The material of particles added without one: only its density set, a label (2D and
+    3D alike).
+
+    Parameters
+    ----------
+    density : float or array_like or None
+        The ``density`` given to ``add_particles``.
+    rho : (n,) ndarray of float or None
+        The checked densities [kg/m³].
+    mass : (n,) ndarray of float
+        The particles' masses [kg].
+    volume : callable
+        Returns the particles' volumes [m³] (called only when needed).
+
+    Returns
+    -------
+    Material
+        ``density`` itself when a scalar, else the mean of the particles' densities
+        m/volume [kg/m³] (the default density if that is not a finite number > 0).
+    """
+    if rho is not None and np.ndim(density) == 0:
+        label = float(rho[0])  # the material a scalar density always made
+    else:
+        with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+            label = float(np.mean(mass / volume()))
+    return Material(density=label if math.isfinite(label) and label > 0
+                    else Material.density)
 
 
 def disk_masses(r, thickness, rho, m_given) -> tuple[np.ndarray, np.ndarray]:

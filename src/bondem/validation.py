@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 
 import numpy as np
 
@@ -152,3 +152,143 @@ def positive_per_particle(name: str, value, n: int) -> np.ndarray:
         k = int(np.argmax(a <= 0))
         raise BondemInputError(f"{name}[{k}]={float(a[k])!r}: must be > 0")
     return a
+
+
+def check_coordinates(name: str, x: np.ndarray, rmin: float) -> None:
+    """Refuse centres beyond ±``MAX_COORDINATE_RADII`` smallest radii of the origin.
+
+    Shared by the 2D and 3D simulations (float64 positions that far out cannot resolve the
+    overlaps).
+
+    Parameters
+    ----------
+    name : str
+        The array's name in the message (``x``, ``particles.x``).
+    x : (n, d) ndarray of float
+        Centres [m].
+    rmin : float
+        The smallest radius [m].
+
+    Raises
+    ------
+    BondemInputError
+        Naming the first coordinate too far out.
+    """
+    lim = MAX_COORDINATE_RADII * rmin
+    big = np.abs(x) > lim
+    if big.any():
+        k, c = (int(v) for v in np.argwhere(big)[0])
+        raise BondemInputError(
+            f"{name}[{k}, {c}]={float(x[k, c])!r}: coordinates must be within "
+            f"±{MAX_COORDINATE_RADII:.0e} × the smallest radius ({lim:.6g} m), or float64 "
+            "positions cannot resolve the overlaps; move the origin near the particles")
+
+
+def engine_parameters(safety, dt, skin, local_damping, threads, max_threads: int
+                      ) -> tuple[float, float | None, float | None, float, int | None]:
+    """The checked time-stepping arguments of a simulation (2D and 3D alike).
+
+    Parameters
+    ----------
+    safety : float
+        Fraction of the critical time step taken by default [-], in (0, 1].
+    dt : float or None
+        Time step [s], > 0, or None (automatic).
+    skin : float or None
+        Verlet skin [m], > 0, or None (automatic).
+    local_damping : float
+        Cundall's local damping α [-], in [0, 1).
+    threads : int or None
+        Numba threads, 1 to ``max_threads``, or None (chosen at each run).
+    max_threads : int
+        The most threads allowed [-] (``numba.config.NUMBA_NUM_THREADS``).
+
+    Returns
+    -------
+    tuple
+        (safety [-], dt [s] or None, skin [m] or None, local_damping [-], threads or None).
+
+    Raises
+    ------
+    BondemInputError
+        A value out of its range, naming it.
+    """
+    safety_ = positive("safety", safety)
+    if safety_ > 1.0:
+        raise BondemInputError(f"safety={safety!r}: must be in (0, 1]")
+    dt_ = None if dt is None else positive("dt", dt)
+    skin_ = None if skin is None else positive("skin", skin)
+    damping = positive("local_damping", local_damping, allow_zero=True)
+    if damping >= 1.0:
+        raise BondemInputError(f"local_damping={local_damping!r}: must be in [0, 1)")
+    if threads is not None:
+        threads = integer("threads", threads, 1, max_threads)
+    return safety_, dt_, skin_, damping, threads
+
+
+def _count(name: str, value, least: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < least:
+        raise BondemInputError(f"{name}={value!r}: must be an integer >= {least}")
+    return int(value)
+
+
+def run_arguments(steps, callback, every, n_particles: int) -> tuple[int, int | None]:
+    """The checked arguments of ``Simulation.run`` (2D and 3D alike).
+
+    Parameters
+    ----------
+    steps : int
+        Time steps to advance [-], >= 0.
+    callback : callable or None
+        ``callback(sim)``, or None.
+    every : int or None
+        Steps between callbacks [-], >= 1; None: ``steps`` (once, at the end) when there is
+        a callback.
+    n_particles : int
+        The simulation's particle count [-] (a run needs some).
+
+    Returns
+    -------
+    steps : int
+        [-]
+    every : int or None
+        [-]
+
+    Raises
+    ------
+    BondemInputError
+        A bad argument, or no particles.
+    """
+    steps = _count("steps", steps, 0)
+    if every is not None:
+        every = _count("every", every, 1)
+    if callback is not None and not callable(callback):
+        raise BondemInputError(f"callback={callback!r:.80}: expected a function f(sim) "
+                               "or None")
+    if callback is not None and every is None:
+        every = steps or 1
+    if n_particles == 0:
+        raise BondemInputError("run: the simulation has no particles")
+    return steps, every
+
+
+def check_finite_dt(dt: float, critical_dt: Callable[[], float]) -> None:
+    """Refuse a time step that is not finite and > 0 (2D and 3D alike).
+
+    Parameters
+    ----------
+    dt : float
+        The run's time step [s].
+    critical_dt : callable
+        Returns the critical time step [s] (called for the message only).
+
+    Raises
+    ------
+    BondemInputError
+        ``dt`` not finite or not > 0.
+    """
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise BondemInputError(
+            f"dt={dt!r} s: the time step must be finite and > 0; the stable step "
+            f"{critical_dt()!r} s of these stiffnesses and masses is not (stiffness "
+            "too large or masses too small for float64: check the units)")

@@ -6,25 +6,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..state_checks import check_masses, check_walls
 from ..validation import (
     COINCIDENT_TOLERANCE,
-    MAX_COORDINATE_RADII,
     BondemInputError,
+    check_coordinates,
     finite_array,
 )
-
-
-def check_coordinates(name: str, x: np.ndarray, rmin: float) -> None:
-    """Refuse centres ``x`` [m] beyond ±1e9 × the smallest radius ``rmin`` [m] (float64
-    positions would not resolve the overlaps)."""
-    lim = MAX_COORDINATE_RADII * rmin
-    big = np.abs(x) > lim
-    if big.any():
-        k, c = (int(v) for v in np.argwhere(big)[0])
-        raise BondemInputError(
-            f"{name}[{k}, {c}]={float(x[k, c])!r}: coordinates must be within "
-            f"±{MAX_COORDINATE_RADII:.0e} × the smallest radius ({lim:.6g} m); move the "
-            "origin near the particles")
 
 
 class StateChecks3:
@@ -46,34 +34,18 @@ class StateChecks3:
             k = int(np.argmax(bad))
             raise BondemInputError(f"particles.q[{k}]={p.q[k].tolist()}: orientations must be "
                                    f"unit quaternions (w, x, y, z) (norm {float(norm[k])!r})")
-        for name in ("radius", "mass", "inertia"):
-            a = finite_array(f"particles.{name}", getattr(p, name), (), n)
-            if (a <= 0).any():
-                k = int(np.argmax(a <= 0))
-                raise BondemInputError(f"particles.{name}[{k}]={float(a[k])!r}: must be > 0")
-            setattr(p, name, a)
         for name in ("material", "dof", "id"):
             a = np.ascontiguousarray(getattr(p, name), np.int64)
             if a.shape != (n,):
                 raise BondemInputError(f"particles.{name}: shape {a.shape}, expected ({n},)")
             setattr(p, name, a)
-        if n and (p.material.min() < 0 or p.material.max() >= len(self.materials)):
-            raise BondemInputError("particles.material: index out of range of sim.materials "
-                                   f"(0..{len(self.materials) - 1})")
+        check_masses(self)
         if not np.array_equal(np.sort(p.id), np.arange(n)):
             raise BondemInputError("particles.id: must be the ids 0..n-1 (do not edit)")
         if not n:
             return
         check_coordinates("particles.x", p.x, float(p.radius.min()))
-        for w, wall in enumerate(self.walls):
-            behind = wall.inside(p.x)
-            if behind.any():
-                k = int(np.argmax(behind))
-                raise BondemInputError(
-                    f"particles.x[{k}]={p.x[k].tolist()}: the centre of particle {k} is on or "
-                    f"behind wall {w} ({wall!r}) or inside it: a plane pushes the particles "
-                    "on the side its normal points to, a body outwards; move the particle or "
-                    "the wall, or flip the normal")
+        check_walls(self)
 
     def _check_coincident(self) -> None:
         """Refuse coincident centres (no contact normal) among the listed pairs (called

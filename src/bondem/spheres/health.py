@@ -12,11 +12,14 @@ from __future__ import annotations
 import numpy as np
 
 from ..health import (
-    ENERGY_INPUT_FACTOR,
     ENERGY_TOLERANCE,
     OVERLAP_LIMIT,
     BlowUpError,
-    _cause,
+    _check_finite,
+    _check_overlaps,
+    _contact_overlap,
+    _diagnose,
+    check_energy,
 )
 from . import layout as L
 
@@ -38,6 +41,8 @@ def _wall_overlap(sim) -> tuple[float, int, int]:
     """Largest overlap of a sphere with a wall / its radius, the particle id, the wall."""
     from .forces import wall_overlaps
 
+    if not sim.walls:
+        return 0.0, -1, -1
     p = sim.particles
     wp = np.array([w.point for w in sim.walls], float).reshape(-1, 3)
     wg = np.array([w.geometry() for w in sim.walls]).reshape(-1, L.NGEO)
@@ -61,60 +66,16 @@ def check(sim, overlap_limit: float = OVERLAP_LIMIT,
     reference : dict, optional
         ``sim.energy()`` when the run started (None: started at rest, unstressed).
     """
-    ids, where = _nonfinite(sim)
-    if where:
-        raise BlowUpError(f"step {sim.step}: NaN or Inf in {where} {ids}; " + _cause(sim),
-                          sim.step, ids)
-    p = sim.particles
-    c = sim.contacts()
-    if len(c["i"]):
-        rel = c["overlap"] / np.minimum(p.radius[c["i"]], p.radius[c["j"]])
-        k = int(np.argmax(rel))
-        if rel[k] > overlap_limit:
-            pair = [int(c["i"][k]), int(c["j"][k])]
-            raise BlowUpError(f"step {sim.step}: overlap of particles {pair} is "
-                              f"{float(rel[k]):.2f} of the smaller radius (limit "
-                              f"{overlap_limit}); " + _cause(sim), sim.step, pair)
-    if sim.walls:
-        worst, k, w = _wall_overlap(sim)
-        if worst > overlap_limit:
-            raise BlowUpError(f"step {sim.step}: particle {k} overlaps wall {w} by "
-                              f"{worst:.2f} of its radius (limit {overlap_limit}); "
-                              + _cause(sim), sim.step, [k])
-    e = sim.energy()
-    r = reference or {}
-    put_in = abs(e["work"] - r.get("work", 0.0)) + r.get("kinetic", 0.0) + r.get("elastic",
-                                                                               0.0)
-    through = put_in + e["elastic"] + e["dissipated"] - r.get("dissipated", 0.0)
-    drift = abs(e["balance"] - r.get("balance", 0.0))
-    seen = through > 0 and drift > energy_tolerance * through \
-        and e["kinetic"] > energy_tolerance * through
-    hidden = put_in > 0 and drift > ENERGY_INPUT_FACTOR * put_in and e["kinetic"] > put_in
-    if seen or hidden:
-        ids = np.argsort(-np.linalg.norm(p.v, axis=1))[:5].tolist()
-        raise BlowUpError(f"step {sim.step}: kinetic energy {e['kinetic']:.3g} J grew "
-                          f"without a source (energy balance off by {drift:.3g} J; energy "
-                          f"put in {put_in:.3g} J, gone through {through:.3g} J); fastest "
-                          f"particles {ids}; " + _cause(sim), sim.step, ids)
+    _check_finite(sim, _nonfinite)
+    worst, pair = _contact_overlap(sim)
+    _check_overlaps(sim, worst, pair, _wall_overlap, overlap_limit)
+    check_energy(sim, energy_tolerance, reference)
 
 
 def diagnose(sim, err: Exception) -> BlowUpError:
     """The ``BlowUpError`` for a ``FloatingPointError`` of ``Simulation.run``: its message,
     the particles involved (non-finite first, else the fastest) and the likely cause."""
-    if isinstance(err, BlowUpError):
-        return err
-    step = int(getattr(sim, "step", -1))
-    try:
-        ids, _ = _nonfinite(sim)
-        if not ids:
-            speed = np.linalg.norm(sim.particles.v, axis=1)
-            speed[~np.isfinite(speed)] = np.inf
-            ids = np.argsort(-speed, kind="stable")[:5].tolist()
-        what = f"particles involved (fastest or non-finite first): {ids}"
-    except Exception:  # noqa: BLE001 - the diagnosis must not hide the blow-up itself
-        ids, what = [], "particles involved: unknown"
-    text = str(err) if str(err).startswith("step ") else f"step {step}: {err}"
-    return BlowUpError(f"{text}; {what}; " + _cause(sim), step, ids)
+    return _diagnose(sim, err, _nonfinite)
 
 
 __all__ = ["check", "diagnose"]

@@ -12,20 +12,22 @@ import numpy as np
 
 from ..contact.model import ContactModel
 from ..integrator import DEFAULT_SAFETY, critical_time_step
+from ..io import checkpoint as io_checkpoint
 from ..io.checkpoint import register
 from ..materials import Material
 from ..simulation import Simulation as Disks
+from ..state_checks import label_material, particle_inputs
 from ..validation import (
     BondemInputError,
+    check_finite_dt,
+    engine_parameters,
     finite,
     finite_array,
-    integer,
-    positive,
-    positive_per_particle,
+    run_arguments,
 )
 from . import checkpoint
 from . import layout as L
-from .checks import StateChecks3, check_coordinates
+from .checks import StateChecks3
 from .run import BUFFERS, MAX_CHUNK, SCRATCH, RunContext3
 from .state import DOF_NAMES, FIX_BITS, Spheres, sphere_masses
 from .walls import Wall3
@@ -63,17 +65,9 @@ class Simulation(StateChecks3, RunContext3):
         contact.check_dimension(3)
         self.contact = contact
         self.gravity = finite_array("gravity", [gravity], (3,))[0]
-        self.safety = positive("safety", safety)
-        if self.safety > 1.0:
-            raise BondemInputError(f"safety={safety!r}: must be in (0, 1]")
-        self._dt_user = None if dt is None else positive("dt", dt)
-        self._skin_user = None if skin is None else positive("skin", skin)
-        self.local_damping = positive("local_damping", local_damping, allow_zero=True)
-        if self.local_damping >= 1.0:
-            raise BondemInputError(f"local_damping={local_damping!r}: must be in [0, 1)")
-        if threads is not None:
-            threads = integer("threads", threads, 1, numba.config.NUMBA_NUM_THREADS)
-        self.threads = threads
+        (self.safety, self._dt_user, self._skin_user, self.local_damping,
+         self.threads) = engine_parameters(safety, dt, skin, local_damping, threads,
+                                           numba.config.NUMBA_NUM_THREADS)
         self.particles = Spheres()
         self.materials: list[Material] = []
         self.walls: list[Wall3] = []
@@ -89,6 +83,7 @@ class Simulation(StateChecks3, RunContext3):
     # ------------------------------------------------------------------ building
     # dimension-free members, shared with the 2D simulation (not copied)
     add_material = Disks.add_material
+    _append_wall = Disks._append_wall
     _ids = Disks._ids
     skin = Disks.skin
     dt = Disks.dt
@@ -103,32 +98,13 @@ class Simulation(StateChecks3, RunContext3):
         frame), ``q`` (n, 4) unit quaternions (w, x, y, z) (default identity). Returns
         their ids.
         """
-        x = finite_array("x", x, (3,))
+        x, r, rho, m_given = particle_inputs(x, radius, density, mass, material, 3,
+                                             self.particles.radius)
         n = x.shape[0]
-        if n == 0:
-            raise BondemInputError("x: no particles given (shape (0, 3))")
-        r = finite_array("radius", radius, (), n)
-        if (r <= 0).any():
-            k = int(np.argmax(r <= 0))
-            raise BondemInputError(f"radius[{k}]={float(r[k])!r}: radii must be > 0")
-        if density is not None and mass is not None:
-            raise BondemInputError("add_particles: give density= or mass=, not both")
-        if material is None and density is None and mass is None:
-            raise BondemInputError("add_particles: give density=, mass= or material=")
-        if material is not None and not isinstance(material, Material):
-            raise BondemInputError(f"material={material!r}: expected bondem.Material")
-        rho = None if density is None else positive_per_particle("density", density, n)
-        m_given = None if mass is None else positive_per_particle("mass", mass, n)
-        check_coordinates("x", x, min(float(r.min()), float(self.particles.radius.min())
-                                      if self.particles.n else math.inf))
-        if m_given is None and rho is None:
-            rho = np.full(n, float(material.density))
         mass_, inertia = sphere_masses(r, rho, m_given)
         if material is None:
-            label = float(rho[0]) if rho is not None and np.ndim(density) == 0 else float(
-                np.mean(mass_ / (4.0 / 3.0 * math.pi * r**3)))
-            material = Material(density=label if math.isfinite(label) and label > 0
-                                else Material.density)
+            material = label_material(density, rho, mass_,
+                                      lambda: 4.0 / 3.0 * math.pi * r**3)
         zeros = np.zeros((n, 3))
         v = zeros if v is None else finite_array("v", v, (3,), n)
         omega = zeros if omega is None else finite_array("omega", omega, (3,), n)
@@ -155,14 +131,7 @@ class Simulation(StateChecks3, RunContext3):
         if not isinstance(wall, Wall3):
             raise BondemInputError(f"wall={wall!r}: expected bondem.spheres.PlaneWall, "
                                    "DrivenSphere or DrivenBox")
-        if any(w is wall for w in self.walls):
-            raise BondemInputError(f"wall={wall!r}: already added (make a new one)")
-        if wall.velocity_of_time is not None:  # a bad function is refused now, not mid-run
-            wall.velocities(np.array([self.time]))
-        if wall.material is not None:
-            self.add_material(wall.material)
-        self.walls.append(wall)
-        return len(self.walls) - 1
+        return self._append_wall(wall)
 
     @staticmethod
     def _triple(name: str, value, unit: str) -> list:
@@ -224,9 +193,7 @@ class Simulation(StateChecks3, RunContext3):
                                    f"{dtc:.6g} s of this contact model and these particles; "
                                    f"use dt <= {dtc:.6g} s")
         dt = self.dt
-        if not (math.isfinite(dt) and dt > 0.0):
-            raise BondemInputError(f"dt={dt!r} s: the time step must be finite and > 0 (the "
-                                   f"stable step {dtc!r} s is not: check the units)")
+        check_finite_dt(dt, lambda: dtc)
         return dt
 
     # ------------------------------------------------------------------ running
@@ -234,20 +201,7 @@ class Simulation(StateChecks3, RunContext3):
             every: int | None = None) -> None:
         """Advance ``steps`` time steps, compiled; call ``callback(sim)`` every ``every``
         steps (and after the last)."""
-        if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 0:
-            raise BondemInputError(f"steps={steps!r}: must be an integer >= 0")
-        steps = int(steps)
-        if every is not None:
-            if isinstance(every, bool) or not isinstance(every, int | np.integer) or every < 1:
-                raise BondemInputError(f"every={every!r}: must be an integer >= 1")
-            every = int(every)
-        if callback is not None and not callable(callback):
-            raise BondemInputError(f"callback={callback!r:.80}: expected a function f(sim) "
-                                   "or None")
-        if callback is not None and every is None:
-            every = steps or 1
-        if self.particles.n == 0:
-            raise BondemInputError("run: the simulation has no particles")
+        steps, every = run_arguments(steps, callback, every, self.particles.n)
         dt = self._checked_dt()
         threads_before = numba.get_num_threads()
         self._set_threads()
@@ -288,17 +242,22 @@ class Simulation(StateChecks3, RunContext3):
     def save_checkpoint(self, path) -> None:
         """Write everything needed to continue bitwise as if never stopped (particles,
         contact list and history, wall history, energies, walls, time and step), atomically,
-        in bondem's checkpoint format (``bondem.spheres.checkpoint``: npz + JSON manifest,
-        no pickle). A wall moving with a Python function is stored by its
-        ``module:qualname``."""
-        checkpoint.save(path, self)
+        in bondem's checkpoint format (``bondem.io.checkpoint``: npz + JSON manifest, no
+        pickle; ``bondem.spheres.checkpoint``: the 3D entries). A wall moving with a Python
+        function is stored by its ``module:qualname``."""
+        io_checkpoint.save(path, self)
 
     @staticmethod
     def load_checkpoint(path, *, functions=None) -> Simulation:
         """Read a checkpoint written by ``save_checkpoint``. Nothing is imported: a wall
         velocity function resolves from ``functions`` ({"module:qualname": f}) or a module
         already imported."""
-        return checkpoint.load(path, functions=functions)[0]
+        return io_checkpoint.load(path, functions=functions, kind=Simulation)[0]
+
+    CHECKPOINT_ENTRIES = checkpoint.ENTRIES  # bondem.io.checkpoint's hooks of the class
+
+    def _checkpoint_loaded(self, path, doc: dict) -> None:
+        checkpoint.loaded(path, self, doc)
 
     def __getstate__(self):
         """The state saved by checkpoints: everything but the scratch of a run."""

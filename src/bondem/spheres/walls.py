@@ -43,9 +43,25 @@ class Wall3:
         """The shape's row of the kernels' wall geometry (columns ``layout.G_*``)."""
         raise NotImplementedError
 
+    @staticmethod
+    def _row(kind: int, a=None, r: float = 0.0) -> np.ndarray:
+        """A geometry row: the shape ``kind``, its vector ``a`` (3,) and its radius ``r``."""
+        g = np.zeros(NGEO)
+        g[G_KIND] = kind
+        if a is not None:
+            g[G_A:G_A + 3] = a
+        g[G_R] = r
+        return g
+
+    def distance(self, x: np.ndarray, radius=None) -> np.ndarray:
+        """Signed distances [m] of the centres ``x`` (n, 3) to the surface (<= 0: on or
+        behind a plane, inside a body: refused at a run); ``radius`` is not used (the 2D
+        walls' signature)."""
+        raise NotImplementedError
+
     def inside(self, x: np.ndarray) -> np.ndarray:
         """True for the centres ``x`` (n, 3) on or behind the surface (refused at a run)."""
-        raise NotImplementedError
+        return ~(self.distance(x) > 0.0)
 
     def set_velocity(self, velocity: Velocity) -> None:
         """Change the motion (between runs): constant (vx, vy, vz) [m/s] or f(t)."""
@@ -105,13 +121,10 @@ class PlaneWall(Wall3):
         self._init_motion(point, velocity, material)
 
     def geometry(self) -> np.ndarray:
-        g = np.zeros(NGEO)
-        g[G_KIND] = PLANE
-        g[G_A:G_A + 3] = self.normal
-        return g
+        return self._row(PLANE, self.normal)
 
-    def inside(self, x):
-        return (np.asarray(x) - self.point) @ self.normal <= 0.0
+    def distance(self, x, radius=None):
+        return (np.asarray(x) - self.point) @ self.normal
 
     def __repr__(self) -> str:
         return f"PlaneWall(point={self.point.tolist()}, normal={self.normal.tolist()})"
@@ -138,13 +151,10 @@ class DrivenSphere(Wall3):
         self._init_motion(center, velocity, material)
 
     def geometry(self) -> np.ndarray:
-        g = np.zeros(NGEO)
-        g[G_KIND] = SPHERE
-        g[G_R] = self.radius
-        return g
+        return self._row(SPHERE, r=self.radius)
 
-    def inside(self, x):
-        return np.linalg.norm(np.asarray(x) - self.point, axis=-1) <= self.radius
+    def distance(self, x, radius=None):
+        return np.linalg.norm(np.asarray(x) - self.point, axis=-1) - self.radius
 
     def __repr__(self) -> str:
         return f"DrivenSphere(center={self.point.tolist()}, radius={self.radius!r})"
@@ -176,13 +186,13 @@ class DrivenBox(Wall3):
         self._init_motion(center, velocity, material)
 
     def geometry(self) -> np.ndarray:
-        g = np.zeros(NGEO)
-        g[G_KIND] = BOX
-        g[G_A:G_A + 3] = self.half_size
-        return g
+        return self._row(BOX, self.half_size)
 
-    def inside(self, x):
-        return (np.abs(np.asarray(x) - self.point) <= self.half_size).all(axis=-1)
+    def distance(self, x, radius=None):
+        d = np.abs(np.asarray(x) - self.point) - self.half_size  # > 0: outside that slab
+        deepest = d.max(axis=-1)  # the signed distance inside; a lower bound outside
+        out = np.linalg.norm(np.maximum(d, 0.0), axis=-1)
+        return np.where(deepest > 0.0, np.maximum(out, deepest), deepest)
 
     def __repr__(self) -> str:
         return (f"DrivenBox(center={self.point.tolist()}, "

@@ -94,7 +94,7 @@ import numpy as np
 from ..._version import __version__
 from ...validation import BondemInputError
 from ..atomic import atomic_file
-from .classes import register, simulation_class
+from .classes import check_kind, register, simulation_classes
 from .decode import Decoder
 from .encode import Encoder
 from .names import MANIFEST, check_functions
@@ -133,14 +133,16 @@ def save(path: str | os.PathLike, sim: Simulation, extra: dict | None = None) ->
     pathlib.Path
         ``path``.
     """
-    if not isinstance(sim, simulation_class()):
+    if not isinstance(sim, simulation_classes()):
         raise BondemInputError(f"sim={sim!r}: expected a bondem.Simulation")
     if extra is not None and not isinstance(extra, dict):
         raise BondemInputError(f"extra={extra!r}: expected a dict or None")
     path = Path(path)
-    sim._flush_breaks()  # the break log rows still in the kernel's buffer
+    entries = getattr(type(sim), "CHECKPOINT_ENTRIES", None)  # another class's: its own
+    if entries is None:
+        sim._flush_breaks()  # the break log rows still in the kernel's buffer
     enc = Encoder()
-    doc = {"format": FORMAT, "version": VERSION, "bondem": __version__,
+    doc = {"format": FORMAT, "version": VERSION, **(entries or {}), "bondem": __version__,
            "numpy": np.__version__,
            "simulation": enc.encode(sim, ("sim",)),
            "extra": enc.encode({} if extra is None else extra, ("extra",))}
@@ -155,8 +157,8 @@ def _refuse_constant(name):
     raise ValueError(f"non-standard JSON constant {name}")
 
 
-def load(path: str | os.PathLike, *, functions: Mapping[str, Callable] | None = None
-         ) -> tuple[Simulation, dict]:
+def load(path: str | os.PathLike, *, functions: Mapping[str, Callable] | None = None,
+         kind: type | None = None) -> tuple[Simulation, dict]:
     """Read a checkpoint written by ``save``.
 
     Loading imports nothing: a wall velocity function, stored as ``"module:qualname"``, is
@@ -170,6 +172,9 @@ def load(path: str | os.PathLike, *, functions: Mapping[str, Callable] | None = 
         Velocity functions by ``"module:qualname"`` (as the checkpoint names them) or by
         bare ``"qualname"`` (for any module), looked up before ``sys.modules``; e.g.
         ``{"mymod:ramp": ramp}``.
+    kind : Simulation class, optional
+        The simulation class expected (``bondem.Simulation``, ``bondem.spheres.Simulation``);
+        default any: a checkpoint of another one is refused.
 
     Returns
     -------
@@ -204,6 +209,7 @@ def load(path: str | os.PathLike, *, functions: Mapping[str, Callable] | None = 
                                        f"{raw.dtype} {raw.shape}, not UTF-8 bytes")
             doc = json.loads(raw.tobytes().decode("utf-8"), parse_constant=_refuse_constant)
             _check_header(path, doc)
+            check_kind(path, doc, kind)
             dec = Decoder(npz, fns)
             sim = dec.decode(doc["simulation"], ("sim",))
             extra = dec.decode(doc["extra"], ("extra",))
@@ -215,10 +221,13 @@ def load(path: str | os.PathLike, *, functions: Mapping[str, Callable] | None = 
             KeyError, NotImplementedError) as e:  # UnicodeDecodeError, JSON errors: ValueError
         raise BondemInputError(f"{path}: corrupt or truncated bondem checkpoint "
                                f"({type(e).__name__}: {e})") from None
-    if not isinstance(sim, simulation_class()) or not isinstance(extra, dict):
+    if not isinstance(sim, simulation_classes()) or not isinstance(extra, dict):
         raise BondemInputError(f"{path}: invalid bondem checkpoint: the manifest does not "
                                "hold a Simulation and an extra dict")
-    finish(path, sim, doc)
+    if hasattr(type(sim), "CHECKPOINT_ENTRIES"):
+        sim._checkpoint_loaded(path, doc)  # another simulation class's own checks
+    else:
+        finish(path, sim, doc)
     return sim, extra
 
 

@@ -73,3 +73,28 @@ def simulation_class() -> type:
         raise RuntimeError("checkpoint: no class is registered as 'Simulation' "
                            "(bondem.simulation registers it when it is imported)")
     return cls
+
+
+def simulation_classes() -> tuple[type, ...]:
+    """The classes a checkpoint's simulation may be: the 2D ``Simulation`` and every class
+    registered with a ``CHECKPOINT_ENTRIES`` dict (its own manifest entries, e.g. the 3D
+    ``bondem.spheres.Simulation``'s ``{"dimension": 3}``) and a
+    ``_checkpoint_loaded(path, doc)`` method (its checks after loading, in place of the 2D
+    ``run_state.finish``)."""
+    return (simulation_class(),
+            *(c for c in CLASSES.values() if isinstance(getattr(c, "CHECKPOINT_ENTRIES", None),
+                                                        dict)))
+
+
+def check_kind(path, doc: dict, kind: type | None) -> None:
+    """Refuse, before decoding it, a checkpoint ``doc`` whose simulation is of another
+    registered simulation class than ``kind`` (None: any)."""
+    if kind is None:
+        return
+    entry = doc.get("simulation")
+    name = entry.get("class") if isinstance(entry, dict) else None
+    cls = CLASSES.get(name) if isinstance(name, str) else None  # else: the decoder's error
+    if cls is not None and cls is not kind and cls in simulation_classes():
+        raise BondemInputError(
+            f"{path}: a checkpoint of a bondem.{NAMES[cls]}, not of a bondem.{NAMES[kind]}: "
+            f"read it with bondem.{NAMES[cls]}.load_checkpoint")
