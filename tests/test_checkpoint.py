@@ -362,10 +362,39 @@ def test_older_checkpoints_are_read_with_their_history_columns_moved(tmp_path, r
     assert np.array_equal(a._hist[:, 2], b._hist[:, 2])  # the next step's dashpot forces
 
 
-def test_version_3_checkpoint_is_read_with_the_bond_dashpot_loads_0(tmp_path):
-    # version 3 had no dashpot loads in the bond state (16 columns, the new ones are the
-    # last three): the same state written that way loads with them 0 and continues bitwise;
-    # only the first step's bond dashpot booking differs (it has no old loads)
+def old_bond_tables(saved, old, version):
+    """The checkpoint ``saved`` (format 5) rewritten as format ``version`` (3 or 4) wrote it:
+    the bonds as ``int``, ``ref``, ``par`` and a row-wise ``state`` (version 3: without the
+    dashpot loads S_FDN..S_FDM, its last three columns)."""
+    from bondem.bonds import layout as BL
+
+    with np.load(saved) as z:
+        arrays = {k: z[k] for k in z.files}
+    doc = json.loads(arrays["manifest"].tobytes())
+    node = doc["simulation"]["state"]["bonds"]["state"]
+    record = arrays.pop(node.pop("record")["key"])
+    st = arrays.pop(node.pop("st")["key"])
+    tables = {"ref": record[:, :BL.NREF], "par": record[:, BL.NREF:],
+              "state": st.T[:, :BL.S_FDN] if version == 3 else st.T}
+    for name, a in tables.items():
+        key = f"sim/bonds/{name}"
+        arrays[key] = np.ascontiguousarray(a)
+        node[name] = {"$type": "ndarray", "key": key, "dtype": arrays[key].dtype.str,
+                      "shape": list(a.shape)}
+    doc["version"] = version
+    arrays["manifest"] = np.frombuffer(json.dumps(doc).encode(), np.uint8)
+    with open(old, "wb") as f:
+        np.savez(f, **arrays)
+    return old
+
+
+@pytest.mark.parametrize("version", [3, 4])
+def test_version_3_and_4_bond_tables_are_read_and_continue_bitwise(tmp_path, version):
+    # versions 1 to 4 kept the bonds as four row-wise tables (int, ref, par, state), 1 to 3
+    # without the dashpot loads (16 state columns, the new ones are the last three): the
+    # same state written that way loads into the same record, the loads 0 for version 3,
+    # and continues bitwise; only version 3's first step books its bond dashpots without
+    # the old loads
     from bondem.bonds import layout as BL
 
     sys.path.insert(0, str(Path(__file__).parent / "bonds"))
@@ -374,22 +403,19 @@ def test_version_3_checkpoint_is_read_with_the_bond_dashpot_loads_0(tmp_path):
     sim = glued_sample()  # bond dashpots (damping ratio 0.1)
     sim.run(400)
     saved = checkpoint.save(tmp_path / "ck.npz", sim)
-    with np.load(saved) as z:
-        arrays = {k: z[k] for k in z.files}
-    doc = json.loads(arrays["manifest"].tobytes())
-    key = doc["simulation"]["state"]["bonds"]["state"]["state"]["key"]
-    arrays[key] = np.ascontiguousarray(arrays[key][:, :BL.S_FDN])
-    doc["version"] = 3
-    doc["simulation"]["state"]["bonds"]["state"]["state"]["shape"] = list(arrays[key].shape)
-    arrays["manifest"] = np.frombuffer(json.dumps(doc).encode(), np.uint8)
-    old = tmp_path / "v3.npz"
-    with open(old, "wb") as f:
-        np.savez(f, **arrays)
+    old = old_bond_tables(saved, tmp_path / f"v{version}.npz", version)
+    with np.load(old) as z:
+        assert "sim/bonds/state" in z.files and "sim/bonds/st" not in z.files
     a, b = checkpoint.load(saved)[0], checkpoint.load(old)[0]
     assert np.abs(a.bonds.state[:, BL.S_FDN]).max() > 0
-    assert b.bonds.state.shape == a.bonds.state.shape
-    assert (b.bonds.state[:, BL.S_FDN:] == 0).all()
-    assert np.array_equal(b.bonds.state[:, :BL.S_FDN], a.bonds.state[:, :BL.S_FDN])
+    assert b.bonds.state.shape == a.bonds.state.shape == (len(a.bonds), BL.NSTATE)
+    for name in ("int", "ref", "par"):
+        assert np.array_equal(getattr(a.bonds, name), getattr(b.bonds, name)), name
+    if version == 3:
+        assert (b.bonds.state[:, BL.S_FDN:] == 0).all()
+        assert np.array_equal(b.bonds.state[:, :BL.S_FDN], a.bonds.state[:, :BL.S_FDN])
+    else:
+        assert np.array_equal(b.bonds.state, a.bonds.state)
     a.run(30)
     b.run(30)
     pa, pb = a.particles, b.particles
@@ -397,17 +423,43 @@ def test_version_3_checkpoint_is_read_with_the_bond_dashpot_loads_0(tmp_path):
         assert np.array_equal(getattr(pa, k), getattr(pb, k)), k
     assert np.array_equal(a.bonds.state, b.bonds.state)  # the dashpot loads caught up
     ea, eb = a.energy(), b.energy()
-    assert {k for k in ea if ea[k] != eb[k]} <= {"dissipated_bond_damping", "dissipated",
-                                                  "balance"}
+    changed = {k for k in ea if ea[k] != eb[k]}
+    if version == 3:
+        assert changed <= {"dissipated_bond_damping", "dissipated", "balance"}
+    else:
+        assert not changed
+
+
+def test_bonds_are_saved_as_their_record(tmp_path):
+    # format 5: the bonds' record as the run holds it (no second copy, no derived column):
+    # int, ref and par in one table, the state column-wise
+    from bondem.bonds import layout as BL
+
+    sys.path.insert(0, str(Path(__file__).parent / "bonds"))
+    from test_sample import glued_sample
+
+    sim = glued_sample()
+    sim.run(50)
+    saved = checkpoint.save(tmp_path / "ck.npz", sim)
+    with np.load(saved) as z:
+        doc = json.loads(z["manifest"].tobytes())
+        node = doc["simulation"]["state"]["bonds"]["state"]
+        assert set(node) == {"int", "record", "st"}
+        nb = len(sim.bonds)
+        assert z[node["record"]["key"]].shape == (nb, BL.NREF + BL.NPAR)
+        assert z[node["st"]["key"]].shape == (BL.NSTATE, nb)
+    back = checkpoint.load(saved)[0]
+    for name in ("int", "ref", "par", "state"):
+        assert np.array_equal(getattr(back.bonds, name), getattr(sim.bonds, name)), name
 
 
 def test_wrong_format_or_version_gives_a_clear_error(saved, tmp_path):
     def version(v):
         return lambda d: d.update(version=v)
 
-    newer = rewrite(saved, tmp_path / "v5.npz", version(5))
+    newer = rewrite(saved, tmp_path / "v6.npz", version(6))
     with pytest.raises(BondemInputError,
-                       match=r"format version 5 .*reads versions \(1, 2, 3, 4\).*upgrade"):
+                       match=r"format version 6 .*reads versions \(1, 2, 3, 4, 5\).*upgrade"):
         checkpoint.load(newer)
     for bad in (0, "1", None, 1.0):
         with pytest.raises(BondemInputError, match="format version .* not supported"):

@@ -37,7 +37,7 @@ RUN_CONSTANT = ("ext_force", "radius", "mass", "inertia", "ext_torque", "materia
 DERIVED = ("_kept_ids", "_kept_internal", "_critical_dt_key",
            "_critical_dt_value")  # caches of the run entry, not saved (see _reset_derived)
 # remade at each run entry, not saved
-SCRATCH = ("_scratch_arrays", "_bhot", "_bij", "_bslot", "_boff", "_bacc", "_bev", "_img")
+SCRATCH = ("_scratch_arrays", "_bij", "_bslot", "_boff", "_bacc", "_bev", "_img")
 # below this many particles a run uses one thread unless ``threads`` is given: a parallel
 # region costs more than it saves there, and much more on a loaded machine (a thread waits
 # for a core); trajectories do not depend on the thread count
@@ -253,7 +253,7 @@ class RunContext:
                 self._wall_hist, wtouch, False, False, self.skin, self._start, self._partner,
                 self._hist,
                 self._start2, self._partner2, self._hist2, self._pos_of_id, self._hist_flip,
-                self._cell_start, self._strips, self._info, self.bonds.int, self.bonds.ref,
+                self._cell_start, self._strips, self._info, self.bonds.int, self.bonds.rec,
                 self._bij, self._boff, self._cellv, self._pshift, self._pshift2, self._img):
             self._grow_or_refuse()
         wv = self._wall_velocities(self.time, 0.0, 1)[0]
@@ -295,8 +295,8 @@ class RunContext:
         if self._blog.shape[0] < need:
             self._flush_breaks()
             self._blog = np.zeros((2 * need, BL.NLOG))
-        return (b.int, b.ref, b.par, b.state, self._blog, self._blog_info, self._benergy,
-                self._bhot, self._bij, self._bslot, self._boff, self._bacc, self._bev)
+        return (b.int, b.rec, b.st, self._blog, self._blog_info, self._benergy, self._bij,
+                self._bslot, self._boff, self._bacc, self._bev)
 
     def _checked_dt(self) -> tuple[float, tuple[bool, int]]:
         """Validate, then the time step [s] of the run and what ``_unchanged`` found."""
@@ -309,7 +309,7 @@ class RunContext:
         # state that passed (a refused one may be undone to the last run's state)
         b = self.bonds
         key = (type(self.contact), self._coefficients().tobytes(),
-               digest([b.int, b.ref, b.par]))
+               digest([b.int, b.rec]))  # (the record: ref and par, contiguous)
         if clean and self._critical_dt_key == key:
             dtc = self._critical_dt_value
         else:
@@ -332,22 +332,21 @@ class RunContext:
             self._wall_force[w] = wall.force
         clean = self._to_internal(validated, unchanged)
         b = self.bonds
-        self._bhot = np.empty((len(b), bond_table.NHOT))
         self._bij = np.empty((len(b), bond_table.NBIJ), np.int32)  # (24 B a bond)
-        # one task of the bond pass per thread (bonds.table)
+        # one task of the bond pass per thread (bonds.table), slots where the tasks meet
         task = bond_table.task_size(len(b), numba.get_num_threads())
+        slots = (bond_table.slot_count(b.int, self.particles.n, task)
+                 if 0 < task < len(b) else 0)
         slot, off, acc, nev = bond_events.scratch_shapes(self.particles.n, len(b),
-                                                         self._cellv.shape[0] > 0, task)
+                                                         self._cellv.shape[0] > 0, task, slots)
         self._bslot = np.zeros(slot)
         self._boff = np.zeros(off, np.int64)
         if len(b):
             self._boff[-1] = task
-        self._bacc = np.zeros(acc)  # with the bonds' last dashpot loads (bonds.kernel)
-        self._bacc[bond_events.A_FDN:bond_events.A_FDM + 1, :len(b)] = (
-            b.state[:, BL.S_FDN:BL.S_FDM + 1].T)
+        self._bacc = np.zeros(acc)
         self._bev = np.zeros(nev, np.int8)
-        bond_table.hot_table(b.int, b.ref, b.par, self._pos_of_id, self._bhot, self._bij,
-                             self.particles.x, self._cellv, self._boff)
+        bond_table.hot_table(b.int, b.rec, self._pos_of_id, self._bij, self.particles.x,
+                             self._cellv, self._boff)
         self._scratch_arrays = self._scratch()
         if not clean or failure:
             self._rebuild_and_probe(self._scratch_arrays, failure)

@@ -10,7 +10,7 @@ from ..contact.pair import BONDED, H_BOND, H_FD
 from ..kernel_cache import keyed
 from ..periodic_cell.cell import CV_VIRB
 from . import layout as L
-from .table import GROUP, HOT_REF, J_IMG, J_P1, J_P2, broken_offset, offsets_size, rot
+from .table import GROUP, J_IMG, J_P1, J_P2, broken_offset, offsets_size, rot
 
 # the load slots ``bslot`` (2 nb, NSLOT), zero for a bond that did not act
 SL_FX = 0  # force on the particle [N]
@@ -18,20 +18,17 @@ SL_FY = 1
 SL_T = 2  # torque on the particle [N m]
 NSLOT = 3
 # the pass's ``bacc`` (NACC rows, NACC_PERIODIC in a periodic cell; nb + one per group
-# columns: each quantity contiguous, so a step streams only what it uses): per bond, the
-# run's copy of its last dashpot loads (S_FDN..S_FDM of the bond state, which gets them back
-# when the state is recorded), then its step's terms; per group, its sum
-A_FDN = 0  # the bond's dashpot loads of the last step [N], [N], [N m]
-A_FDT = 1
-A_FDM = 2
-A_E = 3  # EV_BREAK: the energy released [J]; a group's row: its dashpots' dissipation [J]
-A_EI = 4  # EV_DAMAGE / EV_PLASTIC: the damage's or plastic flow's dissipation [J]
-A_DX = 5  # periodic, for the virial: x1 - (x2 + h s) [m] (0 for a bond that did not act)
-A_DY = 6
-A_FX = 7  # periodic: the force on particle 1 [N] (0 for a bond that did not act)
-A_FY = 8
-NACC = 5
-NACC_PERIODIC = 9
+# columns: each quantity contiguous, so a step streams only what it uses): per bond, its
+# step's terms; per group, its sum. (The bonds' last dashpot loads are the record's own
+# S_FDN..S_FDM rows, ``bonds.layout``: no copy here)
+A_E = 0  # EV_BREAK: the energy released [J]; a group's row: its dashpots' dissipation [J]
+A_EI = 1  # EV_DAMAGE / EV_PLASTIC: the damage's or plastic flow's dissipation [J]
+A_DX = 2  # periodic, for the virial: x1 - (x2 + h s) [m] (0 for a bond that did not act)
+A_DY = 3
+A_FX = 4  # periodic: the force on particle 1 [N] (0 for a bond that did not act)
+A_FY = 5
+NACC = 2
+NACC_PERIODIC = 6
 # events of the step (bev[b], int8; bev[nb + g]: their union over group g of GROUP bonds)
 EV_DAMAGE = 2
 EV_PLASTIC = 4
@@ -39,27 +36,28 @@ EV_BREAK = 8
 EV_REBOND = 16
 
 
-def scratch_shapes(n: int, nb: int, periodic: bool, task: int):
-    """Shapes of ``bslot``, ``boff``, ``bacc`` and ``bev`` for n particles, nb bonds and
-    tasks of ``task`` bonds (``bonds.table``: one task needs no slots)."""
-    return ((2 * nb if task < nb else 0, NSLOT), (offsets_size(n, nb),),
+def scratch_shapes(n: int, nb: int, periodic: bool, task: int, slots: int):
+    """Shapes of ``bslot``, ``boff``, ``bacc`` and ``bev`` for n particles, nb bonds, tasks
+    of ``task`` bonds and ``slots`` load slots (``bonds.table.slot_count``: one task needs
+    none)."""
+    return ((slots if task < nb else 0, NSLOT), (offsets_size(n, nb),),
             (NACC_PERIODIC if periodic else NACC, nb + (nb + GROUP - 1) // GROUP),
             (nb + (nb + GROUP - 1) // GROUP,))
 
 
 @keyed
 @njit(cache=True, inline="always")
-def arms(b, i, j, cs, bhot):
+def arms(b, i, j, cs, rec):
     """C1 -> I1 and C2 -> I2 of bond b at the particles' current rotations."""
-    r1x, r1y = rot(cs[0, i], cs[1, i], bhot[b, HOT_REF + L.R_B1X], bhot[b, HOT_REF + L.R_B1Y])
-    r2x, r2y = rot(cs[0, j], cs[1, j], bhot[b, HOT_REF + L.R_B2X], bhot[b, HOT_REF + L.R_B2Y])
+    r1x, r1y = rot(cs[0, i], cs[1, i], rec[b, L.REF + L.R_B1X], rec[b, L.REF + L.R_B1Y])
+    r2x, r2y = rot(cs[0, j], cs[1, j], rec[b, L.REF + L.R_B2X], rec[b, L.REF + L.R_B2Y])
     return r1x, r1y, r2x, r2y
 
 
 @keyed
 @njit(cache=True)
-def shared_part(x, cs, radius, bhot, bij, bint, bref, bst, hist, step, log, info, benergy,
-                cellv, img, bslot, bacc, bev):
+def shared_part(x, cs, radius, rec, bij, bint, bst, hist, step, log, info, benergy, cellv,
+                img, bslot, bacc, bev):
     """The serial part of the pass, in bond order (module doc): energy sums, breaks (the
     pair's flag in the contact list, the log, the energy released), re-bonds, the virial."""
     periodic = cellv.shape[0] > 0
@@ -90,8 +88,8 @@ def shared_part(x, cs, radius, bhot, bij, bint, bref, bst, hist, step, log, info
             if ev & EV_REBOND and slot >= 0:
                 hist[slot, H_BOND] = BONDED
             if ev & EV_BREAK:
-                log_break(b, x, cs, radius, bhot, bij, bint, bref, bst, hist, step, log,
-                           info, benergy, cellv, img, bacc, slot)
+                log_break(b, x, cs, radius, rec, bij, bint, bst, hist, step, log, info,
+                          benergy, cellv, img, bacc, slot)
     benergy[L.B_DAMP] += e_dashpot
     if periodic:
         cellv[CV_VIRB] = vxx
@@ -102,13 +100,13 @@ def shared_part(x, cs, radius, bhot, bij, bint, bref, bst, hist, step, log, info
 
 @keyed
 @njit(cache=True)
-def log_break(b, x, cs, radius, bhot, bij, bint, bref, bst, hist, step, log, info, benergy,
-               cellv, img, bacc, slot):
+def log_break(b, x, cs, radius, rec, bij, bint, bst, hist, step, log, info, benergy, cellv,
+              img, bacc, slot):
     """The shared part of bond b's break: the contact list's flag, the energy, the log."""
     i = bij[b, J_P1]
     j = bij[b, J_P2]
     if slot >= 0:
-        hist[slot, H_BOND] = broken_offset(radius[i], radius[j], bref[b, L.R_D0])
+        hist[slot, H_BOND] = broken_offset(radius[i], radius[j], rec[b, L.REF + L.R_D0])
         # the contact's dashpot did not act while the bond stood: its trapezoid starts from
         # 0 (a value from before the bond was made is stale)
         hist[slot, H_FD] = 0.0
@@ -121,7 +119,7 @@ def log_break(b, x, cs, radius, bhot, bij, bint, bref, bst, hist, step, log, inf
             oy = img[bij[b, J_IMG], 1]
         xj = x[j, 0] + ox
         yj = x[j, 1] + oy
-        r1x, r1y, r2x, r2y = arms(b, i, j, cs, bhot)  # as the pass computed them
+        r1x, r1y, r2x, r2y = arms(b, i, j, cs, rec)  # as the pass computed them
         i1x, i1y = x[i, 0] + r1x, x[i, 1] + r1y
         i2x, i2y = xj + r2x, yj + r2y
         log[row, L.L_STEP] = step
@@ -131,13 +129,13 @@ def log_break(b, x, cs, radius, bhot, bij, bint, bref, bst, hist, step, log, inf
         log[row, L.L_X] = 0.5 * (i1x + i2x)
         log[row, L.L_Y] = 0.5 * (i1y + i2y)
         log[row, L.L_MODE] = bint[b, L.I_MODE]
-        log[row, L.L_FN] = bst[b, L.S_FN]
-        log[row, L.L_FT] = bst[b, L.S_FT]
-        log[row, L.L_M] = bst[b, L.S_M]
-        log[row, L.L_KN] = bst[b, L.S_KN]
-        log[row, L.L_KT] = bst[b, L.S_KT]
-        log[row, L.L_KM] = bst[b, L.S_KM]
+        log[row, L.L_FN] = bst[L.S_FN, b]
+        log[row, L.L_FT] = bst[L.S_FT, b]
+        log[row, L.L_M] = bst[L.S_M, b]
+        log[row, L.L_KN] = bst[L.S_KN, b]
+        log[row, L.L_KT] = bst[L.S_KT, b]
+        log[row, L.L_KM] = bst[L.S_KM, b]
         info[0] = row + 1
-    bst[b, L.S_FN] = 0.0
-    bst[b, L.S_FT] = 0.0
-    bst[b, L.S_M] = 0.0
+    bst[L.S_FN, b] = 0.0
+    bst[L.S_FT, b] = 0.0
+    bst[L.S_M, b] = 0.0

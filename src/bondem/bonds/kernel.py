@@ -40,9 +40,6 @@ from .events import (
     A_DY,
     A_E,
     A_EI,
-    A_FDM,
-    A_FDN,
-    A_FDT,
     A_FX,
     A_FY,
     EV_BREAK,
@@ -66,8 +63,6 @@ from .inelastic import (
 )
 from .table import (
     GROUP,
-    HOT_PAR,
-    HOT_REF,
     J_IMG,
     J_LAW,
     J_P1,
@@ -106,8 +101,8 @@ def _no_loads(b, bij, bslot, bacc):
 
 @keyed
 @njit(cache=True)
-def _bonds(b0, b1, x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar, bst,
-           dt, cs, record, law, coef, mat, commit, cellv, img, bslot, bacc, bev):
+def _bonds(b0, b1, x, v, theta, omega, force, torque, radius, rec, bij, bint, bst, dt, cs,
+           record, law, coef, mat, commit, cellv, img, bslot, bacc, bev):
     """Bonds b0 .. b1 - 1 of the pass (a task, whole groups): their state, their loads (in
     place or in ``bslot``), their energy terms and events in ``bacc`` / ``bev``, and each
     group's dashpot dissipation (summed in bond order) and union of events in its rows
@@ -134,12 +129,11 @@ def _bonds(b0, b1, x, v, theta, omega, force, torque, radius, bhot, bij, bint, b
                     dx = x[i, 0] - xj
                     dy = x[i, 1] - yj
                     if dx * dx + dy * dy < (radius[i] + radius[j]) ** 2:
-                        set_reference(b, i, j, x, theta, radius, bint, bref, ox, oy)
-                        hot_row(b, bint, bref, bpar, bhot, bij)
-                        for c in range(bst.shape[1]):
-                            bst[b, c] = 0.0
-                        for c in range(A_FDN, A_FDM + 1):
-                            bacc[c, b] = 0.0
+                        set_reference(b, i, j, x, theta, radius, bint,
+                                      rec[:, L.REF:L.REF + L.NREF], ox, oy)
+                        hot_row(b, bint, rec, bij)
+                        for c in range(bst.shape[0]):
+                            bst[c, b] = 0.0
                         bev[b] = EV_REBOND
                         events |= EV_REBOND
                 continue
@@ -150,37 +144,37 @@ def _bonds(b0, b1, x, v, theta, omega, force, torque, radius, bhot, bij, bint, b
             inv_d = 1.0 / d
             nx, ny = dx * inv_d, dy * inv_d
             tx, ty = -ny, nx
-            r1x, r1y, r2x, r2y = arms(b, i, j, cs, bhot)  # C1 -> I1, C2 -> I2
+            r1x, r1y, r2x, r2y = arms(b, i, j, cs, rec)  # C1 -> I1, C2 -> I2
             i1x, i1y = x[i, 0] + r1x, x[i, 1] + r1y
             i2x, i2y = xj + r2x, yj + r2y
-            dn = d - bhot[b, HOT_REF + L.R_D0]
+            dn = d - rec[b, L.REF + L.R_D0]
             dtt = (i2x - i1x) * tx + (i2y - i1y) * ty
-            th = ((theta[i] - bhot[b, HOT_REF + L.R_TH1])
-                  - (theta[j] - bhot[b, HOT_REF + L.R_TH2]))
+            th = ((theta[i] - rec[b, L.REF + L.R_TH1])
+                  - (theta[j] - rec[b, L.REF + L.R_TH2]))
             # --- cohesion law ψ (eq. 7): tension-positive conjugates N, T, W = M of δn, δt, θ
-            kn = bhot[b, HOT_PAR + L.P_KN]
-            kt = bhot[b, HOT_PAR + L.P_KT]
-            kr = bhot[b, HOT_PAR + L.P_KR]
+            kn = rec[b, L.PAR + L.P_KN]
+            kt = rec[b, L.PAR + L.P_KT]
+            kr = rec[b, L.PAR + L.P_KR]
             kind = code & 15
             inel = code >> 4
             broken = False
             if inel == BRITTLE:
                 N, T, W = kn * dn, kt * dtt, kr * th
-                kap, tn, tt, tm = kappa_terms_inv(
-                    kind, N, T, W, bhot[b, HOT_PAR + L.P_FN], bhot[b, HOT_PAR + L.P_FC],
-                    bhot[b, HOT_PAR + L.P_FT], bhot[b, HOT_PAR + L.P_MC])
+                kap, tn, tt, tm = kappa_terms_inv(kind, N, T, W, rec[b, L.Q_FN],
+                                                  rec[b, L.Q_FC], rec[b, L.Q_FT],
+                                                  rec[b, L.Q_MC])
                 broken = kap >= 0.0
                 e_release = 0.0
                 if broken:
                     e_release = 0.5 * (kn * dn * dn + kt * dtt * dtt + kr * th * th)
             else:
-                fn_c, fc_c = bpar[b, L.P_FN], bpar[b, L.P_FC]
-                ft_c, m_c = bpar[b, L.P_FT], bpar[b, L.P_MC]
+                fn_c, fc_c = rec[b, L.PAR + L.P_FN], rec[b, L.PAR + L.P_FC]
+                ft_c, m_c = rec[b, L.PAR + L.P_FT], rec[b, L.PAR + L.P_MC]
                 if inel == PLASTIC:
-                    q = 1.0 + bpar[b, L.P_HARD] * bst[b, L.S_P]
-                    Ntr = kn * (dn - bst[b, L.S_DPN])
-                    Ttr = kt * (dtt - bst[b, L.S_DPT])
-                    Wtr = kr * (th - bst[b, L.S_DPR])
+                    q = 1.0 + rec[b, L.PAR + L.P_HARD] * bst[L.S_P, b]
+                    Ntr = kn * (dn - bst[L.S_DPN, b])
+                    Ttr = kt * (dtt - bst[L.S_DPT, b])
+                    Wtr = kr * (th - bst[L.S_DPR, b])
                     kap, tn, tt, tm = kappa_terms(kind, Ntr, Ttr, Wtr, q * fn_c, q * fc_c, q * ft_c,
                                                   q * m_c)
                     N, T, W = Ntr, Ttr, Wtr
@@ -191,9 +185,9 @@ def _bonds(b0, b1, x, v, theta, omega, force, torque, radius, bhot, bij, bint, b
                         dpn = (Ntr - N) / kn
                         dpt = (Ttr - T) / kt if kt > 0.0 else 0.0
                         dpr = (Wtr - W) / kr if kr > 0.0 else 0.0
-                        bst[b, L.S_DPN] += dpn
-                        bst[b, L.S_DPT] += dpt
-                        bst[b, L.S_DPR] += dpr
+                        bst[L.S_DPN, b] += dpn
+                        bst[L.S_DPT, b] += dpt
+                        bst[L.S_DPR, b] += dpr
                         bacc[A_EI, b] = N * dpn + T * dpt + W * dpr
                         ev |= EV_PLASTIC
                         dp = 0.0
@@ -205,26 +199,26 @@ def _bonds(b0, b1, x, v, theta, omega, force, torque, radius, bhot, bij, bint, b
                             dp += abs(dpt) * kt / ft_c
                         if m_c < math.inf:
                             dp += abs(dpr) * kr / m_c
-                        bst[b, L.S_P] += dp
-                        broken = bst[b, L.S_P] >= bpar[b, L.P_PULT]
+                        bst[L.S_P, b] += dp
+                        broken = bst[L.S_P, b] >= rec[b, L.PAR + L.P_PULT]
                         kap = 0.0
                     e_release = 0.5 * (N * N / kn + (T * T / kt if kt > 0.0 else 0.0)
                                        + (W * W / kr if kr > 0.0 else 0.0))
                 else:  # damage
                     N0, T, W = kn * dn, kt * dtt, kr * th
                     s = damage_load_factor(kind, N0, T, W, fn_c, fc_c, ft_c, m_c)
-                    if commit and s > bst[b, L.S_SMAX]:
-                        bst[b, L.S_SMAX] = s
-                    eta = damage_from_memory(inel, bst[b, L.S_SMAX], bpar[b, L.P_SOFT])
+                    if commit and s > bst[L.S_SMAX, b]:
+                        bst[L.S_SMAX, b] = s
+                    eta = damage_from_memory(inel, bst[L.S_SMAX, b], rec[b, L.PAR + L.P_SOFT])
                     e0 = 0.5 * ((kn * dn * dn if dn > 0.0 else 0.0) + kt * dtt * dtt + kr * th * th)
-                    if commit and eta > bst[b, L.S_ETA]:
+                    if commit and eta > bst[L.S_ETA, b]:
                         # dissipation E0 dη, E0 at mid-step (trapezoid with the last step's state)
-                        dn0, dt0, th0 = bst[b, L.S_DN], bst[b, L.S_DT], bst[b, L.S_TH]
+                        dn0, dt0, th0 = bst[L.S_DN, b], bst[L.S_DT, b], bst[L.S_TH, b]
                         e_prev = 0.5 * ((kn * dn0 * dn0 if dn0 > 0.0 else 0.0) + kt * dt0 * dt0
                                         + kr * th0 * th0)
-                        bacc[A_EI, b] = 0.5 * (e0 + e_prev) * (eta - bst[b, L.S_ETA])
+                        bacc[A_EI, b] = 0.5 * (e0 + e_prev) * (eta - bst[L.S_ETA, b])
                         ev |= EV_DAMAGE
-                    bst[b, L.S_ETA] = eta
+                    bst[L.S_ETA, b] = eta
                     f = 1.0 - eta
                     N = N0 * f if N0 > 0.0 else N0
                     T *= f
@@ -236,13 +230,13 @@ def _bonds(b0, b1, x, v, theta, omega, force, torque, radius, bhot, bij, bint, b
                     e_release = 0.5 * (kn * dn * dn if dn < 0.0 else 0.0)
             keep = record or broken or inel != BRITTLE
             if keep:
-                bst[b, L.S_DN] = dn
-                bst[b, L.S_DT] = dtt
-                bst[b, L.S_TH] = th
-                bst[b, L.S_KAPPA] = kap
-                bst[b, L.S_KN] = tn
-                bst[b, L.S_KT] = tt
-                bst[b, L.S_KM] = tm
+                bst[L.S_DN, b] = dn
+                bst[L.S_DT, b] = dtt
+                bst[L.S_TH, b] = th
+                bst[L.S_KAPPA, b] = kap
+                bst[L.S_KN, b] = tn
+                bst[L.S_KT, b] = tt
+                bst[L.S_KM, b] = tm
             if broken and commit:
                 # failure: the pair becomes a frictional contact without cohesion, this step;
                 # the loads at failure wait in S_FN.. for the log (``events.shared_part``,
@@ -250,16 +244,15 @@ def _bonds(b0, b1, x, v, theta, omega, force, torque, radius, bhot, bij, bint, b
                 bint[b, L.I_INTACT] = 0
                 bij[b, J_LAW] = -1
                 bint[b, L.I_MODE] = failure_mode(N, tn, tt, tm)
-                bst[b, L.S_FN] = N
-                bst[b, L.S_FT] = T
-                bst[b, L.S_M] = W
+                bst[L.S_FN, b] = N
+                bst[L.S_FT, b] = T
+                bst[L.S_M, b] = W
                 for c in range(3):  # a broken bond's dashpots carry nothing
-                    bst[b, L.S_FDN + c] = 0.0
-                    bacc[A_FDN + c, b] = 0.0
+                    bst[L.S_FDN + c, b] = 0.0
                 # the bond's energy leaves the bond; what the contact stores at once stays stored
                 # (a stiffer or softer contact makes this negative or larger: the force jump)
                 e_release -= handover_energy(
-                    law, coef[mat[i], mat[j]], radius[i], radius[j], bref[b, L.R_D0], d)
+                    law, coef[mat[i], mat[j]], radius[i], radius[j], rec[b, L.REF + L.R_D0], d)
                 ev |= EV_BREAK
                 _no_loads(b, bij, bslot, bacc)
                 bacc[A_E, b] = e_release
@@ -269,9 +262,9 @@ def _bonds(b0, b1, x, v, theta, omega, force, torque, radius, bhot, bij, bint, b
             # --- dashpots, then the loads on the particles: the work conjugates of (δn, δt, θ)
             # (conjugates.py), tension-positive N, T, M as the criteria read them
             g = lever_factor(nx, ny, d, r1x, r1y, r2x, r2y)
-            cn = bhot[b, HOT_PAR + L.P_CN]
-            ct = bhot[b, HOT_PAR + L.P_CT]
-            cr = bhot[b, HOT_PAR + L.P_CR]
+            cn = rec[b, L.PAR + L.P_CN]
+            ct = rec[b, L.PAR + L.P_CT]
+            cr = rec[b, L.PAR + L.P_CR]
             if cn != 0.0 or ct != 0.0 or cr != 0.0:  # (bonds without dashpots skip the rates)
                 v2x, v2y = v[j, 0], v[j, 1]
                 if periodic:  # relative velocity v1 - v2 + L d: the affine field's part
@@ -287,20 +280,16 @@ def _bonds(b0, b1, x, v, theta, omega, force, torque, radius, bhot, bij, bint, b
                 T += td
                 W += wd
                 if dt > 0.0:  # trapezoid of the last and new dashpot loads over the step
-                    e_group += 0.5 * ((bacc[A_FDN, b] + nd) * dn_dot
-                                      + (bacc[A_FDT, b] + td) * dt_dot
-                                      + (bacc[A_FDM, b] + wd) * th_dot) * dt
-                bacc[A_FDN, b] = nd
-                bacc[A_FDT, b] = td
-                bacc[A_FDM, b] = wd
-                if keep:
-                    bst[b, L.S_FDN] = nd
-                    bst[b, L.S_FDT] = td
-                    bst[b, L.S_FDM] = wd
+                    e_group += 0.5 * ((bst[L.S_FDN, b] + nd) * dn_dot
+                                      + (bst[L.S_FDT, b] + td) * dt_dot
+                                      + (bst[L.S_FDM, b] + wd) * th_dot) * dt
+                bst[L.S_FDN, b] = nd
+                bst[L.S_FDT, b] = td
+                bst[L.S_FDM, b] = wd
             if keep:
-                bst[b, L.S_FN] = N
-                bst[b, L.S_FT] = T
-                bst[b, L.S_M] = W
+                bst[L.S_FN, b] = N
+                bst[L.S_FT, b] = T
+                bst[L.S_M, b] = W
             fx, fy, tau1, tau2 = conjugate_loads(N, T, W, nx, ny, g, r1x, r1y, r2x, r2y)
             e = bij[b, J_S1]
             if e < 0:
@@ -360,9 +349,9 @@ def add_bond_loads(p0, p1, force, torque, bslot, boff):
 
 @keyed
 @njit(cache=True, parallel=True)
-def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, bpar, bst,
-              hist, dt, step, log, info, benergy, cs, record, law, coef, mat, commit, cellv,
-              img, bslot, boff, bacc, bev):
+def bond_pass(x, v, theta, omega, force, torque, radius, rec, bij, bint, bst, hist, dt, step,
+              log, info, benergy, cs, record, law, coef, mat, commit, cellv, img, bslot, boff,
+              bacc, bev):
     """Bond forces of one step, or of a probe (``dt`` = 0: nothing is dissipated).
 
     ``cellv``, ``img``: the periodic cell (``bondem.cell``; empty without one): particle 2
@@ -376,10 +365,13 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
     ``law``, ``coef``, ``mat``: the contact law that takes a broken pair over (its elastic
     energy at the hand-over is not released: see ``handover_energy``).
 
-    ``record``: store δn, δt, θ, κ, the loads and the dashpot loads of brittle bonds in
-    ``bst`` (the last step of a chunk, a break, a probe); a brittle bond needs no state
-    between steps (its last dashpot loads live in ``bacc`` during a run), and not writing 13
-    numbers per bond per step is a third of the pass's memory traffic.
+    ``rec``, ``bst``: the bonds' record (``bonds.layout``: the hot head of ``rec`` is read
+    every step, ``bst`` is the state column-wise, (NSTATE, nb)).
+
+    ``record``: store δn, δt, θ, κ and the loads of brittle bonds in ``bst`` (the last step
+    of a chunk, a break, a probe); a brittle bond needs no state between steps but its last
+    dashpot loads (S_FDN..S_FDM, three streams read and written every step), and not
+    writing 10 numbers per bond per step is a third of the pass's memory traffic.
 
     ``bslot``, ``boff``, ``bacc``, ``bev``: the tasks and slots (``bonds.table``) and the
     scratch of the pass (``events.scratch_shapes``): the loads in ``bslot`` on return are for
@@ -402,7 +394,7 @@ def bond_pass(x, v, theta, omega, force, torque, radius, bhot, bij, bint, bref, 
     task = boff[boff.shape[0] - 1]  # bonds per task, a multiple of GROUP (``bonds.table``)
     for t in prange((nb + task - 1) // task):
         _bonds(t * task, min(nb, (t + 1) * task), x, v, theta, omega, force, torque, radius,
-               bhot, bij, bint, bref, bpar, bst, dt, cs, record, law, coef, mat, commit, cellv,
-               img, bslot, bacc, bev)
-    shared_part(x, cs, radius, bhot, bij, bint, bref, bst, hist, step, log, info, benergy,
-                cellv, img, bslot, bacc, bev)
+               rec, bij, bint, bst, dt, cs, record, law, coef, mat, commit, cellv, img, bslot,
+               bacc, bev)
+    shared_part(x, cs, radius, rec, bij, bint, bst, hist, step, log, info, benergy, cellv,
+                img, bslot, bacc, bev)

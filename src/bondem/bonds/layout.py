@@ -1,11 +1,39 @@
 """Column layout of the bond arrays (one row per bond; all SI).
 
-Bonds are their own topology, separate from the contact list: each row keeps the reference
+Bonds are their own topology, separate from the contact list: each bond keeps the reference
 state taken at bonding, the model parameters (so several bond models can coexist) and the
 current state. ``Bonds`` (in ``store.py``) exposes the columns as named arrays.
+
+**Hot and cold** (issue 28): the record *is* what the bond pass reads, with no second copy.
+Three arrays hold a bond (the user's ``int``, ``ref``, ``par`` and ``state`` are views of
+them, with the column numbers below):
+
+- ``int`` (nb, NINT) int64: ids, the contact-list row, flags. Cold: the pass reads the
+  compact per-run table ``bij`` (``bonds.table``: positions, law code, image, load slots,
+  int32) instead, and touches ``int`` only at a break or a re-bond.
+- ``rec`` (nb, NREC) float64, one row per bond, **hot columns first**: the inverse
+  strengths Q_* (derived from P_FN..P_MC at each run entry: the brittle criterion
+  multiplies), the reference state R_* at REF, then the parameters P_* at PAR, whose
+  stiffnesses and dashpots P_KN..P_CR are hot and whose strengths and inelastic
+  parameters P_FN..P_PULT (read by damage, plasticity and at failure, or by the user) are
+  the row's cold tail. A step reads columns 0 .. NREC_HOT - 1 of a row, 136 of its 192 B.
+  ``ref`` is ``rec[:, REF:REF + NREF]``, ``par`` is ``rec[:, PAR:PAR + NPAR]``.
+- ``st`` (NSTATE, nb) float64, **column-wise**: one contiguous stream per state column,
+  ``state`` is its transpose (nb, NSTATE). A brittle bond streams only its last dashpot
+  loads S_FDN..S_FDM (24 B read and written a step: the record itself, the trapezoid's
+  old loads); the recorded columns S_DN..S_KM are written at the last step of a chunk, at
+  a break and by a probe; damage and plasticity read and write their own columns.
+
+A 3D bond table fits the same scheme with more columns, not more arrays: ``rec``'s hot
+head grows (the reference arms and orientations as 3-vectors or a quaternion, six
+stiffnesses and dashpots: normal, a shear 2-vector, a bending 2-vector and twist) and its
+cold tail holds the strengths; ``st`` grows by rows (δn, the shear vector δt, the bending
+vector and the twist angle, their loads and three more dashpot loads), each still a
+contiguous stream, so a brittle 3D bond's per-step traffic is again only its hot head, its
+``bij`` row and its dashpot-load streams; ``int`` and ``bij`` are unchanged.
 """
 
-# integer columns (int64)
+# integer columns (``int``, int64)
 I_ID1 = 0  # particle id of body 1
 I_ID2 = 1  # particle id of body 2
 I_SLOT = 2  # row of the pair in the contact list (-1: not listed)
@@ -16,7 +44,7 @@ I_REBOND = 6  # 1: a broken bond re-forms when its particles touch again
 I_MODE = 7  # failure mode code once broken (criteria.MODE_*)
 NINT = 8
 
-# reference state at bonding
+# reference state at bonding (``ref``: ``rec`` columns REF + R_*)
 R_B1X = 0  # material point I1 in the body frame of particle 1 [m]
 R_B1Y = 1
 R_B2X = 2  # material point I2 in the body frame of particle 2 [m]
@@ -26,7 +54,7 @@ R_TH1 = 5  # rotation of particle 1 at bonding [rad]
 R_TH2 = 6
 NREF = 7
 
-# parameters
+# parameters (``par``: ``rec`` columns PAR + P_*)
 P_KN = 0  # normal stiffness [N/m]
 P_KT = 1  # tangential stiffness [N/m]
 P_KR = 2  # rotational stiffness [N m/rad]
@@ -42,7 +70,17 @@ P_HARD = 11  # plasticity: hardening modulus h [-]
 P_PULT = 12  # plasticity: ultimate plastic measure p_u [-]
 NPAR = 13
 
-# state (updated every step)
+# the record ``rec``: Q_* (hot), ref (hot), par (P_KN..P_CR hot, P_FN..P_PULT cold)
+Q_FN = 0  # 1 / f_n^c [1/N] (``criteria.inverse_strength``: 0 for an infinite strength)
+Q_FC = 1
+Q_FT = 2
+Q_MC = 3  # 1 / M^c [1/(N m)]
+REF = 4  # first column of the reference state
+PAR = REF + NREF  # first column of the parameters
+NREC_HOT = PAR + P_FN  # the columns a step reads (17)
+NREC = PAR + NPAR  # 24
+
+# state (``st`` rows, ``state`` columns; module doc)
 S_DN = 0  # δn [m] (eq. 4; > 0 opening)
 S_DT = 1  # δt [m] (eq. 5)
 S_TH = 2  # θ [rad] (eq. 6)

@@ -17,25 +17,81 @@ class Bonds:
     is -moment, see ``bondem.bonds.conjugates``); kappa (eq. 8), its terms kappa_n, kappa_t,
     kappa_m; damage η; intact (bool); mode (failure mode name, "none" while intact); plastic
     displacements plastic (n, 3).
+
+    The tables ``int`` (nb, NINT), ``ref`` (nb, NREF), ``par`` (nb, NPAR) and ``state``
+    (nb, NSTATE) have the columns of ``bondem.bonds.layout``; ``ref``, ``par`` and ``state``
+    are writable views of the record the bond pass reads (``rec``, ``st``: see the layout's
+    module doc), so there is one copy of each number.
     """
 
     def __init__(self):
         self.int = np.zeros((0, L.NINT), np.int64)
-        self.ref = np.zeros((0, L.NREF))
-        self.par = np.zeros((0, L.NPAR))
-        self.state = np.zeros((0, L.NSTATE))
+        self.rec = np.zeros((0, L.NREC))  # inverse strengths, ref, par (``layout``)
+        self.st = np.zeros((L.NSTATE, 0))  # the state, column-wise
+
+    # the user's tables: views of the record (``layout``), writable
+    ref = property(lambda self: self.rec[:, L.REF:L.REF + L.NREF])
+    par = property(lambda self: self.rec[:, L.PAR:L.PAR + L.NPAR])
+    state = property(lambda self: self.st.T)
+
+    @ref.setter
+    def ref(self, value) -> None:
+        self.rec[:, L.REF:L.REF + L.NREF] = value
+
+    @par.setter
+    def par(self, value) -> None:
+        self.rec[:, L.PAR:L.PAR + L.NPAR] = value
+
+    @state.setter
+    def state(self, value) -> None:
+        self.st[:] = np.asarray(value).T
 
     def __len__(self) -> int:
         return self.int.shape[0]
 
     def append(self, ints, ref, par) -> np.ndarray:
+        """Add bonds with the rows ``ints`` (k, NINT), ``ref`` (k, NREF) and ``par``
+        (k, NPAR); their state 0. Each table is allocated once at its new size (no
+        intermediate copy: at set-up this is the peak of a large sample's memory)."""
         k0 = len(self)
-        self.int = np.ascontiguousarray(np.vstack([self.int, ints]))
-        self.ref = np.ascontiguousarray(np.vstack([self.ref, ref]))
-        self.par = np.ascontiguousarray(np.vstack([self.par, par]))
-        self.state = np.ascontiguousarray(np.vstack([self.state,
-                                                     np.zeros((len(ints), L.NSTATE))]))
-        return np.arange(k0, len(self))
+        n = k0 + len(ints)
+        grown = np.empty((n, L.NINT), np.int64)
+        grown[:k0] = self.int
+        grown[k0:] = ints
+        self.int = grown
+        rec = np.empty((n, L.NREC))
+        rec[:k0] = self.rec
+        rec[k0:, :L.REF] = 0.0  # (derived at the run's entry)
+        rec[k0:, L.REF:L.REF + L.NREF] = ref
+        rec[k0:, L.PAR:L.PAR + L.NPAR] = par
+        self.rec = rec
+        st = np.zeros((L.NSTATE, n))  # (pages never written, e.g. an elastic bond's
+        st[:, :k0] = self.st  # damage and plastic rows, take no memory)
+        self.st = st
+        return np.arange(k0, n)
+
+    def __getstate__(self) -> dict:
+        """Checkpoint format 5: ``int``, ``rec`` without its derived inverse strengths
+        (``record``: ref then par) and ``st`` (column-wise)."""
+        return {"int": self.int, "record": self.rec[:, L.REF:], "st": self.st}
+
+    def __setstate__(self, state: dict) -> None:
+        """Format 5 (``__getstate__``) or formats 1 to 4 (``int``, ``ref``, ``par``, row-wise
+        ``state``; 1 to 3 without the dashpot loads S_FDN..S_FDM, read as 0)."""
+        state = dict(state)
+        self.int = np.ascontiguousarray(state.pop("int"), np.int64)
+        nb = self.int.shape[0]
+        self.rec = np.zeros((nb, L.NREC))
+        if "record" in state:
+            self.rec[:, L.REF:] = state.pop("record")
+            self.st = np.ascontiguousarray(state.pop("st"), np.float64)
+        else:
+            self.rec[:, L.REF:L.REF + L.NREF] = state.pop("ref")
+            self.rec[:, L.PAR:L.PAR + L.NPAR] = state.pop("par")
+            old = np.asarray(state.pop("state"), np.float64)
+            self.st = np.zeros((L.NSTATE, nb))
+            self.st[:old.shape[1]] = old.T
+        self.__dict__.update(state)
 
     i = property(lambda self: self.int[:, L.I_ID1])
     j = property(lambda self: self.int[:, L.I_ID2])

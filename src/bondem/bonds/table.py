@@ -1,15 +1,15 @@
-"""The run's tables of the bonds: the hot copy the bond pass reads, the reference state, the
-images across a periodic cell, the bonds' rows in the contact list, and the slots of the
-bonds' loads on each particle (the order in which they are added, ``bonds.kernel``).
+"""The run's tables of the bonds: the compact integer table the bond pass reads, the images
+across a periodic cell, the bonds' rows in the contact list, and the slots of the bonds'
+loads on each particle (the order in which they are added, ``bonds.kernel``).
 
-The bond pass reads, per bond and per step, a hot copy of what it needs: ``bhot`` (float64,
-NHOT columns: the reference state, then the law's and criterion's parameters) and ``bij``
-(int64: the internal positions of both particles, the law code, the image code and the
-load slots). Read from ``bint``, ``bref``, ``bpar`` and ``pos_of_id`` it was 224 B in three
-tables plus two lookups per bond; the copy is 184 B in two. ``bint`` / ``bref`` / ``bpar``
-stay the record (checkpoints, the user's arrays): the copy is rebuilt at each run entry
-(``hot_table``), its positions at each list rebuild (``mark_bonds``), and the kernel
-updates both at a break or a re-bond.
+The bond pass reads, per bond and per step, the hot head of the record ``rec`` (float64:
+the inverse strengths, the reference state, the stiffnesses and dashpots; ``bonds.layout``)
+and ``bij`` (int32: the internal positions of both particles, the law code, the image code
+and the load slots): 136 + 24 B in two rows. ``rec`` is the record itself (the user's
+``ref`` and ``par`` are views of it), so there is no second copy to keep in step: only its
+inverse strengths are derived, at each run entry (``hot_table``) and by the kernel at a
+re-bond (``hot_row``); ``bij`` is rebuilt at each run entry, its positions and slots at each
+list rebuild (``mark_bonds``), its law code by the kernel at a break or a re-bond.
 In a periodic cell J_IMG is the image code of particle 2 (``bondem.cell``): the bond acts
 between x1 and x2 + h s, the minimum image, set with the positions.
 
@@ -23,7 +23,9 @@ p in increasing bond index; bond b writes into slots bij[b, J_S1] (its particle 
 bij[b, J_S2] (particle 2), -1 for a particle it loads in place. The pair pass then adds
 each particle's slots in order before its pair loads (``bonds.kernel``). Either way, every
 particle's bond loads are added in increasing bond index, as by one serial loop: the split
-changes no bit.
+changes no bit. Which particles need slots depends only on which bonds each particle has
+and on the tasks, not on the positions, so ``slot_count`` sizes ``bslot`` exactly at the
+run's entry (a few particles where the tasks meet, not two slots per bond).
 """
 
 from __future__ import annotations
@@ -39,11 +41,6 @@ from ..periodic_cell.cell import NO_SHIFT, image_code
 from . import layout as L
 from .criteria import MODE_NONE, inverse_strength
 
-HOT_REF = 0  # columns HOT_REF + R_*: bref[:, :NREF]
-HOT_PAR = L.NREF  # columns HOT_PAR + P_*: bpar[:, :P_MC + 1], the strengths P_FN..P_MC
-# as their inverses (``inverse_strength``: the brittle criterion multiplies, see
-# ``kappa_terms_inv``); damage and plasticity read the strengths from ``bpar``
-NHOT = L.NREF + L.P_MC + 1
 J_P1 = 0  # internal position of body 1
 J_P2 = 1
 J_LAW = 2  # -1: broken; else inelastic kind * 16 + criterion kind
@@ -67,14 +64,11 @@ def task_size(nb: int, threads: int) -> int:
 
 @keyed
 @njit(cache=True)
-def hot_row(b, bint, bref, bpar, bhot, bij):
-    """The hot copy of bond b's reference, parameters and law code (not its positions)."""
-    for c in range(L.NREF):
-        bhot[b, HOT_REF + c] = bref[b, c]
-    for c in range(L.P_FN):
-        bhot[b, HOT_PAR + c] = bpar[b, c]
-    for c in range(L.P_FN, L.P_MC + 1):
-        bhot[b, HOT_PAR + c] = inverse_strength(bpar[b, c])
+def hot_row(b, bint, rec, bij):
+    """Bond b's derived columns: its inverse strengths in ``rec`` and its law code in ``bij``
+    (not its positions)."""
+    for c in range(L.P_MC + 1 - L.P_FN):
+        rec[b, L.Q_FN + c] = inverse_strength(rec[b, L.PAR + L.P_FN + c])
     if bint[b, L.I_INTACT] == 1:
         bij[b, J_LAW] = bint[b, L.I_INELASTIC] * 16 + bint[b, L.I_CRIT]
     else:
@@ -83,15 +77,39 @@ def hot_row(b, bint, bref, bpar, bhot, bij):
 
 @keyed
 @njit(cache=True)
-def hot_table(bint, bref, bpar, pos_of_id, bhot, bij, x, cellv, boff):
-    """Fill the hot copy of every bond (see NHOT) from the record and ``pos_of_id``, and lay
-    out the load slots (``incidence``)."""
+def hot_table(bint, rec, pos_of_id, bij, x, cellv, boff):
+    """Fill the derived columns of every bond from the record and ``pos_of_id``, and lay out
+    the load slots (``incidence``)."""
     for b in range(bint.shape[0]):
-        hot_row(b, bint, bref, bpar, bhot, bij)
+        hot_row(b, bint, rec, bij)
         bij[b, J_P1] = pos_of_id[bint[b, L.I_ID1]]
         bij[b, J_P2] = pos_of_id[bint[b, L.I_ID2]]
     bond_images(bij, x, cellv)
     incidence(bij, boff)
+
+
+@keyed
+@njit(cache=True)
+def slot_count(bint, n, task):
+    """The number of load slots (``bslot`` rows) of n particles' bonds in tasks of ``task``
+    bonds: those of the particles whose bonds are in more than one task (module doc), found
+    from the ids (the same particles as from the internal positions, a bijection)."""
+    first = np.full(n, -1, np.int64)
+    shared = np.zeros(n, np.bool_)
+    for b in range(bint.shape[0]):
+        t = b // task
+        for side in range(2):
+            p = bint[b, L.I_ID1 + side]
+            if first[p] < 0:
+                first[p] = t
+            elif first[p] != t:
+                shared[p] = True
+    count = 0
+    for b in range(bint.shape[0]):
+        for side in range(2):
+            if shared[bint[b, L.I_ID1 + side]]:
+                count += 1
+    return count
 
 
 @keyed
@@ -166,7 +184,8 @@ def rot(c, s, bx, by):
 @keyed
 @njit(cache=True)
 def set_reference(b, i, j, x, theta, radius, bint, bref, ox=0.0, oy=0.0):
-    """Take the current configuration as the bond's reference (unstressed) state.
+    """Take the current configuration as the bond's reference (unstressed) state: bref is
+    an (nb, NREF) table, the user's ``bonds.ref`` or a view of the record's columns.
 
     The cohesion point is on the line of centres, where the two disks touch (middle of the
     overlap, or of the gap for a bond across an interposed binder); I1 and I2 coincide there.
@@ -203,7 +222,7 @@ def broken_offset(r1, r2, d0):
 
 @keyed
 @njit(cache=True)
-def mark_bonds(bint, bref, radius, pos_of_id, start, partner, hist, bij, x, cellv, boff):
+def mark_bonds(bint, rec, radius, pos_of_id, start, partner, hist, bij, x, cellv, boff):
     """After a list rebuild: find each bond's row in the list (the lower particle's row, or
     across a periodic boundary the other's); flag the intact ones so the contact law skips
     them; refresh the internal positions and images of the hot copy, and the load slots."""
@@ -229,7 +248,7 @@ def mark_bonds(bint, bref, radius, pos_of_id, start, partner, hist, bij, x, cell
         bint[b, L.I_SLOT] = slot
         if slot >= 0:
             hist[slot, H_BOND] = BONDED if bint[b, L.I_INTACT] == 1 else broken_offset(
-                radius[i], radius[j], bref[b, L.R_D0])
+                radius[i], radius[j], rec[b, L.REF + L.R_D0])
     bond_images(bij, x, cellv)
     incidence(bij, boff)
 

@@ -5,7 +5,7 @@
 simulation and gets back bitwise: NumPy arrays, numbers, strings, None, lists, tuples and
 (nested) dicts.
 
-File format (format name ``bondem-checkpoint``, version 4; versions 1 to 3 are read too)
+File format (format name ``bondem-checkpoint``, version 5; versions 1 to 4 are read too)
 -----------------------------------------------------------------------------------------
 An uncompressed NumPy ``.npz`` archive (a zip of ``.npy`` files), written exactly at the path
 given (no suffix is added; ``.npz`` is the convention). Its entries are
@@ -15,7 +15,7 @@ given (no suffix is added; ``.npz`` is the convention). Its entries are
   ``sim/walls/3/point`` or ``extra/<key>``; dtype, shape and bytes are the
   simulation's own (``np.save``), so floats are exact.
 
-The manifest is ``{"format": "bondem-checkpoint", "version": 4, "bondem": "<version>",
+The manifest is ``{"format": "bondem-checkpoint", "version": 5, "bondem": "<version>",
 "numpy": "<version>", "simulation": <value>, "extra": <value>}`` where a value is encoded as
 
 * JSON ``null``, ``true``/``false``, an integer, a string, or a finite float (written with
@@ -57,7 +57,9 @@ Loading never imports a module a file names: the function is found in ``load``'s
 The simulation state is the object's ``__getstate__`` (its ``__dict__`` less scratch arrays):
 particles in id order, the Verlet list (``_start``, ``_partner``) with the contact history
 ``_hist`` (tangential force, rolling moment, Luding's δmax), the wall history, bonds
-(``int``, ``ref``, ``par``, ``state`` tables of ``bonds/layout.py``), the break log, the
+(``Bonds.__getstate__``: ``int``, ``record`` — ref then par — and ``st``, the state
+column-wise, of ``bonds/layout.py``; versions 1 to 4: ``int``, ``ref``, ``par`` and a
+row-wise ``state``), the break log, the
 energy accumulators, walls, time and step, and the fingerprint that decides whether the next
 run may reuse the list. The contact-coefficient cache key (an ``id()``) is stored as
 ``["contact", n_materials]`` and re-bound to the loaded contact model.
@@ -104,13 +106,16 @@ if TYPE_CHECKING:
     from ...simulation import Simulation
 
 FORMAT = "bondem-checkpoint"
+# 5: the bonds as their record (``Bonds.__getstate__``: ``int``, ``record`` = ref and par in
+# one table, ``st`` = the state column-wise; bonds/layout.py); 1 to 4 had ``int``, ``ref``,
+# ``par`` and a row-wise ``state``, read into it (``Bonds.__setstate__``).
 # 4: the bond state has the last step's dashpot loads (bonds/layout.py S_FDN..S_FDM);
 # 3 had not (read with them 0). 3: contact history columns (tangential force, bond flag /
 # reference overlap, last dashpot force, rolling moment, Luding's δmax), the rolling moment
 # only with rolling resistance; 2 had no dashpot column (read with it 0); 1 had (tangential
 # force, rolling moment, bond flag, δmax), read by moving its columns
-VERSION = 4
-READABLE = (1, 2, 3, 4)
+VERSION = 5
+READABLE = (1, 2, 3, 4, 5)
 
 
 def save(path: str | os.PathLike, sim: Simulation, extra: dict | None = None) -> Path:

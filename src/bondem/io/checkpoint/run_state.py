@@ -70,19 +70,6 @@ def history_columns_from_version_2(sim: Simulation) -> None:
         sim._nhist += 1
 
 
-def bond_state_from_version_3(sim: Simulation) -> None:
-    """Versions 1 to 3 kept no dashpot loads in the bond state: its columns S_FDN..S_FDM
-    (the last ones) are read as 0 (the first step after the resume books its bond dashpots
-    from the new loads alone; the trajectory does not depend on them)."""
-    from ...bonds import layout as BL
-
-    b = getattr(sim, "bonds", None)
-    st = getattr(b, "state", None)
-    if isinstance(st, np.ndarray) and st.ndim == 2 and st.shape[1] == BL.S_FDN:
-        b.state = np.ascontiguousarray(
-            np.hstack([st, np.zeros((st.shape[0], BL.NSTATE - BL.S_FDN))]))
-
-
 def upgrade_state(sim: Simulation) -> None:
     """Attributes a checkpoint written before the periodic cell lacks: no cell, no image
     codes, no controller, the cell's energy term 0."""
@@ -115,8 +102,6 @@ def finish(path: Path, sim: Simulation, doc: dict) -> None:
         history_columns_from_version_2(sim)
         if left:
             sim._fingerprint = sim._fingerprint_now()
-    if doc.get("version") in (1, 2, 3):
-        bond_state_from_version_3(sim)
     upgrade_state(sim)
     fresh = type(sim)(contact=sim.contact).__getstate__()
     missing = sorted(set(fresh) - set(sim.__dict__))
