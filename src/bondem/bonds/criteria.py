@@ -45,7 +45,8 @@ def inverse_strength(c):
 @njit(cache=True, inline="always")
 def kappa_terms_inv(kind, N, ft, m, ifn, ifc, ift, imc):
     """``kappa_terms`` from the inverse strengths (``inverse_strength``): multiplications
-    instead of three divisions per bond and step, for the bond pass's hot copy."""
+    instead of three divisions per bond and step, from the hot head of the bond record
+    (``layout.Q_*``)."""
     if kind == TENSION:
         tn = N * ifn
         return tn - 1.0, tn, 0.0, 0.0

@@ -225,7 +225,7 @@ def broken_offset(r1, r2, d0):
 def mark_bonds(bint, rec, radius, pos_of_id, start, partner, hist, bij, x, cellv, boff):
     """After a list rebuild: find each bond's row in the list (the lower particle's row, or
     across a periodic boundary the other's); flag the intact ones so the contact law skips
-    them; refresh the internal positions and images of the hot copy, and the load slots."""
+    them; refresh the internal positions and images in ``bij``, and the load slots."""
     npair = start[pos_of_id.shape[0]] if pos_of_id.shape[0] > 0 else 0
     for k in range(npair):
         hist[k, H_BOND] = 0.0
