@@ -23,6 +23,7 @@ runs of ``--steps`` and keeps its fastest, and the sizes are run ``--rounds`` ti
 
 Usage: python benchmarks/scaling.py [--sizes 10000 100000 1000000] [--steps 300]
        [--chunks 3] [--rounds 2] [--bonded] [--threads 1] [--bond-order cell|random]
+       [--locality]
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ import numpy as np
 
 # the run's per-bond tables (``bonds.table``, ``bonds.events``; ``_bhot`` before issue 28's
 # lean record)
-BOND_RUN_ARRAYS = ("_bhot", "_bij", "_bslot", "_boff", "_bacc", "_bev")
+BOND_RUN_ARRAYS = ("_bhot", "_bij", "_bslot", "_boff", "_bacc", "_bev", "_bperm")
 
 
 def build(n: int, seed: int = 0):
@@ -91,7 +92,11 @@ def build_bonded(n: int, seed: int = 0, bond_order: str = "cell"):
 
 
 def child(n: int, steps: int, chunks: int, bonded: bool, threads: int,
-          bond_order: str = "cell") -> None:
+          bond_order: str = "cell", locality: bool = False) -> None:
+    from bondem.run_context import RunContext
+
+    if hasattr(RunContext, "_BOND_LOCALITY"):  # (issue 28 point 2: off by default)
+        RunContext._BOND_LOCALITY = locality
     make = (lambda n_: build_bonded(n_, bond_order=bond_order)) if bonded else build
     small = make(100)
     small.run(10)  # compile (or load the cache) before the baseline
@@ -133,10 +138,12 @@ def main(argv=None) -> int:
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--bond-order", choices=("cell", "random"), default="cell",
                     help="--bonded: the bonds made in cell order or shuffled (locality)")
+    ap.add_argument("--locality", action="store_true",
+                    help="the bond pass visits the bonds in cell order (bonds.table)")
     ap.add_argument("--child", type=int, default=None, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.child:
-        child(a.child, a.steps, a.chunks, a.bonded, a.threads, a.bond_order)
+        child(a.child, a.steps, a.chunks, a.bonded, a.threads, a.bond_order, a.locality)
         return 0
     best: dict[int, dict] = {}
     for _ in range(a.rounds):
@@ -144,7 +151,8 @@ def main(argv=None) -> int:
             out = subprocess.run([sys.executable, __file__, "--child", str(n), "--steps",
                                   str(a.steps), "--chunks", str(a.chunks), "--threads",
                                   str(a.threads), "--bond-order", a.bond_order,
-                                  *(["--bonded"] if a.bonded else [])],
+                                  *(["--bonded"] if a.bonded else []),
+                                  *(["--locality"] if a.locality else [])],
                                  capture_output=True, text=True, check=True)
             row = json.loads(out.stdout.strip().splitlines()[-1])
             print(json.dumps(row), flush=True)

@@ -37,7 +37,7 @@ RUN_CONSTANT = ("ext_force", "radius", "mass", "inertia", "ext_torque", "materia
 DERIVED = ("_kept_ids", "_kept_internal", "_critical_dt_key",
            "_critical_dt_value")  # caches of the run entry, not saved (see _reset_derived)
 # remade at each run entry, not saved
-SCRATCH = ("_scratch_arrays", "_bij", "_bslot", "_boff", "_bacc", "_bev", "_img")
+SCRATCH = ("_scratch_arrays", "_bij", "_bslot", "_boff", "_bacc", "_bev", "_bperm", "_img")
 # below this many particles a run uses one thread unless ``threads`` is given: a parallel
 # region costs more than it saves there, and much more on a loaded machine (a thread waits
 # for a core); trajectories do not depend on the thread count
@@ -47,6 +47,12 @@ PARALLEL_MIN_PARTICLES = 2000
 class RunContext:
     """Mixin of ``Simulation``: the run's bookkeeping (module docstring). Everything here is
     private; the user's API calls it."""
+
+    # on: the bond pass visits the bonds in the particles' cell order (``bonds.table``);
+    # off: in index order. The same bits either way. Off by default until measured on a
+    # quiet machine: out of index order the particles are near in memory but the bonds'
+    # own rows are then read out of order (issue 28 point 2)
+    _BOND_LOCALITY = False
 
     def _flush_breaks(self) -> None:
         n = int(self._blog_info[0])
@@ -254,7 +260,8 @@ class RunContext:
                 self._hist,
                 self._start2, self._partner2, self._hist2, self._pos_of_id, self._hist_flip,
                 self._cell_start, self._strips, self._info, self.bonds.int, self.bonds.rec,
-                self._bij, self._boff, self._cellv, self._pshift, self._pshift2, self._img):
+                self._bij, self._boff, self._bperm, self._bslot, self._cellv, self._pshift,
+                self._pshift2, self._img):
             self._grow_or_refuse()
         wv = self._wall_velocities(self.time, 0.0, 1)[0]
         self._prepare_cell_step()
@@ -296,7 +303,7 @@ class RunContext:
             self._flush_breaks()
             self._blog = np.zeros((2 * need, BL.NLOG))
         return (b.int, b.rec, b.st, self._blog, self._blog_info, self._benergy, self._bij,
-                self._bslot, self._boff, self._bacc, self._bev)
+                self._bslot, self._boff, self._bacc, self._bev, self._bperm)
 
     def _checked_dt(self) -> tuple[float, tuple[bool, int]]:
         """Validate, then the time step [s] of the run and what ``_unchanged`` found."""
@@ -335,18 +342,19 @@ class RunContext:
         self._bij = np.empty((len(b), bond_table.NBIJ), np.int32)  # (24 B a bond)
         # one task of the bond pass per thread (bonds.table), slots where the tasks meet
         task = bond_table.task_size(len(b), numba.get_num_threads())
-        slots = (bond_table.slot_count(b.int, self.particles.n, task)
-                 if 0 < task < len(b) else 0)
+        slots = bond_table.slot_capacity(b.int, self.particles.n, task)
         slot, off, acc, nev = bond_events.scratch_shapes(self.particles.n, len(b),
-                                                         self._cellv.shape[0] > 0, task, slots)
+                                                         self._cellv.shape[0] > 0, slots)
         self._bslot = np.zeros(slot)
         self._boff = np.zeros(off, np.int64)
         if len(b):
             self._boff[-1] = task
         self._bacc = np.zeros(acc)
         self._bev = np.zeros(nev, np.int8)
+        self._bperm = np.zeros(len(b) + 1, np.int32)  # the visiting order (bonds.table)
+        self._bperm[-1] = 1 if self._BOND_LOCALITY else 2
         bond_table.hot_table(b.int, b.rec, self._pos_of_id, self._bij, self.particles.x,
-                             self._cellv, self._boff)
+                             self._cellv, self._boff, self._bperm, self._bslot)
         self._scratch_arrays = self._scratch()
         if not clean or failure:
             self._rebuild_and_probe(self._scratch_arrays, failure)

@@ -65,7 +65,8 @@ def test_small_tasks_give_slots_in_bond_order(monkeypatch):
     assert boff[n + 1] == table.GROUP
     ends = np.column_stack([bij[:, table.J_P1], bij[:, table.J_P2]])
     slot = np.column_stack([bij[:, table.J_S1], bij[:, table.J_S2]])
-    tasks = np.arange(nb) // table.GROUP
+    tasks = np.empty(nb, np.int64)  # each bond's task: ranges of the visiting order
+    tasks[sim._bperm[:nb]] = np.arange(nb) // table.GROUP
     with_slots, total = _slots(sim)
     assert 0.2 * n < with_slots < n and total == np.count_nonzero(slot >= 0)
     for p in range(n):

@@ -23,12 +23,15 @@ NSLOT = 3
 # S_FDN..S_FDM rows, ``bonds.layout``: no copy here)
 A_E = 0  # EV_BREAK: the energy released [J]; a group's row: its dashpots' dissipation [J]
 A_EI = 1  # EV_DAMAGE / EV_PLASTIC: the damage's or plastic flow's dissipation [J]
-A_DX = 2  # periodic, for the virial: x1 - (x2 + h s) [m] (0 for a bond that did not act)
-A_DY = 3
-A_FX = 4  # periodic: the force on particle 1 [N] (0 for a bond that did not act)
-A_FY = 5
-NACC = 2
-NACC_PERIODIC = 6
+A_ED = 2  # bonds visited out of index order (``table.bond_order``): the bond's dashpot
+# dissipation of the step [J], summed per group in bond order after the pass (in index
+# order the task sums it at once; the row's pages are then never written)
+A_DX = 3  # periodic, for the virial: x1 - (x2 + h s) [m] (0 for a bond that did not act)
+A_DY = 4
+A_FX = 5  # periodic: the force on particle 1 [N] (0 for a bond that did not act)
+A_FY = 6
+NACC = 3
+NACC_PERIODIC = 7
 # events of the step (bev[b], int8; bev[nb + g]: their union over group g of GROUP bonds)
 EV_DAMAGE = 2
 EV_PLASTIC = 4
@@ -36,11 +39,10 @@ EV_BREAK = 8
 EV_REBOND = 16
 
 
-def scratch_shapes(n: int, nb: int, periodic: bool, task: int, slots: int):
-    """Shapes of ``bslot``, ``boff``, ``bacc`` and ``bev`` for n particles, nb bonds, tasks
-    of ``task`` bonds and ``slots`` load slots (``bonds.table.slot_count``: one task needs
-    none)."""
-    return ((slots if task < nb else 0, NSLOT), (offsets_size(n, nb),),
+def scratch_shapes(n: int, nb: int, periodic: bool, slots: int):
+    """Shapes of ``bslot``, ``boff``, ``bacc`` and ``bev`` for n particles, nb bonds and
+    ``slots`` load slots (``bonds.table.slot_capacity``)."""
+    return ((slots, NSLOT), (offsets_size(n, nb),),
             (NACC_PERIODIC if periodic else NACC, nb + (nb + GROUP - 1) // GROUP),
             (nb + (nb + GROUP - 1) // GROUP,))
 

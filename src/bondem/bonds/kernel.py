@@ -39,6 +39,7 @@ from .events import (
     A_DX,
     A_DY,
     A_E,
+    A_ED,
     A_EI,
     A_FX,
     A_FY,
@@ -101,18 +102,23 @@ def _no_loads(b, bij, bslot, bacc):
 
 @keyed
 @njit(cache=True)
-def _bonds(b0, b1, x, v, theta, omega, force, torque, radius, rec, bij, bint, bst, dt, cs,
-           record, law, coef, mat, commit, cellv, img, bslot, bacc, bev):
-    """Bonds b0 .. b1 - 1 of the pass (a task, whole groups): their state, their loads (in
-    place or in ``bslot``), their energy terms and events in ``bacc`` / ``bev``, and each
-    group's dashpot dissipation (summed in bond order) and union of events in its rows
-    (module doc)."""
+def _bonds(k0, k1, x, v, theta, omega, force, torque, radius, rec, bij, bint, bst, dt, cs,
+           record, law, coef, mat, commit, cellv, img, bslot, bacc, bev, bperm):
+    """The bonds bperm[k0 .. k1 - 1] of the pass (a task, whole groups of the visiting
+    order, ``bonds.table``): their state, their loads (in place or in ``bslot``), their
+    energy terms and events in ``bacc`` / ``bev``, and each group's union of events in its
+    row; in index order (bperm[nb] != 0: bond k is bperm[k]) each group's dashpot
+    dissipation too, summed in bond order, else each bond's in its A_ED row (module doc)."""
     periodic = cellv.shape[0] > 0
     nb = bint.shape[0]
-    for grp in range(b0 // GROUP, (b1 + GROUP - 1) // GROUP):
+    ordered = bperm[nb] != 0
+    for grp in range(k0 // GROUP, (k1 + GROUP - 1) // GROUP):
         e_group = 0.0
         events = 0
-        for b in range(grp * GROUP, min(b1, (grp + 1) * GROUP)):
+        for k in range(grp * GROUP, min(k1, (grp + 1) * GROUP)):
+            b = k if ordered else bperm[k]
+            if not ordered:
+                bacc[A_ED, b] = 0.0
             i = bij[b, J_P1]
             j = bij[b, J_P2]
             code = bij[b, J_LAW]
@@ -280,9 +286,13 @@ def _bonds(b0, b1, x, v, theta, omega, force, torque, radius, rec, bij, bint, bs
                 T += td
                 W += wd
                 if dt > 0.0:  # trapezoid of the last and new dashpot loads over the step
-                    e_group += 0.5 * ((bst[L.S_FDN, b] + nd) * dn_dot
-                                      + (bst[L.S_FDT, b] + td) * dt_dot
-                                      + (bst[L.S_FDM, b] + wd) * th_dot) * dt
+                    e_d = 0.5 * ((bst[L.S_FDN, b] + nd) * dn_dot
+                                 + (bst[L.S_FDT, b] + td) * dt_dot
+                                 + (bst[L.S_FDM, b] + wd) * th_dot) * dt
+                    if ordered:
+                        e_group += e_d
+                    else:
+                        bacc[A_ED, b] = e_d
                 bst[L.S_FDN, b] = nd
                 bst[L.S_FDT, b] = td
                 bst[L.S_FDM, b] = wd
@@ -317,7 +327,8 @@ def _bonds(b0, b1, x, v, theta, omega, force, torque, radius, rec, bij, bint, bs
             if ev != 0:  # (0 already: the serial pass clears what it read)
                 bev[b] = ev
             events |= ev
-        bacc[A_E, nb + grp] = e_group
+        if ordered:
+            bacc[A_E, nb + grp] = e_group
         bev[nb + grp] = events
 
 
@@ -351,7 +362,7 @@ def add_bond_loads(p0, p1, force, torque, bslot, boff):
 @njit(cache=True, parallel=True)
 def bond_pass(x, v, theta, omega, force, torque, radius, rec, bij, bint, bst, hist, dt, step,
               log, info, benergy, cs, record, law, coef, mat, commit, cellv, img, bslot, boff,
-              bacc, bev):
+              bacc, bev, bperm):
     """Bond forces of one step, or of a probe (``dt`` = 0: nothing is dissipated).
 
     ``cellv``, ``img``: the periodic cell (``bondem.cell``; empty without one): particle 2
@@ -372,6 +383,9 @@ def bond_pass(x, v, theta, omega, force, torque, radius, rec, bij, bint, bst, hi
     of a chunk, a break, a probe); a brittle bond needs no state between steps but its last
     dashpot loads (S_FDN..S_FDM, three streams read and written every step), and not
     writing 10 numbers per bond per step is a third of the pass's memory traffic.
+
+    ``bperm``: the visiting order (``bonds.table.bond_order``); the results are bitwise
+    those of the index order.
 
     ``bslot``, ``boff``, ``bacc``, ``bev``: the tasks and slots (``bonds.table``) and the
     scratch of the pass (``events.scratch_shapes``): the loads in ``bslot`` on return are for
@@ -395,6 +409,18 @@ def bond_pass(x, v, theta, omega, force, torque, radius, rec, bij, bint, bst, hi
     for t in prange((nb + task - 1) // task):
         _bonds(t * task, min(nb, (t + 1) * task), x, v, theta, omega, force, torque, radius,
                rec, bij, bint, bst, dt, cs, record, law, coef, mat, commit, cellv, img, bslot,
-               bacc, bev)
+               bacc, bev, bperm)
+    if bperm[nb] == 0:  # out of index order: each group's dashpot dissipation, summed in
+        # bond order, and its union of events, in its rows (as the tasks make them in index
+        # order; a bond that did not act holds +0, and adding +0 to a sum that started at
+        # +0 leaves it as it was)
+        for g in prange((nb + GROUP - 1) // GROUP):
+            e_group = 0.0
+            events = 0
+            for b in range(g * GROUP, min(nb, (g + 1) * GROUP)):
+                e_group += bacc[A_ED, b]
+                events |= bev[b]
+            bacc[A_E, nb + g] = e_group
+            bev[nb + g] = events
     shared_part(x, cs, radius, rec, bij, bint, bst, hist, step, log, info, benergy, cellv,
                 img, bslot, bacc, bev)

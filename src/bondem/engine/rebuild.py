@@ -92,7 +92,7 @@ def _permute_touched(wall_hist, wtouch, order):
 def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, dof, fext,
             text, xbuild, wall_hist, wtouch, sparse, in_list_order, skin, start, partner, hist,
             start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips, info, bint, brec,
-            bij, boff, cellv, pshift, pshift2, img):
+            bij, boff, bperm, bslot, cellv, pshift, pshift2, img):
     """Sort particles into cell order, rebuild the list and carry the history over.
 
     In a periodic cell (``cellv`` not empty) the cell is first remapped if sheared beyond
@@ -159,7 +159,8 @@ def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, 
         pshift[:npair] = pshift2[:npair]
     for a in range(n):
         pos_of_id[pid[a]] = a
-    mark_bonds(bint, brec, radius, pos_of_id, start, partner, hist, bij, x, cellv, boff)
+    mark_bonds(bint, brec, radius, pos_of_id, start, partner, hist, bij, x, cellv, boff, bperm,
+               bslot)
     xbuild[:] = x
     info[I_NPAIR] = npair
     info[I_NSTRIP] = make_strips(start[: n + 1], cell_start, nx, ny, strips, periodic)

@@ -204,7 +204,8 @@ def kernels(LAW: int, PERIODIC: bool = False) -> SimpleNamespace:
                   start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips, info,
                   coef, wall_p, wall_geo, wall_vt, wall_mat, wall_force, gravity, alpha,
                   energy, estrip, eblock, wblock, bint, brec, bst, blog, blog_info, benergy, bij,
-                  bslot, boff, bacc, bev, step0, cs, wchunk, wtouch, cellv, img, pshift, pshift2):
+                  bslot, boff, bacc, bev, bperm, step0, cs, wchunk, wtouch, cellv, img, pshift,
+                  pshift2):
         """Advance ``nsteps`` velocity-Verlet steps; ``wall_vt[k]``: wall velocities of step k.
 
         PERIODIC: the cell advances with each drift (``cell.advance_cell``), the list's skin
@@ -259,7 +260,8 @@ def kernels(LAW: int, PERIODIC: bool = False) -> SimpleNamespace:
                                dof, fext, text, xbuild, wall_hist, wtouch, cull, in_list_order,
                                skin, start,
                                partner, hist, start2, partner2, hist2, pos_of_id, hist_flip,
-                               cell_start, strips, info, bint, brec, bij, boff, cellv, pshift,
+                               cell_start, strips, info, bint, brec, bij, boff, bperm, bslot,
+                               cellv, pshift,
                                pshift2, img):
                     return k, OVERFLOW
                 if cull:
@@ -268,7 +270,7 @@ def kernels(LAW: int, PERIODIC: bool = False) -> SimpleNamespace:
                 cell_images(cellv, img)
             bond_pass(x, v, theta, omega, force, torque, radius, brec, bij, bint, bst, hist, dt,
                       step0 + k + 1, blog, blog_info, benergy, cs, k == nsteps - 1, LAW, coef,
-                      mat, True, cellv, img, bslot, boff, bacc, bev)
+                      mat, True, cellv, img, bslot, boff, bacc, bev, bperm)
             pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist,
                         strips, info[I_NSTRIP], coef, dt, estrip, pshift, img, cellv, bslot,
                         boff)
@@ -292,8 +294,8 @@ def kernels(LAW: int, PERIODIC: bool = False) -> SimpleNamespace:
     def probe_forces(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext, text,
                      wall_hist, start, partner, hist, strips, info, coef, wall_p, wall_geo,
                      wall_v, wall_mat, wall_force, gravity, estrip, eblock, wblock, pos_of_id,
-                     bint, brec, bst, blog, blog_info, benergy, bij, bslot, boff, bacc, bev, cs,
-                     wchunk, wtouch, step, failure, cellv, img, pshift):
+                     bint, brec, bst, blog, blog_info, benergy, bij, bslot, boff, bacc, bev, bperm,
+                     cs, wchunk, wtouch, step, failure, cellv, img, pshift):
         """Forces of the current configuration without advancing time or springs; with
         ``failure``, bonds fail (logged at ``step``), damage and yield at this state.
         PERIODIC: the virials of this state (the next step's trapezoid starts from them)."""
@@ -306,7 +308,7 @@ def kernels(LAW: int, PERIODIC: bool = False) -> SimpleNamespace:
             cell_images(cellv, img)
         bond_pass(x, v, theta, omega, force, torque, radius, brec, bij, bint, bst, hist, 0.0,
                   step, blog, blog_info, benergy, cs, True, LAW, coef, mat, failure, cellv, img,
-                  bslot, boff, bacc, bev)
+                  bslot, boff, bacc, bev, bperm)
         pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist, strips,
                     info[I_NSTRIP], coef, 0.0, estrip, pshift, img, cellv, bslot, boff)
         if PERIODIC:
