@@ -49,9 +49,11 @@ class RunContext:
     private; the user's API calls it."""
 
     # on: the bond pass visits the bonds in the particles' cell order (``bonds.table``);
-    # off: in index order. The same bits either way. Off by default until measured on a
-    # quiet machine: out of index order the particles are near in memory but the bonds'
-    # own rows are then read out of order (issue 28 point 2)
+    # off: in index order. The same bits either way. Off: measured 2x slower on (the
+    # bonded lattice of ``benchmarks/scaling.py --bonded --locality``, 10^5 disks, 1
+    # thread, bonds made in cell order or shuffled; a busy 2-core machine): out of index
+    # order the particles are near in memory but the bonds' own rows (record, state, bij)
+    # are read out of order, which costs more (issue 28 point 2)
     _BOND_LOCALITY = False
 
     def _flush_breaks(self) -> None:
