@@ -7,6 +7,9 @@ the one file that defines it. A kernel compiles in code and constants of other f
 ``pair_forces``, every engine kernel reads ``engine.layout``, the bond kernels read
 ``bonds.layout``), which that stamp does not cover: the key therefore holds a digest of all
 of them (``SOURCES``), so that editing any of them recompiles every keyed kernel. The
+kernels outside the 3D package ``bondem.spheres`` hold the digest of their own files only
+(``SOURCES_2D``: what they import never leads into ``spheres``), so that an edit of a 3D file
+does not recompile the 2D kernels (minutes of a test run). The
 digest covers the files ``sources()`` finds from the imports: every module that uses
 ``keyed`` and what it imports of the package at module level, transitively, and this one.
 The kernels of ``engine`` and ``bonds`` are keyed (a kernel of ``bonds`` compiled from
@@ -88,15 +91,23 @@ def _imports(pkg: Path, path: Path) -> set[Path]:
     return out
 
 
-def sources() -> list[Path]:
+SPHERES = "spheres"  # the 3D package: the 2D kernels never import it (tests/test_layout.py)
+
+
+def sources(spheres: bool = True) -> list[Path]:
     """The files the keyed kernels compile in: every module that uses ``keyed``, and the
     package's modules they import at module level, transitively (derived from the imports,
     not listed: a module moved or added is covered as soon as a kernel's module imports it;
-    a shim at an old path leads to the module it re-exports). Sorted."""
+    a shim at an old path leads to the module it re-exports). Sorted.
+
+    ``spheres=False``: those of the kernels outside ``bondem.spheres`` only (the 2D ones and
+    the shared ones), which import nothing of the 3D package: an edit of a 3D file leaves
+    their key, and their cache, as they were."""
     pkg = Path(__file__).resolve().parent
     seen: set[Path] = set()
     todo = [p for p in pkg.rglob("*.py")
-            if "kernel_cache import keyed" in p.read_text(encoding="utf-8")]
+            if (spheres or SPHERES not in p.relative_to(pkg).parts)
+            and "kernel_cache import keyed" in p.read_text(encoding="utf-8")]
     todo.append(Path(__file__).resolve())
     while todo:
         path = todo.pop()
@@ -107,16 +118,23 @@ def sources() -> list[Path]:
     return sorted(seen)
 
 
-def _sources_digest() -> str:
+def _sources_digest(spheres: bool = True) -> str:
     h = hashlib.sha256()
     pkg = Path(__file__).resolve().parent
-    for path in sources():
+    for path in sources(spheres):
         h.update(path.relative_to(pkg).as_posix().encode())
         h.update(path.read_bytes())
     return h.hexdigest()
 
 
 SOURCES = _sources_digest()  # of every file the keyed kernels compile in (module doc)
+SOURCES_2D = _sources_digest(False)  # of those the kernels outside bondem.spheres compile in
+
+
+def digest_of(module: str) -> str:
+    """The digest in the key of a kernel of ``module``: ``SOURCES`` for the 3D package's,
+    ``SOURCES_2D`` for every other (they import nothing of it)."""
+    return SOURCES if module.split(".")[:2] == ["bondem", SPHERES] else SOURCES_2D
 
 
 @contextlib.contextmanager
@@ -169,7 +187,7 @@ class KernelCache(FunctionCache or object):
         law = "" if self._law is None else f"contact law {self._law}"
         if self._periodic:
             law += " periodic"
-        return (sig, codegen.magic_tuple(), (code, SOURCES, law))
+        return (sig, codegen.magic_tuple(), (code, digest_of(self._py_func.__module__), law))
 
 
 def keyed(dispatcher, law: int | None = None, periodic: bool = False):

@@ -139,7 +139,7 @@ def test_the_bond_kernels_are_keyed_on_the_package_sources():
     from numba.core.registry import CPUDispatcher
 
     from bondem.bonds import conjugates, criteria, events, inelastic, kernel, table
-    from bondem.kernel_cache import SOURCES, KernelCache
+    from bondem.kernel_cache import SOURCES_2D, KernelCache
 
     dispatchers = [d for m in (kernel, events, table, criteria, inelastic, conjugates)
                    for d in vars(m).values()
@@ -156,7 +156,7 @@ def test_the_bond_kernels_are_keyed_on_the_package_sources():
             return ("target",)
 
     key = table.hot_table._cache._index_key(("sig",), Codegen())
-    assert SOURCES in key[2]
+    assert SOURCES_2D in key[2]  # a 2D kernel: the digest of the files outside bondem.spheres
 
 
 def _referenced(fn) -> list:
@@ -174,9 +174,9 @@ def _referenced(fn) -> list:
     return out
 
 
-def _undigested(digest: set) -> list[str]:
+def _undigested(digest: set, planar: bool = False) -> list[str]:
     """What the keyed kernels compile in (followed through their calls) from files that are
-    not in ``digest``."""
+    not in ``digest`` (``planar``: the kernels outside ``bondem.spheres`` only)."""
     import importlib
     import inspect
     import pkgutil
@@ -197,6 +197,8 @@ def _undigested(digest: set) -> list[str]:
              if isinstance(d, CPUDispatcher) and isinstance(d._cache, kernel_cache.KernelCache)]
     keyed += [d for table in (KERNELS, PERIODIC_KERNELS) for ns in table.values()
               for d in vars(ns).values() if isinstance(d, CPUDispatcher)]
+    if planar:
+        keyed = [d for d in keyed if not d.py_func.__module__.startswith("bondem.spheres")]
     assert len(keyed) > 20  # the engine's, the bonds', the measures', the cell's
     missing, seen, todo = [], set(), [d.py_func for d in keyed]
     while todo:
@@ -234,3 +236,20 @@ def test_every_file_a_keyed_kernel_compiles_in_is_in_the_digest():
     assert _undigested(digest) == []
     cell = Path(kernel_cache.__file__).resolve().parent / "periodic_cell" / "cell.py"
     assert any("cell" in m for m in _undigested(digest - {cell}))
+
+
+def test_the_2d_kernels_key_holds_no_3d_file():
+    """The kernels outside ``bondem.spheres`` are keyed on ``SOURCES_2D``, the digest of the
+    files they compile in without the 3D package's (an edit of a 3D file must not recompile
+    every 2D kernel): every file they compile in is in it, followed through their calls, and
+    none of it is a file of ``spheres``; the 3D kernels are keyed on the whole digest."""
+    from bondem import kernel_cache
+    from bondem.spheres import forces
+
+    planar = set(kernel_cache.sources(spheres=False))
+    assert not [p for p in planar if "spheres" in p.parts]
+    assert _undigested(planar, planar=True) == []
+    assert planar < set(kernel_cache.sources())
+    assert kernel_cache.digest_of(forces.__name__) == kernel_cache.SOURCES
+    assert kernel_cache.digest_of("bondem.engine.step") == kernel_cache.SOURCES_2D
+    assert kernel_cache.SOURCES != kernel_cache.SOURCES_2D
