@@ -13,15 +13,15 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 from ..contact.model import ContactModel, Linear
 from ..validation import BondemInputError, in_range, integer, positive
 from .compaction import INITIAL_FRACTION, CellCompaction, Packing, WallCompaction
+from .placement import TRIES_PER_PARTICLE as TRIES_PER_DISK
+from .placement import place
 
 PACKING_FRACTION_GUESS = 0.82  # dense 2D polydisperse packing: sets the number of disks
-TRIES_PER_DISK = 400
 
 
 def radii(n: int, distribution: str, rng: np.random.Generator, *, rmin: float | None = None,
@@ -94,59 +94,6 @@ def mean_disk_area(distribution: str, **kw) -> float:
     return float(np.mean(np.pi * r**2))
 
 
-@numba.njit(cache=True)
-def _place_rsa(r, box, rng, tries):
-    """Random sequential addition: disk k takes the first of up to ``tries`` uniform random
-    positions that overlaps no placed disk (drawn from ``rng`` as needed: memory O(n)).
-    Returns positions and the index of the first disk that found no room (-1 if all placed).
-    Cell list of side 2 max(R).
-    """
-    n = r.shape[0]
-    xmin, xmax, ymin, ymax = box[0], box[1], box[2], box[3]
-    h = 2.0 * r.max()
-    nx = max(1, int((xmax - xmin) / h))
-    ny = max(1, int((ymax - ymin) / h))
-    hx = (xmax - xmin) / nx
-    hy = (ymax - ymin) / ny
-    head = np.full(nx * ny, -1, np.int64)
-    nxt = np.full(n, -1, np.int64)
-    x = np.zeros((n, 2))
-    for k in range(n):
-        rk = r[k]
-        placed = False
-        for _ in range(tries):
-            px = xmin + rk + rng.random() * (xmax - xmin - 2 * rk)
-            py = ymin + rk + rng.random() * (ymax - ymin - 2 * rk)
-            cx = min(nx - 1, int((px - xmin) / hx))
-            cy = min(ny - 1, int((py - ymin) / hy))
-            free = True
-            for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
-                for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
-                    q = head[gx * ny + gy]
-                    while q >= 0:
-                        dx = px - x[q, 0]
-                        dy = py - x[q, 1]
-                        if dx * dx + dy * dy < (rk + r[q]) ** 2:
-                            free = False
-                            break
-                        q = nxt[q]
-                    if not free:
-                        break
-                if not free:
-                    break
-            if free:
-                x[k, 0] = px
-                x[k, 1] = py
-                c = cx * ny + cy
-                nxt[k] = head[c]
-                head[c] = k
-                placed = True
-                break
-        if not placed:
-            return x, k
-    return x, -1
-
-
 def place_random(r: np.ndarray, box, rng: np.random.Generator) -> np.ndarray:
     """Centres [m] for disks of radii ``r`` placed at random without overlap in ``box`` =
     (xmin, xmax, ymin, ymax), largest first. Raises if the disks do not fit.
@@ -166,15 +113,12 @@ def place_random(r: np.ndarray, box, rng: np.random.Generator) -> np.ndarray:
         The centres [m], shape (n, 2), in the order of ``r``.
     """
     box = np.asarray(box, float)
-    order = np.argsort(-r, kind="stable")
-    x, failed = _place_rsa(r[order], box, rng, TRIES_PER_DISK)
+    out, failed = place(r, box[0::2], box[1::2], rng)
     if failed >= 0:
         frac = float(np.sum(np.pi * r**2) / ((box[1] - box[0]) * (box[3] - box[2])))
         raise BondemInputError(f"place_random: no room for disk {failed} after "
                                f"{TRIES_PER_DISK} tries (solid fraction {frac:.3f}; random "
                                "placement needs well below 0.5)")
-    out = np.empty_like(x)
-    out[order] = x
     return out
 
 

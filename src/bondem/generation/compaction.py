@@ -24,10 +24,13 @@ import numpy as np
 
 from ..contact.model import ContactModel
 from ..validation import BondemInputError, in_range, integer, positive
+from .servo import FAST_GROWTH, RadiusServo, initial_servo_state, servo_parameters
+
+__all__ = ["FAST_GROWTH", "INITIAL_FRACTION", "STAGE_STEPS", "CellCompaction", "Packing",
+           "WallCompaction", "restore"]
 
 INITIAL_FRACTION = 0.40  # random sequential placement succeeds well below its 0.547 limit
 STAGE_STEPS = 200  # steps of a growth stage between walls (the default)
-FAST_GROWTH = 2e-3  # the fastest radius growth of a stage [-]
 
 
 @dataclass
@@ -112,9 +115,10 @@ class _Process:
         return self.packing()
 
 
-class WallCompaction(_Process):
+class WallCompaction(RadiusServo, _Process):
     """Radius expansion inside four fixed walls to a mean wall ``pressure`` [Pa] (or to a
-    ``porosity``); see ``generation.compact`` for the method and the parameters."""
+    ``porosity``); see ``generation.compact`` for the method and the parameters (the
+    stage itself is the shared ``servo.RadiusServo``)."""
 
     kind = "walls"
     unit = "stage"
@@ -130,16 +134,9 @@ class WallCompaction(_Process):
         from ..simulation import Simulation
         from ..walls import Line
 
-        self.p = {"box": tuple(float(b) for b in box), "density": float(density),
-                  "thickness": float(thickness), "pressure": positive("pressure", pressure),
-                  "tolerance": in_range("tolerance", tolerance, 1e-6, 0.5),
-                  "stage_steps": integer("stage_steps", stage_steps, 1),
-                  "max_stages": integer("max_stages", max_stages, 1),
-                  "porosity": None if porosity is None else float(porosity)}
-        phi = self.p["porosity"]
-        if phi is not None and not 0.0 < phi < 1.0 - INITIAL_FRACTION:
-            raise BondemInputError(f"porosity={porosity!r}: must be in "
-                                   f"(0, {1 - INITIAL_FRACTION})")
+        self.p = servo_parameters(box, density, pressure, tolerance, stage_steps,
+                                  max_stages, porosity, INITIAL_FRACTION,
+                                  thickness=float(thickness))
         model = _model(contact, friction)
         self.r = np.asarray(r, float)
         self.sim = Simulation(contact=model, thickness=thickness, local_damping=local_damping,
@@ -149,22 +146,9 @@ class WallCompaction(_Process):
         for point, normal in (((x0, 0), (1, 0)), ((x1, 0), (-1, 0)), ((0, y0), (0, 1)),
                               ((0, y1), (0, -1))):
             self.sim.add_wall(Line(point=point, normal=normal))
-        self.v = {"scale": s0, "prev": None, "stage": 0, "pw": 0.0, "phi": math.nan,
-                  "converged": False}
+        self.v = initial_servo_state(s0)
 
-    # ------------------------------------------------------------------ checkpoints
-    def state(self) -> dict:
-        return {"kind": self.kind, "p": self.p, "v": self.v, "r": self.r}
-
-    @classmethod
-    def restore(cls, sim, state: dict) -> WallCompaction:
-        self = cls.__new__(cls)
-        self.sim, self.r = sim, np.asarray(state["r"], float)
-        self.p = dict(state["p"], box=tuple(state["p"]["box"]))
-        self.v = dict(state["v"])
-        return self
-
-    # ------------------------------------------------------------------ stepping
+    # ------------------------------------------------------------------ the servo's hooks
     def _wall_pressure(self) -> float:
         box, t = self.p["box"], self.p["thickness"]
         w, h = box[1] - box[0], box[3] - box[2]
@@ -172,62 +156,22 @@ class WallCompaction(_Process):
         return float(np.mean([abs(float(wall.force @ wall.normal)) / (length * t)
                               for wall, length in zip(self.sim.walls, lengths, strict=True)]))
 
-    def advance(self) -> bool:
-        """One growth stage; True once converged (the radii are then left as they are)."""
+    def _porosity(self) -> float:
         from ..measure import porosity as porosity_in
 
-        p, v, sim = self.p, self.v, self.sim
-        if v["converged"]:
-            return True
-        if v["stage"] >= p["max_stages"]:
-            goal = (f"porosity {p['porosity']}" if p["porosity"] is not None
-                    else f"{p['pressure']:.4g} Pa")
-            raise BondemInputError(f"compact: no equilibrium at {goal} after "
-                                   f"{p['max_stages']} stages (reached {v['pw']:.4g} Pa); "
-                                   "raise max_stages or check the stiffness")
-        v["stage"] += 1
-        sim.run(p["stage_steps"])
-        pw = v["pw"] = self._wall_pressure()
-        scale, prev, target_phi = v["scale"], v["prev"], p["porosity"]
-        if target_phi is not None:
-            phi = v["phi"] = porosity_in(sim, p["box"])
-            if _max_overlap(sim) > 0.05:
-                raise BondemInputError(f"porosity={target_phi!r}: not reachable by compaction"
-                                       f" (overlaps beyond 5 % of the radii at porosity "
-                                       f"{phi:.4f}, wall pressure {pw:.4g} Pa)")
-            reached = phi <= target_phi + 1e-4
-            if reached and _unbalanced(sim) < 1e-2:
-                v["converged"] = True
-                return True
-            # the solid area grows as scale²; once there, only relax
-            growth = 0.0 if reached else min(FAST_GROWTH,
-                                             math.sqrt((1 - target_phi) / (1 - phi)) - 1)
-        else:
-            pressure = p["pressure"]
-            err = pw / pressure - 1.0
-            if abs(err) < p["tolerance"] and _unbalanced(sim) < 1e-2:
-                v["converged"] = True
-                return True
-            if pw < 0.05 * pressure or prev is None or pw == prev[1]:
-                growth = FAST_GROWTH if err < 0 else -2e-4  # loose: grow fast (nothing to servo on)
-            else:  # secant on p(scale), clipped: the contact network is stiff near jamming
-                slope = (pw - prev[1]) / (scale - prev[0])
-                growth = (pressure - pw) / slope / scale if slope > 0 else 2e-4 * -np.sign(err)
-                growth = float(np.clip(growth, -5e-4, 1e-3))
-        v["prev"] = [scale, pw]
-        v["scale"] = scale * (1.0 + growth)
-        self._set_radii(v["scale"] * self.r)
-        return False
+        return porosity_in(self.sim, self.p["box"])
+
+    def _max_overlap(self) -> float:
+        return _max_overlap(self.sim)
+
+    def _unbalanced(self) -> float:
+        return _unbalanced(self.sim)
 
     def _set_radii(self, r) -> None:
         pt = self.sim.particles
         pt.radius = np.ascontiguousarray(r)
         pt.mass = self.p["density"] * np.pi * r**2 * self.p["thickness"]
         pt.inertia = 0.5 * pt.mass * r**2
-
-    def status(self) -> dict:
-        target = self.p["pressure"] if self.p["porosity"] is None else math.nan
-        return {"pressure": self.v["pw"], "target": target, "stage": self.v["stage"]}
 
     def packing(self):
         from ..measure import coordination_number

@@ -34,6 +34,7 @@ from ..state import FIX_X, FIX_Y
 from ..validation import BondemInputError, positive
 from .curves import elastic_constants, peak
 from .interaction_forces import bond_loads, pair_force, wall_contact
+from .reductions import coordination, force_ratio, stress_invariants
 
 if TYPE_CHECKING:
     from ..simulation import Simulation
@@ -261,15 +262,10 @@ def coordination_number(sim: Simulation) -> dict:
         ``mean`` and ``mechanical`` [-], the counts above, ``per_particle`` (an array).
     """
     it = _interactions(sim)
-    n = sim.particles.n
-    c = it.contacts + it.bonds
-    n0 = int(np.sum(it.z == 0))
-    n1 = int(np.sum(it.z == 1))
-    active = n - n0 - n1
-    return {"mean": 2.0 * c / n,
-            "mechanical": (2.0 * c - n1) / active if active else math.nan,
+    z = coordination(it.z, it.contacts + it.bonds, 2)  # Σ_{z>=2} z = 2 (C + B) - N1
+    return {"mean": z["mean"], "mechanical": z["mechanical"],
             "contacts": it.contacts, "bonds": it.bonds, "wall_contacts": it.walls,
-            "particles": n, "rattlers": n0 + n1, "per_particle": it.z}
+            "particles": sim.particles.n, "rattlers": z["rattlers"], "per_particle": it.z}
 
 
 # ---------------------------------------------------------------------------- porosity
@@ -397,10 +393,7 @@ def unbalanced_force_ratio(sim: Simulation) -> float:
     if not free.any():
         return math.nan
     mean_net = float(np.mean(np.hypot(p.force[free, 0], p.force[free, 1])))
-    nc = it.contacts + it.bonds + it.walls
-    if nc == 0 or it.fmag == 0.0:
-        return 0.0 if mean_net == 0.0 else math.nan
-    return mean_net / (it.fmag / nc)
+    return force_ratio(mean_net, it.fmag, it.contacts + it.bonds + it.walls)
 
 
 def inertial_number(strain_rate: float, diameter: float, density: float,
@@ -435,4 +428,4 @@ def inertial_number(strain_rate: float, diameter: float, density: float,
 
 
 __all__ = ["coordination_number", "disk_area_in_box", "elastic_constants", "inertial_number",
-           "peak", "porosity", "stress", "unbalanced_force_ratio"]
+           "peak", "porosity", "stress", "stress_invariants", "unbalanced_force_ratio"]
