@@ -122,15 +122,25 @@ def clear_row(h, k):
 @keyed
 @njit(cache=True, parallel=True)
 def pair_forces(law, x, v, omega, radius, mass, mat, start, partner, hist, coef, dt,
-                fpair, tpi, tpj, eblock):
+                step_disp, fpair, tpi, tpj, eblock):
     """Each listed pair's force on i and torques on i and j into its rows of ``fpair``,
     ``tpi``, ``tpj`` (zero for a pair not touching, whose history is then cleared); the
     energies dissipated this step per block of owners into eblock[b, 0:5] (dashpot, slip,
-    rolling, twisting, hysteresis). ``dt`` = 0: a probe (nothing advances)."""
+    rolling, twisting, hysteresis). ``dt`` = 0: a probe (nothing advances).
+
+    ``step_disp`` [m]: the largest displacement of a particle over this step (< 0: unknown,
+    as in a probe). A pair farther apart than R_i + R_j + 2 step_disp was apart at the last
+    evaluation too, so its history is clear already (cleared then, or known clear by the
+    same argument, down to an evaluation that checked every row): it is skipped without
+    reading its history row, the stream of the listed pairs' histories being most of the
+    memory traffic of a step."""
     n = x.shape[0]
     nb = (n + BLOCK - 1) // BLOCK
     single = coef.shape[0] == 1
+    skip = step_disp >= 0.0
+    reach = 2.0 * step_disp
     for b in prange(nb):
+        c00 = coef[0, 0]  # one material: the row taken once (a view per contact costs)
         e_damp = 0.0
         e_slip = 0.0
         e_roll = 0.0
@@ -144,15 +154,23 @@ def pair_forces(law, x, v, omega, radius, mass, mat, start, partner, hist, coef,
             mi = mass[i]
             mati = 0 if single else mat[i]
             for k in range(start[i], start[i + 1]):
-                off = hist[k, H3_BOND]
                 j = partner[k]
                 dx = x[j, 0] - xi
                 dy = x[j, 1] - yi
                 dz = x[j, 2] - zi
                 rj = radius[j]
                 rs = ri + rj
-                rc = rs - off  # the reach: R_i + R_j less a broken bond's reference overlap
                 d2 = dx * dx + dy * dy + dz * dz
+                if skip:
+                    far = (rs + reach) * (1.0 + 1e-12)  # 1e-12: the rounding of d2, rs
+                    if d2 >= far * far:  # apart now and at the last evaluation
+                        for c in range(3):
+                            fpair[k, c] = 0.0
+                            tpi[k, c] = 0.0
+                            tpj[k, c] = 0.0
+                        continue
+                off = hist[k, H3_BOND]
+                rc = rs - off  # the reach: R_i + R_j less a broken bond's reference overlap
                 if off < 0.0 or d2 >= rc * rc:  # apart, or bonded (a bond carries it all)
                     if off >= 0.0:
                         clear_row(hist, k)
@@ -168,7 +186,7 @@ def pair_forces(law, x, v, omega, radius, mass, mat, start, partner, hist, coef,
                 mj = mass[j]
                 (fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, fn, ed, es, er, et, eh
                  ) = contact(
-                    law, coef[mati, 0 if single else mat[j]], hist, k, ov,
+                    law, c00 if single else coef[mati, mat[j]], hist, k, ov,
                     dx * inv, dy * inv, dz * inv, ri - half, rj - half,
                     v[i, 0], v[i, 1], v[i, 2], v[j, 0], v[j, 1], v[j, 2],
                     omega[i, 0], omega[i, 1], omega[i, 2], omega[j, 0], omega[j, 1],
@@ -196,15 +214,25 @@ def pair_forces(law, x, v, omega, radius, mass, mat, start, partner, hist, coef,
 
 @njit(cache=True, inline="always")
 def wall_contacts(law, i, b, x, v, omega, radius, mass, mat, wall_p, wall_geo, wall_v,
-                  wall_mat, wall_hist, coef, dt, wblock, eblock, fx, fy, fz, tx, ty, tz):
+                  wall_mat, wall_hist, coef, dt, step_disp, wblock, eblock, fx, fy, fz, tx,
+                  ty, tz):
     """Add the walls' forces and torques on particle i (walls in order) to (fx ... tz);
     the reactions into wblock[b, w], the dissipation into eblock[b, 0:5]. The history of
-    particle i with wall w is row i nw + w of ``wall_hist``."""
+    particle i with wall w is row i nw + w of ``wall_hist``. ``step_disp`` [m] >= 0: the
+    largest displacement of a particle over this step; a wall's gap changes by at most it
+    plus the wall's own step |v_w| dt (the gap is 1-Lipschitz in the relative position), so
+    a particle farther than that was apart at the last evaluation too and its row is clear
+    already: not read (as ``pair_forces``)."""
     nw = wall_p.shape[0]
     for w in range(nw):
         row = i * nw + w
         nx, ny, nz, ov, li, lj, r_eff = wall_gap(x, radius, wall_p, wall_geo, i, w)
         if ov <= 0.0:
+            if step_disp >= 0.0:
+                vw = math.sqrt(wall_v[w, 0] ** 2 + wall_v[w, 1] ** 2 + wall_v[w, 2] ** 2)
+                ax = abs(x[i, 0]) + abs(x[i, 1]) + abs(x[i, 2]) + radius[i]
+                if ov < -(step_disp + vw * dt) * (1.0 + 1e-9) - 1e-15 * ax:
+                    continue
             clear_row(wall_hist, row)
             continue
         wm = wall_mat[w] if wall_mat[w] >= 0 else mat[i]

@@ -21,7 +21,7 @@ from numba import njit, prange
 from ..engine.particles import _local_damping  # Cundall's damping: the 2D law, shared
 from ..kernel_cache import keyed
 from .forces import wall_contacts
-from .layout import BLOCK, EB_DMAX, EB_EXT, EB_GRAV, EB_LOCAL
+from .layout import BLOCK, EB_DMAX, EB_EXT, EB_GRAV, EB_LOCAL, EB_STEP
 from .quaternion import drift_orientation
 
 
@@ -39,8 +39,8 @@ def _half_kick(vel, f, fext, inv_m, fixed, alpha, h):
 def start_step(x, v, q, omega, force, torque, mass, inertia, dof, fext, text, xbuild, alpha,
                dt, eblock):
     """The first half of a step (module doc); per block into ``eblock``: local damping,
-    prescribed work, largest squared displacement since the last rebuild. Returns the
-    latter's maximum."""
+    prescribed work, largest squared displacement since the last rebuild and of this step
+    (the stored positions' difference: exact). Returns the two maxima [m²]."""
     n = x.shape[0]
     nb = (n + BLOCK - 1) // BLOCK
     h = 0.5 * dt
@@ -48,6 +48,7 @@ def start_step(x, v, q, omega, force, torque, mass, inertia, dof, fext, text, xb
         eloc = 0.0
         wext = 0.0
         dm = 0.0
+        ds = 0.0
         for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
             fl = dof[i]
             inv_m = 1.0 / mass[i]
@@ -64,28 +65,37 @@ def start_step(x, v, q, omega, force, torque, mass, inertia, dof, fext, text, xb
                 eloc += e
                 wext += we
             d2 = 0.0
+            s2 = 0.0
             for c in range(3):
-                x[i, c] += dt * v[i, c]
+                old = x[i, c]
+                x[i, c] = old + dt * v[i, c]
                 dd = x[i, c] - xbuild[i, c]
                 d2 += dd * dd
+                st = x[i, c] - old
+                s2 += st * st
             drift_orientation(q, i, omega[i, 0], omega[i, 1], omega[i, 2], dt)
             dm = max(dm, d2)
+            ds = max(ds, s2)
         eblock[b, EB_LOCAL] = eloc
         eblock[b, EB_EXT] = wext
         eblock[b, EB_DMAX] = dm
-    return eblock[:nb, EB_DMAX].max()
+        eblock[b, EB_STEP] = ds
+    return eblock[:nb, EB_DMAX].max(), eblock[:nb, EB_STEP].max()
 
 
 @keyed
 @njit(cache=True, parallel=True)
 def finish_step(law, x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext,
                 text, start, rstart, rpair, fpair, tpi, tpj, wall_p, wall_geo, wall_v,
-                wall_mat, wall_hist, coef, gravity, alpha, dt, kick, eblock, wblock):
+                wall_mat, wall_hist, coef, gravity, alpha, dt, step_disp, kick, eblock,
+                wblock):
     """The second half of a step (module doc): the net force and torque of each particle
     (pairs, walls, gravity, loads) into ``force``/``torque``, then, with ``kick``, the
     second half kick. Adds the walls' dissipation, local damping and prescribed work to the
     block partials ``eblock`` (set by ``start_step`` and ``pair_forces``), sets the gravity
-    and load work; the walls' reactions per block into ``wblock``. ``dt`` = 0: a probe."""
+    and load work; the walls' reactions per block into ``wblock``. ``dt`` = 0: a probe.
+    ``step_disp`` [m]: the largest displacement of this step (< 0: unknown),
+    which lets a wall far from a particle skip its history row (``forces.wall_contacts``)."""
     n = x.shape[0]
     nb = (n + BLOCK - 1) // BLOCK
     nw = wall_p.shape[0]
@@ -122,7 +132,8 @@ def finish_step(law, x, v, omega, force, torque, radius, mass, inertia, mat, dof
             if nw:
                 fx, fy, fz, tx, ty, tz = wall_contacts(
                     law, i, b, x, v, omega, radius, mass, mat, wall_p, wall_geo, wall_v,
-                    wall_mat, wall_hist, coef, dt, wblock, eblock, fx, fy, fz, tx, ty, tz)
+                    wall_mat, wall_hist, coef, dt, step_disp, wblock, eblock, fx, fy, fz, tx,
+                    ty, tz)
             force[i, 0] = fx
             force[i, 1] = fy
             force[i, 2] = fz

@@ -37,7 +37,8 @@ EB_LOCAL = 5
 EB_GRAV = 6
 EB_EXT = 7
 EB_DMAX = 8  # largest squared displacement since the last rebuild [m²]
-NEBLOCK = 9
+EB_STEP = 9  # largest squared displacement of this step [m²] (``forces``: skipping)
+NEBLOCK = 10
 
 # integer status words ``info`` (I_NPAIR, I_NBUILD, I_NEEDED) and the return codes of
 # run_steps (DONE, OVERFLOW, BLOWUP): those of 2D (``engine.layout``)

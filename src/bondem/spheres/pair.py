@@ -261,7 +261,7 @@ def contact_energy(law, c, h, k, ov, r_eff):
 
 
 @keyed  # compiles in other files' code and constants (kernel_cache.py)
-@njit(cache=True)
+@njit(cache=True, _nrt=False)  # no reference counts: no atomic inc/dec of c's and h's
 def sphere_contact_call(law, c, h, k, ov, nx, ny, nz, li, lj, vix, viy, viz, vjx, vjy, vjz,
                         wix, wiy, wiz, wjx, wjy, wjz, m_eff, r_eff, dt):
     """``sphere_contact`` compiled once as a function of its own (called, not inlined):

@@ -12,7 +12,6 @@ import math
 import numba
 import numpy as np
 
-from ..neighbors import suggested_capacity
 from ..state import digest
 from . import layout as L
 from .neighbors import cell_capacity3
@@ -20,7 +19,9 @@ from .pair import hist3_flip, nhist3
 from .step import run_steps
 
 MAX_CHUNK = 20_000  # steps per compiled call when no callback is due (bounds wall tables)
-PAIRS_PER_PARTICLE = 8.0  # initial list capacity; the list grows on overflow
+PAIRS_PER_PARTICLE = 5.0  # initial list capacity; the list grows on overflow (a settled
+# pile of spheres, radii ±20 %, skin 0.2 d: 4.3 listed pairs a sphere)
+HEADROOM = 1.15  # capacity / pairs needed after an overflow (each pair costs 224 B)
 PARALLEL_MIN_PARTICLES = 2000  # below: one thread unless ``threads`` is given (as 2D)
 SCRATCH = ("_eblock", "_wblock", "_wall_p", "_wall_geo", "_wall_mat", "_wall_force",
            "_inside")  # remade at each run entry, not saved
@@ -65,7 +66,7 @@ class RunContext3:
         self._list_valid = False
 
     def _grow(self, needed: int) -> None:
-        cap = max(suggested_capacity(self.particles.n, needed), self._partner.shape[0])
+        cap = max(64, math.ceil(HEADROOM * needed), self._partner.shape[0])
         for name in ("_partner", "_partner2", "_rpair", "_hist", "_hist2", "_fpair", "_tpi",
                      "_tpj"):
             old = getattr(self, name)

@@ -5,6 +5,8 @@ run-time argument: one compilation serves every law (the scalar laws branch on i
 
 from __future__ import annotations
 
+import math
+
 from numba import njit
 
 from ..kernel_cache import keyed
@@ -56,8 +58,8 @@ def reduce_step(energy, eblock, nb, wblock, wall_force, wall_v, dt):
 def run_steps(law, nsteps, mode, dt, x, v, q, omega, force, torque, fext, text, radius,
               mass, inertia, mat, pid, dof, xbuild, wall_hist, skin, start, partner, hist,
               start2, partner2, hist2, pos_of_id, hist_flip, cell_start, rstart, rpair, info,
-              fpair, tpi, tpj, coef, wall_p, wall_geo, wall_vt, wall_mat, wall_force, gravity,
-              alpha, energy, eblock, wblock):
+              fpair, tpi, tpj, coef, wall_p, wall_geo, wall_vt, wall_mat, wall_force,
+              gravity, alpha, energy, eblock, wblock):
     """Advance ``nsteps`` velocity-Verlet steps; ``wall_vt[k]``: the wall velocities of
     step k (at its mid-time). ``mode``: STEPS; MID_STEP: the first step has drifted already
     (a retry after an overflow): it rebuilds, then goes on; PROBE: the forces and torques
@@ -78,17 +80,19 @@ def run_steps(law, nsteps, mode, dt, x, v, q, omega, force, torque, fext, text, 
     step_dt = 0.0 if probe else dt
     for k in range(1 if probe else nsteps):
         need = False
+        step_disp = -1.0  # unknown (a probe, a retried step): every history row is checked
         if mode == MID_STEP and k == 0:
             need = True
         elif not probe:
-            dmax2 = start_step(x, v, q, omega, force, torque, mass, inertia, dof, fext, text,
-                               xbuild, alpha, dt, eblock)
+            dmax2, step2 = start_step(x, v, q, omega, force, torque, mass, inertia, dof,
+                                      fext, text, xbuild, alpha, dt, eblock)
             for w in range(nw):
                 for c in range(3):
                     wall_p[w, c] += dt * wall_vt[k, w, c]
             if not dmax2 < blowup2:  # NaN compares false
                 return k, BLOWUP
             need = dmax2 > half_skin2
+            step_disp = math.sqrt(step2)
         if need:
             if not rebuild(x, v, q, omega, force, torque, fext, text, radius, mass, inertia,
                            mat, dof, pid, xbuild, wall_hist, nw, skin, start, partner, hist,
@@ -96,11 +100,11 @@ def run_steps(law, nsteps, mode, dt, x, v, q, omega, force, torque, fext, text, 
                            rpair, info):
                 return k, OVERFLOW
         pair_forces(law, x, v, omega, radius, mass, mat, start, partner, hist, coef, step_dt,
-                    fpair, tpi, tpj, eblock)
+                    step_disp, fpair, tpi, tpj, eblock)
         finish_step(law, x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext,
                     text, start, rstart, rpair, fpair, tpi, tpj, wall_p, wall_geo,
-                    wall_vt[k], wall_mat, wall_hist, coef, gravity, alpha, step_dt, not probe,
-                    eblock, wblock)
+                    wall_vt[k], wall_mat, wall_hist, coef, gravity, alpha, step_dt, step_disp,
+                    not probe, eblock, wblock)
         if probe:
             for w in range(nw):
                 for c in range(3):
