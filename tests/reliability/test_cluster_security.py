@@ -12,6 +12,7 @@ Every cluster here is tiny (one worker); the SLURM one runs its job script throu
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import socket
 import stat
@@ -71,6 +72,26 @@ def write_credentials(sec: Security, folder: Path) -> tuple[str, str, str]:
     return tuple(paths)
 
 
+def refused(exc: type, match: str, *args, **kwargs) -> None:
+    """``Client(*args, **kwargs)`` must fail with ``exc``; the half-made client is then
+    collected at once, here. Left to the garbage collector, its ``__del__`` (``close``,
+    which takes its loop runner's lock) may run inside the next client's thread start,
+    while the thread that starts it holds that lock: distributed then deadlocks (seen
+    here: the suite hung in ``Thread.start`` from a fresh clone)."""
+    gc.collect()  # the garbage of earlier clients first, in this thread
+    with pytest.raises(exc, match=match or None):
+        Client(*args, **kwargs)
+    gc.collect()
+
+
+@pytest.fixture(autouse=True)
+def _collected():
+    """Each test starts with the garbage of the last collected (see ``refused``)."""
+    gc.collect()
+    yield
+    gc.collect()
+
+
 # ---------------------------------------------------------------- a running local campaign
 def test_campaign_scheduler_refuses_clients_without_its_credentials(tmp_path):
     busy = socket.socket()  # Dask's old default dashboard port, taken: no warning for it
@@ -99,12 +120,11 @@ def test_campaign_scheduler_refuses_clients_without_its_credentials(tmp_path):
                 assert http_status(f"{base}/status") == 404
                 assert http_status(f"{base}/json/identity.json") == 404
                 # a client with no credentials, with a certificate of its own, or plain tcp
-                with pytest.raises(TypeError, match="TLS"):  # no TLS context at all
-                    Client(address, timeout=5)
-                with pytest.raises(OSError, match="certificate|TLS|SSL"):  # the handshake
-                    Client(address, security=Security.temporary(), timeout=5)
-                with pytest.raises(OSError):  # plain tcp to the TLS port
-                    Client(address.replace("tls://", "tcp://"), timeout=5)
+                refused(TypeError, "TLS", address, timeout=5)  # no TLS context at all
+                refused(OSError, "certificate|TLS|SSL", address,  # the handshake
+                        security=Security.temporary(), timeout=5)
+                refused(OSError, "", address.replace("tls://", "tcp://"),  # plain tcp
+                        timeout=5)
                 # with the campaign's credentials, a second client runs code
                 with Client(address, security=client.security, timeout=10) as other:
                     assert other.submit(lambda: 1 + 1).result(timeout=30) == 2
@@ -284,8 +304,8 @@ def test_slurm_campaign_keys_live_in_a_private_folder_only_while_it_runs(tmp_pat
         for addr, w in K.workers(client).items():
             assert addr.startswith("tls://127.0.0.1:") and w["nanny"].startswith("tls://")
         assert client.submit(lambda: 7).result(timeout=30) == 7
-        with pytest.raises(OSError, match="certificate|TLS|SSL"):
-            Client(address, security=Security.temporary(), timeout=5)
+        refused(OSError, "certificate|TLS|SSL", address, security=Security.temporary(),
+                timeout=5)
         http = client.cluster.scheduler.http_server
         assert http.address == "127.0.0.1"
     assert not (out / S.FOLDER).exists()
