@@ -1,8 +1,8 @@
 """The Simulation: particles, walls, bonds, a contact model, and the user's API to build and
 run them (a facade: the run's bookkeeping is in ``run_context.py``, the state checks in
-``state_checks.py``, the compiled step in ``engine``). It is over 500 lines because of its
-docstrings: nearly half of it is the numpydoc reference of the user's main class
-(parameters, returns and their units, issue 30); its code stays near 400 lines."""
+``state_checks.py``, bonding in ``bonds/facade.py``, the compiled step in ``engine``). It is over
+500 lines because of its docstrings: nearly half of it is the numpydoc reference of the
+user's main class (parameters, returns and their units, issue 30)."""
 
 from __future__ import annotations
 
@@ -14,14 +14,12 @@ import numpy as np
 
 from . import engine
 from .bonds import layout as BL
-from .bonds.model import BondModel
-from .bonds.store import Bonds, break_table
-from .bonds.table import set_reference
+from .bonds.facade import Bonding
+from .bonds.store import Bonds
 from .contact.model import ContactModel
 from .integrator import DEFAULT_SAFETY, bond_critical_time_step, critical_time_step
 from .io import checkpoint
 from .materials import Material
-from .neighbors import pairs_within
 from .periodic_cell.view import PeriodicMixin
 from .run_context import DERIVED, MAX_CHUNK, SCRATCH, RunContext
 from .state import FIX_ROT, FIX_X, FIX_Y, Particles
@@ -39,7 +37,7 @@ from .validation import (
 from .walls import Wall
 
 
-class Simulation(StateChecks, RunContext, PeriodicMixin):
+class Simulation(StateChecks, RunContext, PeriodicMixin, Bonding):
     """A 2D DEM simulation of disks (cylinders of thickness t).
 
     Build it (``add_particles``, ``add_wall``, ``bond``, ``prescribe``), ``run`` it, read
@@ -340,116 +338,6 @@ class Simulation(StateChecks, RunContext, PeriodicMixin):
         """
         self.particles.dof[self._ids(ids)] = 0
 
-    # ------------------------------------------------------------------ bonds
-    def bond(self, pairs, model: BondModel) -> np.ndarray:
-        """Bond particle pairs with ``model``; returns the new bonds' indices.
-
-        Each bond takes the current configuration as its unstressed reference (eqs. 4-6): its
-        material points I1, I2 coincide on the line of centres, where the disks touch (the
-        middle of the overlap, or of the gap for an interposed binder), and δn is measured
-        from the current distance (R1 + R2 for disks exactly in contact).
-
-        Parameters
-        ----------
-        pairs : (k, 2) array_like of int
-            Particle ids, each pair once, not already bonded, no particle with itself.
-        model : BondModel
-            The cohesion law (stiffnesses [N/m], [N m/rad]), failure criterion (strengths
-            [N], [N m]), damage and plasticity of the bonds.
-
-        Returns
-        -------
-        (k,) ndarray of int
-            The new bonds' indices in ``bonds`` [-].
-        """
-        if not isinstance(model, BondModel):
-            raise BondemInputError(f"model={model!r}: expected bondem.bonds.BondModel")
-        given = pairs
-        try:
-            pairs = np.atleast_2d(np.asarray(pairs))
-        except (TypeError, ValueError):  # ragged nesting
-            raise BondemInputError(f"pairs={given!r:.80}: expected (k, 2) integer particle "
-                                   "ids") from None
-        if pairs.size == 0:
-            return np.zeros(0, np.int64)
-        if pairs.ndim != 2 or pairs.shape[1] != 2:
-            raise BondemInputError(f"pairs: expected shape (k, 2), got {pairs.shape}")
-        if has_bool(given):  # numpy turns them into 0/1
-            raise BondemInputError(f"pairs={given!r:.80}: expected integer particle ids "
-                                   "(bools are refused)")
-        ids = self._ids(pairs.ravel(), "pairs").reshape(-1, 2)
-        same = ids[:, 0] == ids[:, 1]
-        if same.any():
-            raise BondemInputError(f"pairs[{int(np.argmax(same))}]: a particle cannot be "
-                                   "bonded to itself")
-        lo, hi = ids.min(axis=1), ids.max(axis=1)
-        key = lo * self.particles.n + hi
-        old = self.bonds.int[:, :2]
-        old_key = old.min(axis=1) * self.particles.n + old.max(axis=1)
-        dup = np.isin(key, old_key) | (np.unique(key, return_counts=True)[1].max() > 1)
-        if np.any(dup):
-            raise BondemInputError("pairs: a pair is given twice or is already bonded")
-        self._validate_state()
-        p = self.particles
-        k = ids.shape[0]
-        r1, r2 = p.radius[ids[:, 0]], p.radius[ids[:, 1]]
-        with np.errstate(over="ignore", under="ignore", invalid="ignore"):
-            kn, kt, kr = model.law.stiffness(r1, r2)
-        for name, k_ in (("kn", kn), ("kt", kt), ("kr", kr)):
-            if not (np.isfinite(k_).all() and (k_ >= 0).all()):
-                b = int(np.argmax(~(np.isfinite(k_) & (k_ >= 0))))
-                raise BondemInputError(
-                    f"model.law: bond {name}={float(k_[b])!r} for the radii "
-                    f"{float(r1[b])!r}, {float(r2[b])!r} m of pairs[{b}] is not a finite "
-                    "number >= 0 (binder young × width_ratio too large for float64?)")
-        ints, par = model.table(ids, (kn, kt, kr), p.mass[ids], p.inertia[ids])
-        new = self.bonds.append(ints, np.zeros((k, BL.NREF)), par)
-        off = self._image_offsets(ids)
-        for k_, b in enumerate(new):  # few calls, at set-up; the kernel does the geometry
-            set_reference(b, self.bonds.int[b, 0], self.bonds.int[b, 1], p.x, p.theta,
-                          p.radius, self.bonds.int, self.bonds.ref, off[k_, 0], off[k_, 1])
-        self._list_valid = False  # the contact list must learn which pairs are bonded
-        return new
-
-    def bond_touching(self, model: BondModel, gap: float = 0.0) -> np.ndarray:
-        """Bond every pair closer than r_i + r_j + ``gap``, across the periodic cell's sides
-        too.
-
-        Parameters
-        ----------
-        model : BondModel
-            The bonds' law, criterion, damage and plasticity (see ``bond``).
-        gap : float, optional
-            Largest surface gap bonded [m], >= 0; 0 (the default): touching or overlapping
-            pairs (pairs at exact contact count, with a tolerance of 1e-9 of the smallest
-            radius).
-
-        Returns
-        -------
-        (k,) ndarray of int
-            The new bonds' indices in ``bonds`` [-].
-        """
-        gap = positive("gap", gap, allow_zero=True)
-        p = self.particles
-        if p.n == 0:
-            return self.bond(np.zeros((0, 2), np.int64), model)  # checks the model
-        self._validate_state()
-        reach = gap + 1e-9 * float(p.radius.min())
-        pairs = (self._periodic_pairs(reach) if self._cellv.shape[0]
-                 else pairs_within(p.x, p.radius, reach))
-        return self.bond(pairs, model)
-
-    @property
-    def breaks(self) -> dict[str, np.ndarray]:
-        """Every bond failure so far, one entry per break, as named columns (a dict of
-        arrays): ``step`` [-], ``time`` [s], ``bond`` (its index), particle ids ``i``,
-        ``j``, the bond point ``x``, ``y`` [m], ``mode`` ("tension", "compression",
-        "shear", "moment", "mixed"), the elastic loads at failure (``fn`` [N],
-        tension-positive, ``ft`` [N], ``moment`` [N m]) and the criterion's terms
-        ``kappa_n``, ``kappa_t``, ``kappa_m`` [-]."""
-        return break_table(self._break_rows, self._step_time)
-
-    # ------------------------------------------------------------------ parameters
     @property
     def skin(self) -> float:
         """Skin of the Verlet list [m]: the one given, or a quarter of the smallest radius
