@@ -3,12 +3,21 @@
 
 Build a ``BondModel(law=LinearElastic(...), criterion=Paraboloid(...))`` and give it to
 ``Simulation.bond(pairs, model)`` or ``Simulation.bond_touching(model)``; ``Unbreakable()``
-(or ``criterion=None``) is a bond that never fails.
+(or ``criterion=None``) is a bond that never fails. ``LinearSum`` and ``Beam`` (and a twist
+strength ``mt_c``, a twisting stiffness ``ktw``) are for the 3D bond only.
 """
 
-from .criteria import Elliptic, Paraboloid, TensionOnly, Thresholds, Unbreakable
+from .criteria import (
+    Beam,
+    Elliptic,
+    LinearSum,
+    Paraboloid,
+    TensionOnly,
+    Thresholds,
+    Unbreakable,
+)
 from .model import BondModel, Damage, LinearElastic, Plasticity
 from .store import Bonds
 
-__all__ = ["BondModel", "Bonds", "Damage", "Elliptic", "LinearElastic", "Paraboloid",
-           "Plasticity", "TensionOnly", "Thresholds", "Unbreakable"]
+__all__ = ["Beam", "BondModel", "Bonds", "Damage", "Elliptic", "LinearElastic", "LinearSum",
+           "Paraboloid", "Plasticity", "TensionOnly", "Thresholds", "Unbreakable"]

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..validation import BondemInputError, in_range, positive, real
 from . import layout as L
-from .criteria import Criterion, Unbreakable
+from .criteria import Beam, Criterion, Unbreakable
 from .inelastic import BRITTLE, DAMAGE_EXPONENTIAL, DAMAGE_LINEAR, PLASTIC
 
 
@@ -25,6 +25,10 @@ class LinearElastic:
     (c = 2ζ sqrt(m* k), with m* and I* of the pair); while intact the bond carries tension and
     compression and the pair is excluded from the contact law.
 
+    In 3D (issue 33, ``stiffness3``) ``kr`` is the bending stiffness k_b and ``ktw`` the
+    twisting stiffness k_tw; the 2D law has no twist and ignores ``ktw`` (``ktw_given`` says
+    whether it was given, so that the 2D bond can refuse it).
+
     Parameters
     ----------
     kn : float
@@ -32,30 +36,55 @@ class LinearElastic:
     kt : float
         Tangential stiffness k_t [N/m], >= 0.
     kr : float
-        Rotational stiffness k_r [N m/rad], >= 0.
+        Rotational (3D: bending) stiffness k_r [N m/rad], >= 0.
     damping_ratio : float, optional
         Damping ratio ζ [-] of the bond dashpots, in [0, 1]; default 0.
+    ktw : float or None, optional
+        Twisting stiffness k_tw [N m/rad], >= 0, 3D only; default None: = kr (YADE's default
+        alphaKtw = alphaKr).
     """
 
-    def __init__(self, kn: float, kt: float, kr: float, damping_ratio: float = 0.0):
+    _ktw = None  # class defaults: objects saved before the 3D keys existed
+    _thickness_given = False
+
+    def __init__(self, kn: float, kt: float, kr: float, damping_ratio: float = 0.0, *,
+                 ktw: float | None = None):
         self.kn = positive("kn", kn)
         self.kt = positive("kt", kt, allow_zero=True)
         self.kr = positive("kr", kr, allow_zero=True)
         self.damping_ratio = in_range("damping_ratio", damping_ratio, 0.0, 1.0)
         self._binder = None
+        if ktw is not None:
+            self._ktw = positive("ktw", ktw, allow_zero=True)
+
+    @property
+    def ktw(self) -> float:
+        """Twisting stiffness k_tw [N m/rad] of the constant law (= kr unless given)."""
+        return self.kr if self._ktw is None else self._ktw
+
+    @property
+    def ktw_given(self) -> bool:
+        """Whether ``ktw`` was given explicitly (the 2D bond has no twist: refuse it)."""
+        return self._ktw is not None
 
     @classmethod
     def from_binder(cls, young: float, poisson: float = 0.25, width_ratio: float = 1.0,
-                    thickness: float = 1.0, damping_ratio: float = 0.0) -> LinearElastic:
+                    thickness: float | None = None, damping_ratio: float = 0.0
+                    ) -> LinearElastic:
         """Stiffness from a binder bridge (PFC parallel-bond / YADE convention).
 
-        The bridge has width w = 2 λ min(R1, R2) (λ = ``width_ratio``), thickness t and
-        length L = R1 + R2: k_n = E w t / L, k_t = G w t / L with G = E / (2(1+ν)),
-        k_r = E t w³ / (12 L). Evaluated per bond from its radii.
+        2D (``stiffness``): the bridge has width w = 2 λ min(R1, R2) (λ = ``width_ratio``),
+        thickness t (None: 1 m) and length L = R1 + R2: k_n = E w t / L, k_t = G w t / L with
+        G = E / (2(1+ν)), k_r = E t w³ / (12 L). 3D (``stiffness3``): a circular
+        cross-section (``thickness`` has no meaning there and is refused). Evaluated per bond
+        from its radii.
         """
         law = cls(1.0, 0.0, 0.0, damping_ratio)
+        t = 1.0 if thickness is None else positive("thickness", thickness)
         law._binder = (positive("young", young), in_range("poisson", poisson, 0.0, 0.5),
-                       positive("width_ratio", width_ratio), positive("thickness", thickness))
+                       positive("width_ratio", width_ratio), t)
+        if thickness is not None:
+            law._thickness_given = True
         return law
 
     def stiffness(self, r1, r2):
@@ -68,6 +97,29 @@ class LinearElastic:
         length = r1 + r2
         G = E / (2.0 * (1.0 + nu))
         return E * w * t / length, G * w * t / length, E * t * w**3 / (12.0 * length)
+
+    def stiffness3(self, r1, r2) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(k_n [N/m], k_t [N/m], k_b [N m/rad], k_tw [N m/rad]) arrays of 3D bonds between
+        radii r1 and r2 [m]: the constants (k_b = kr, k_tw = ktw), or from the binder as
+        PFC's parallel bond with a circular cross-section: r_b = λ min(r1, r2),
+        A = π r_b², I = π r_b⁴/4, J = 2I, L = r1 + r2: k_n = E A/L, k_t = G A/L, k_b = E I/L,
+        k_tw = G J/L, G = E / (2(1+ν))."""
+        r1, r2 = np.asarray(r1, float), np.asarray(r2, float)
+        if self._binder is None:
+            one = np.ones(np.broadcast(r1, r2).shape)
+            return self.kn * one, self.kt * one, self.kr * one, self.ktw * one
+        E, nu, lam, t = self._binder
+        if self._thickness_given:
+            raise BondemInputError(f"LinearElastic.from_binder: thickness={t!r} has no "
+                                   "meaning for a 3D bond (circular cross-section): leave it "
+                                   "out")
+        rb = lam * np.minimum(r1, r2)
+        length = r1 + r2
+        G = E / (2.0 * (1.0 + nu))
+        area = math.pi * rb**2
+        inertia = math.pi * rb**4 / 4.0
+        return (E * area / length, G * area / length, E * inertia / length,
+                G * 2.0 * inertia / length)
 
 
 class Damage:
@@ -146,12 +198,17 @@ class BondModel:
         if not isinstance(criterion, Criterion):
             raise BondemInputError(f"criterion={criterion!r}: expected a bondem.bonds "
                                    "criterion (TensionOnly, Thresholds, Elliptic, Paraboloid, "
-                                   "Unbreakable) or None (unbreakable)")
+                                   "Unbreakable; 3D only: LinearSum, Beam) or None "
+                                   "(unbreakable)")
         if damage is not None and not isinstance(damage, Damage):
             raise BondemInputError(f"damage={damage!r}: expected bondem.bonds.Damage or None")
         if plasticity is not None and not isinstance(plasticity, Plasticity):
             raise BondemInputError(f"plasticity={plasticity!r}: expected "
                                    "bondem.bonds.Plasticity or None")
+        if plasticity is not None and isinstance(criterion, Beam):
+            raise BondemInputError(f"criterion={criterion!r}: Beam has no plastic return "
+                                   "mapping (two yield surfaces); give damage= or no "
+                                   "plasticity=")
         if damage is not None and plasticity is not None:
             raise BondemInputError("BondModel: give damage= or plasticity=, not both")
         if not isinstance(rebond, bool | np.bool_):

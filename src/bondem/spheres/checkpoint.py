@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 from .._version import __version__
 from ..io.checkpoint import register
 from ..validation import BondemInputError
+from .bonds.store import Bonds
 from .state import Spheres
 from .walls import DrivenBox, DrivenSphere, PlaneWall
 
@@ -33,7 +34,7 @@ if TYPE_CHECKING:
 DIMENSION = 3
 ENTRIES = {"dimension": DIMENSION}  # the manifest's entries that mark a 3D checkpoint
 
-for _name, _cls in (("spheres.Spheres", Spheres),
+for _name, _cls in (("spheres.Spheres", Spheres), ("spheres.Bonds", Bonds),
                     ("spheres.PlaneWall", PlaneWall), ("spheres.DrivenSphere", DrivenSphere),
                     ("spheres.DrivenBox", DrivenBox)):
     register(_name, _cls)

@@ -19,6 +19,7 @@ from numba import njit
 
 from ..kernel_cache import keyed
 from . import layout as L
+from .bonds import layout as BL
 from .forces import wall_gap
 from .pair import H3_BOND, H3_FT, H3_MR, H3_MTW, H3_N, contact_energy
 
@@ -132,12 +133,22 @@ def energy_terms(sim: Simulation) -> dict[str, float]:
             el += _wall_energy(sim.contact.law, p.x, p.radius, p.material, sim._internal_pid,
                                wp, wg, wm, sim._wall_hist, sim._coefficients())
     e = sim._energy
+    b = sim.bonds
+    bond_el = float(np.sum(b.st[BL.S_EEL, b.intact])) if len(b) else 0.0
+    be = sim._benergy
     out = {"kinetic_translational": ke_t, "kinetic_rotational": ke_r}
     out |= {f"elastic_{name}": float(v) for name, v in zip(ELASTIC, el, strict=True)}
     out |= {name: float(e[k]) for name, k in BOOKS}
+    out["elastic_bonds"] = bond_el
+    out["dissipated_bond_damping"] = float(be[BL.B_DAMP])
+    out["dissipated_bond_damage"] = float(be[BL.B_DAMAGE])
+    out["dissipated_bond_plastic"] = float(be[BL.B_PLASTIC])
+    out["released_bond_breaks"] = float(be[BL.B_BREAK])
     out["kinetic"] = ke_t + ke_r
-    out["elastic"] = float(el.sum())
-    out["dissipated"] = sum(out[k] for k, _ in BOOKS if k.startswith("dissipated"))
+    out["elastic"] = float(el.sum()) + bond_el
+    out["dissipated"] = (sum(out[k] for k, _ in BOOKS if k.startswith("dissipated"))
+                         + out["dissipated_bond_damping"] + out["dissipated_bond_damage"]
+                         + out["dissipated_bond_plastic"] + out["released_bond_breaks"])
     out["work"] = out["work_gravity"] + out["work_external"] + out["work_walls"]
     out["balance"] = out["kinetic"] + out["elastic"] + out["dissipated"] - out["work"]
     return out

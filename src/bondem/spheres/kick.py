@@ -20,6 +20,7 @@ from numba import njit, prange
 
 from ..engine.particles import _local_damping  # Cundall's damping: the 2D law, shared
 from ..kernel_cache import keyed
+from .bonds.kernel import bond_loads
 from .forces import wall_contacts
 from .layout import BLOCK, EB_DMAX, EB_EXT, EB_GRAV, EB_LOCAL, EB_STEP
 from .quaternion import drift_orientation
@@ -88,9 +89,10 @@ def start_step(x, v, q, omega, force, torque, mass, inertia, dof, fext, text, xb
 def finish_step(law, x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext,
                 text, start, rstart, rpair, fpair, tpi, tpj, wall_p, wall_geo, wall_v,
                 wall_mat, wall_hist, coef, gravity, alpha, dt, step_disp, kick, eblock,
-                wblock):
+                wblock, pstart, pent, bload):
     """The second half of a step (module doc): the net force and torque of each particle
-    (pairs, walls, gravity, loads) into ``force``/``torque``, then, with ``kick``, the
+    (its bonds, in bond order: ``spheres.bonds.kernel.bond_loads``; pairs, walls, gravity,
+    loads) into ``force``/``torque``, then, with ``kick``, the
     second half kick. Adds the walls' dissipation, local damping and prescribed work to the
     block partials ``eblock`` (set by ``start_step`` and ``pair_forces``), sets the gravity
     and load work; the walls' reactions per block into ``wblock``. ``dt`` = 0: a probe.
@@ -108,12 +110,8 @@ def finish_step(law, x, v, omega, force, torque, radius, mass, inertia, mat, dof
         wext = 0.0
         wg = 0.0
         for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
-            fx = 0.0
-            fy = 0.0
-            fz = 0.0
-            tx = 0.0
-            ty = 0.0
-            tz = 0.0
+            fx, fy, fz, tx, ty, tz = bond_loads(i, pstart, pent, bload, 0.0, 0.0, 0.0, 0.0,
+                                                0.0, 0.0)
             for k in range(start[i], start[i + 1]):
                 fx += fpair[k, 0]
                 fy += fpair[k, 1]

@@ -132,3 +132,23 @@ def brute_force_pairs3(x: np.ndarray, radius: np.ndarray, cutoff: float) -> set:
     rc = radius[:, None] + radius[None, :] + cutoff
     i, j = np.nonzero(np.triu(d < rc, 1))
     return set(zip(i.tolist(), j.tolist(), strict=True))
+
+
+def pairs_within3(x: np.ndarray, radius: np.ndarray, gap: float) -> np.ndarray:
+    """All pairs (k, 2) of row indices, lower first, with |x_i - x_j| < r_i + r_j + gap, by
+    the cell list (``build_pairs3``), sorted."""
+    n = x.shape[0]
+    cell_start = np.zeros(cell_capacity3(n), np.int64)
+    order, nx, ny, nz = spatial_order3(x, radius, np.arange(n), gap, cell_start)
+    xs, rs = np.ascontiguousarray(x[order]), np.ascontiguousarray(radius[order])
+    start = np.zeros(n + 1, np.int64)
+    cap = 8 * n + 64
+    while True:
+        partner = np.zeros(cap, np.int64)
+        npair = build_pairs3(xs, rs, gap, cell_start, nx, ny, nz, start, partner)
+        if npair >= 0:
+            break
+        cap = -npair
+    owner = np.repeat(np.arange(n), np.diff(start))
+    pairs = np.sort(np.column_stack([order[owner], order[partner[:npair]]]), axis=1)
+    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]

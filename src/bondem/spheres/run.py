@@ -24,7 +24,8 @@ PAIRS_PER_PARTICLE = 5.0  # initial list capacity; the list grows on overflow (a
 HEADROOM = 1.15  # capacity / pairs needed after an overflow (each pair costs 224 B)
 PARALLEL_MIN_PARTICLES = 2000  # below: one thread unless ``threads`` is given (as 2D)
 SCRATCH = ("_eblock", "_wblock", "_wall_p", "_wall_geo", "_wall_mat", "_wall_force",
-           "_inside")  # remade at each run entry, not saved
+           "_inside", "_bij", "_bload", "_bacc", "_bev", "_gev", "_pstart", "_pent")
+# (remade at each run entry, not saved; the bonds' scratch by ``Bonding3._refresh_bonds``)
 # buffers whose content no step reads before writing it (the rebuild's second list, the
 # pairs' loads): not saved, remade empty on load
 BUFFERS = ("_start2", "_partner2", "_hist2", "_fpair", "_tpi", "_tpj")
@@ -177,6 +178,8 @@ class RunContext3:
         self._wblock = np.zeros((nb, nw, 3))
         if not self._to_internal():
             self._rebuild_and_probe()
+        else:
+            self._refresh_bonds()
 
     def _rebuild(self) -> None:
         from .rebuild import rebuild
@@ -189,11 +192,12 @@ class RunContext3:
                           self._partner2, self._hist2, self._pos_of_id, self._hist_flip,
                           self._cell_start, self._rstart, self._rpair, self._info):
             self._grow(int(self._info[L.I_NEEDED]))
+        self._refresh_bonds()
 
     def _probe(self) -> None:
         self._steps(0, L.PROBE, 0.0, self._wall_velocities(self.time, 0.0, 1))
 
-    def _steps(self, k: int, mode: int, dt: float, wall_vt: np.ndarray):
+    def _steps(self, k: int, mode: int, dt: float, wall_vt: np.ndarray, done: int = 0):
         p = self.particles
         return run_steps(
             self.contact.law, k, mode, dt, p.x, p.v, p.q, p.omega, p.force, p.torque,
@@ -203,7 +207,8 @@ class RunContext3:
             self._cell_start, self._rstart, self._rpair, self._info, self._fpair, self._tpi,
             self._tpj, self._coefficients(), self._wall_p, self._wall_geo,
             np.ascontiguousarray(wall_vt), self._wall_mat, self._wall_force, self.gravity,
-            self.local_damping, self._energy, self._eblock, self._wblock)
+            self.local_damping, self._energy, self._eblock, self._wblock, self.step + done,
+            *self._bond_args())
 
     def _rebuild_and_probe(self) -> None:
         """A fresh list (canonical order, history kept by id) and the forces of the state."""
@@ -221,8 +226,9 @@ class RunContext3:
         done, mid, ok = 0, False, True
         while done < k:
             n_done, status = self._steps(k - done, L.MID_STEP if mid else L.STEPS, dt,
-                                         wall_vt[done:])
+                                         wall_vt[done:], done)
             done += n_done
+            self._flush_breaks(self._t_base, self._s_base, dt)
             if status == L.BLOWUP:
                 ok = False
                 break

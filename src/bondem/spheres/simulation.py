@@ -27,13 +27,14 @@ from ..validation import (
 )
 from . import checkpoint
 from . import layout as L
+from .bonds.facade import Bonding3
 from .checks import StateChecks3
 from .run import BUFFERS, MAX_CHUNK, SCRATCH, RunContext3
 from .state import DOF_NAMES, FIX_BITS, Spheres, sphere_masses
 from .walls import Wall3
 
 
-class Simulation(StateChecks3, RunContext3):
+class Simulation(StateChecks3, RunContext3, Bonding3):
     """A 3D DEM simulation of spheres.
 
     Parameters
@@ -79,6 +80,7 @@ class Simulation(StateChecks3, RunContext3):
         self._coef = np.zeros((0, 0, 0))
         self._fingerprint = None
         self._init_neighbours()
+        self._init_bonds()
 
     # ------------------------------------------------------------------ building
     # dimension-free members, shared with the 2D simulation (not copied)
@@ -267,6 +269,8 @@ class Simulation(StateChecks3, RunContext3):
         return state
 
     def __setstate__(self, state) -> None:
+        if "bonds" not in state:  # a checkpoint written before 3D bonds existed
+            self._init_bonds()
         self.__dict__.update(state)
         self._coef_key = None
         self._coef = np.zeros((0, 0, 0))

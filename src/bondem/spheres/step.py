@@ -10,6 +10,7 @@ import math
 from numba import njit
 
 from ..kernel_cache import keyed
+from .bonds.kernel import bond_pass, refresh_bonds
 from .forces import pair_forces
 from .kick import finish_step, start_step
 from .layout import (
@@ -59,12 +60,17 @@ def run_steps(law, nsteps, mode, dt, x, v, q, omega, force, torque, fext, text, 
               mass, inertia, mat, pid, dof, xbuild, wall_hist, skin, start, partner, hist,
               start2, partner2, hist2, pos_of_id, hist_flip, cell_start, rstart, rpair, info,
               fpair, tpi, tpj, coef, wall_p, wall_geo, wall_vt, wall_mat, wall_force,
-              gravity, alpha, energy, eblock, wblock):
+              gravity, alpha, energy, eblock, wblock, step0, bint, brec, bst, bij, bload, bacc,
+              bev, gev, pstart, pent, blog, binfo, benergy):
     """Advance ``nsteps`` velocity-Verlet steps; ``wall_vt[k]``: the wall velocities of
     step k (at its mid-time). ``mode``: STEPS; MID_STEP: the first step has drifted already
     (a retry after an overflow): it rebuilds, then goes on; PROBE: the forces and torques
     of the current state, the walls' forces into ``wall_force``, nothing advanced (one
     call site of each pass for both uses: each compiles once).
+
+    The bonds (``spheres.bonds``: ``bint`` .. ``benergy``, none when empty) act before the
+    pairs of each step (``bond_pass``); their list flags and particle rows are refreshed
+    after each rebuild; ``step0``: the step count before this call (the break log's).
 
     Returns (steps completed, status): on OVERFLOW the current step has drifted but has no
     forces yet: grow the list and call again with MID_STEP; on BLOWUP a displacement was
@@ -77,6 +83,7 @@ def run_steps(law, nsteps, mode, dt, x, v, q, omega, force, torque, fext, text, 
     blowup2 = (0.5 * skin + 2.0 * rmax) ** 2
     nw = wall_p.shape[0]
     nb = eblock.shape[0]
+    nbond = bint.shape[0]
     step_dt = 0.0 if probe else dt
     for k in range(1 if probe else nsteps):
         need = False
@@ -99,12 +106,20 @@ def run_steps(law, nsteps, mode, dt, x, v, q, omega, force, torque, fext, text, 
                            start2, partner2, hist2, pos_of_id, hist_flip, cell_start, rstart,
                            rpair, info):
                 return k, OVERFLOW
+            if nbond:
+                refresh_bonds(bint, brec, radius, pos_of_id, start, partner, hist, bij,
+                              pstart, pent)
+        if nbond:
+            bond_pass(x, v, q, omega, radius, brec, bij, bint, bst, step_dt,
+                      probe or k == nsteps - 1, not probe, law, coef, mat, start, partner,
+                      hist, step0 + (0 if probe else k + 1), blog, binfo, benergy, bload,
+                      bacc, bev, gev)
         pair_forces(law, x, v, omega, radius, mass, mat, start, partner, hist, coef, step_dt,
                     step_disp, fpair, tpi, tpj, eblock)
         finish_step(law, x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext,
                     text, start, rstart, rpair, fpair, tpi, tpj, wall_p, wall_geo,
                     wall_vt[k], wall_mat, wall_hist, coef, gravity, alpha, step_dt, step_disp,
-                    not probe, eblock, wblock)
+                    not probe, eblock, wblock, pstart, pent, bload)
         if probe:
             for w in range(nw):
                 for c in range(3):

@@ -1,0 +1,532 @@
+"""The compiled 3D bond pass: kinematics (``geometry``), the linear cohesion law, the
+criterion κ on (N, |T|, |M_b|, M_t) (``bondem.bonds.criteria``, shared with 2D), damage and
+plasticity (the 2D laws on the four magnitudes), the hand-over to the contact law at
+failure and the break log.
+
+Bonds are evaluated before the pair contacts of the same step: a bond that breaks flags its
+pair's row of the contact list (``H3_BOND``) so that the contact law acts on it in the very
+same step, from where the bond stood (``broken_offset``).
+
+Parallel and bitwise reproducible, as the sphere pairs (``spheres.forces``): compute, then
+reduce. The bonds run in groups of GROUP (``prange``); each writes its loads into its own
+row of ``bload`` (force on particle 1, torques on 1 and 2), its energy terms into its
+columns of ``bacc``, its events into ``bev``; the particle pass (``spheres.kick``) adds
+each particle's bond rows in increasing bond index before any pair load (``bond_loads``).
+The dashpots' dissipation is summed per group in bond order and the groups' sums in group
+order; what the bonds share (the break log, the contact list's flags, the damage's and
+plastic flow's books) is done in one serial pass in bond order over the groups that had an
+event. The trajectory is thus bitwise the same for any thread count and threading layer.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ...bonds.criteria import (
+    MODE_BENDING,
+    MODE_TWIST,
+    failure_mode4,
+    kappa_terms4,
+    kappa_terms4_inv,
+    load_factor4,
+)
+from ...bonds.inelastic import BRITTLE, PLASTIC, damage_from_memory, plastic_return4
+from ...contact.normal import elastic_normal_energy
+from ...contact.pair import C_KN
+from ...kernel_cache import keyed
+from ..pair import H3_BOND
+from ..quaternion import qmul, qrotate
+from . import layout as L
+from .geometry import (
+    conjugate_loads,
+    dashpot_particle_loads,
+    kinematics,
+    objective_rates,
+    set_reference,
+)
+
+GROUP = 64  # bonds per group of the parallel pass (fixed: not per thread)
+BONDED = -1.0  # ``H3_BOND`` of a pair under an intact bond (the contact law skips it)
+# ``bij`` columns (nb, NBIJ) int64: the particles' rows in the internal order, the law code
+J_P1 = 0
+J_P2 = 1
+J_CODE = 2  # criterion kind | inelastic code << 4; -1: broken
+NBIJ = 3
+# ``bacc`` rows (NACC, nb): per bond, its step's terms
+A_E = 0  # EV_BREAK: the elastic energy released [J]
+A_EI = 1  # EV_DAMAGE / EV_PLASTIC: the damage's or plastic flow's dissipation [J]
+NACC = 2
+EV_DAMAGE = 2
+EV_PLASTIC = 4
+EV_BREAK = 8
+EV_REBOND = 16
+
+
+@keyed
+@njit(cache=True)
+def broken_offset(r1, r2, d0):
+    """Reference overlap [m] of the contact that replaces a bond made at distance d0: the
+    contact law then measures from where the bond stood (no force jump at failure); a bond
+    made across a gap hands over to an ordinary contact (0). As 2D."""
+    return max(0.0, r1 + r2 - d0)
+
+
+@keyed
+@njit(cache=True, inline="always")
+def _mid_frame(q, i, j, rec, b, px, py, pz):
+    """The bond's mid frame e = exp(φ/2) ⊗ Δq2 (Δq2 = q2 ⊗ q2⁰*): co-rotating with the pair
+    (a rigid rotation turns it with the pair) and the same for either label order (exp(-φ/2)
+    ⊗ Δq1 = e). Plastic vectors are stored by their components in it."""
+    o = L.REF + L.R_Q2
+    dw, dx, dy, dz = qmul(q[j, 0], q[j, 1], q[j, 2], q[j, 3], rec[b, o], -rec[b, o + 1],
+                          -rec[b, o + 2], -rec[b, o + 3])
+    th = math.sqrt(px * px + py * py + pz * pz)
+    if th > 0.0:
+        k = math.sin(0.5 * th) / th
+        hw, hx, hy, hz = math.cos(0.5 * th), k * px, k * py, k * pz
+    else:
+        hw, hx, hy, hz = 1.0, 0.0, 0.0, 0.0
+    return qmul(hw, hx, hy, hz, dw, dx, dy, dz)
+
+
+@keyed
+@njit(cache=True, inline="always")
+def _plastic(b, bst, rec, kind, kn, kt, kb, ktw, dn, tx, ty, tz, bx, by, bz, pt, ux, uy, uz,
+             ew, ex, ey, ez, commit, bacc):
+    """Plastic flow of bond b (``bondem.bonds.inelastic``, associated flow on the magnitudes
+    N, |T|, |M_b|, M_t, the vectors returned radially): the trial loads from the elastic
+    measures less the plastic ones (δt^p, φ_b^p stored by their components in the mid frame
+    (ew, ex, ey, ez), projected ⟂ u), the admissible loads, and with ``commit`` the plastic
+    increments, their dissipation in bacc[A_EI, b] and the accumulated measure. Returns
+    (N, T (3), M_b (3), M_t, κ, tn, tt, tb, tw, broken, flowed)."""
+    q = 1.0 + rec[b, L.PAR + L.P_HARD] * bst[L.S_P, b]
+    fn = q * rec[b, L.PAR + L.P_FN]
+    fc = q * rec[b, L.PAR + L.P_FC]
+    ft = q * rec[b, L.PAR + L.P_FT]
+    mb = q * rec[b, L.PAR + L.P_MB]
+    mt = q * rec[b, L.PAR + L.P_MT]
+    wx, wy, wz = qrotate(ew, ex, ey, ez, bst[L.S_DPT, b], bst[L.S_DPT + 1, b],
+                         bst[L.S_DPT + 2, b])
+    a = wx * ux + wy * uy + wz * uz
+    Tx, Ty, Tz = kt * (tx - (wx - a * ux)), kt * (ty - (wy - a * uy)), kt * (tz - (wz - a * uz))
+    wx, wy, wz = qrotate(ew, ex, ey, ez, bst[L.S_DPB, b], bst[L.S_DPB + 1, b],
+                         bst[L.S_DPB + 2, b])
+    a = wx * ux + wy * uy + wz * uz
+    Bx, By, Bz = kb * (bx - (wx - a * ux)), kb * (by - (wy - a * uy)), kb * (bz - (wz - a * uz))
+    Ntr = kn * (dn - bst[L.S_DPN, b])
+    Wtr = ktw * (pt - bst[L.S_DPW, b])
+    Ttr = math.sqrt(Tx * Tx + Ty * Ty + Tz * Tz)
+    Btr = math.sqrt(Bx * Bx + By * By + Bz * Bz)
+    kap, tn, tt, tb, tw = kappa_terms4(kind, Ntr, Ttr, Btr, Wtr, fn, fc, ft, mb, mt, 0.0)
+    if kap <= 0.0:
+        return Ntr, Tx, Ty, Tz, Bx, By, Bz, Wtr, kap, tn, tt, tb, tw, False, False
+    N, Tm, Bm, W = plastic_return4(kind, Ntr, Ttr, Btr, Wtr, kn, kt, kb, ktw, fn, fc, ft, mb, mt)
+    st = Tm / Ttr if Ttr > 0.0 else 0.0
+    sb = Bm / Btr if Btr > 0.0 else 0.0
+    if not commit:
+        return N, st * Tx, st * Ty, st * Tz, sb * Bx, sb * By, sb * Bz, W, kap, tn, tt, tb, \
+            tw, False, False
+    # the increments (trial - admissible) / stiffness, world vectors into the mid frame
+    dpn = (Ntr - N) / kn
+    dpw = (Wtr - W) / ktw if ktw > 0.0 else 0.0
+    ctx = (1.0 - st) / kt if kt > 0.0 else 0.0
+    cbx = (1.0 - sb) / kb if kb > 0.0 else 0.0
+    gx, gy, gz = qrotate(ew, -ex, -ey, -ez, ctx * Tx, ctx * Ty, ctx * Tz)
+    hx, hy, hz = qrotate(ew, -ex, -ey, -ez, cbx * Bx, cbx * By, cbx * Bz)
+    bst[L.S_DPN, b] += dpn
+    bst[L.S_DPW, b] += dpw
+    bst[L.S_DPT, b] += gx
+    bst[L.S_DPT + 1, b] += gy
+    bst[L.S_DPT + 2, b] += gz
+    bst[L.S_DPB, b] += hx
+    bst[L.S_DPB + 1, b] += hy
+    bst[L.S_DPB + 2, b] += hz
+    dt_ = ctx * Ttr
+    db_ = cbx * Btr
+    # the dissipation: the admissible loads times the plastic increments (as 2D)
+    bacc[A_EI, b] = N * dpn + Tm * dt_ + Bm * db_ + W * dpw
+    dp = 0.0
+    if fn < math.inf and N >= 0.0:
+        dp += abs(dpn) * kn / rec[b, L.PAR + L.P_FN]
+    if fc < math.inf and N < 0.0:
+        dp += abs(dpn) * kn / rec[b, L.PAR + L.P_FC]
+    if ft < math.inf:
+        dp += dt_ * kt / rec[b, L.PAR + L.P_FT]
+    if mb < math.inf:
+        dp += db_ * kb / rec[b, L.PAR + L.P_MB]
+    if mt < math.inf:
+        dp += abs(dpw) * ktw / rec[b, L.PAR + L.P_MT]
+    bst[L.S_P, b] += dp
+    broken = bst[L.S_P, b] >= rec[b, L.PAR + L.P_PULT]
+    return N, st * Tx, st * Ty, st * Tz, sb * Bx, sb * By, sb * Bz, W, 0.0, tn, tt, tb, tw, \
+        broken, True
+
+
+@keyed
+@njit(cache=True)
+def handover_energy(law, c, r1, r2, d0, d):
+    """Elastic energy [J] of the contact that replaces a bond broken at centre distance d,
+    with the coefficients ``c`` of its contact law (its tangential spring starts at 0)."""
+    ov = r1 + r2 - broken_offset(r1, r2, d0) - d
+    if ov <= 0.0:
+        return 0.0
+    return elastic_normal_energy(law, c[C_KN], ov, r1 * r2 / (r1 + r2))
+
+
+@keyed
+@njit(cache=True)
+def _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, law, coef,
+           mat, bload, bacc, bev):
+    """The bonds of group g (module doc); returns (dashpot dissipation [J], events)."""
+    nb = bint.shape[0]
+    e_group = 0.0
+    events = 0
+    for b in range(g * GROUP, min(nb, (g + 1) * GROUP)):
+        i = bij[b, J_P1]
+        j = bij[b, J_P2]
+        code = bij[b, J_CODE]
+        for c in range(L.NLOAD):
+            bload[b, c] = 0.0
+        if code < 0:  # broken
+            if bint[b, L.I_REBOND] == 1 and commit:
+                dx = x[i, 0] - x[j, 0]
+                dy = x[i, 1] - x[j, 1]
+                dz = x[i, 2] - x[j, 2]
+                if dx * dx + dy * dy + dz * dz < (radius[i] + radius[j]) ** 2:
+                    set_reference(b, i, j, x, q, radius, bint, rec[:, L.REF:L.REF + L.NREF])
+                    for c in range(bst.shape[0]):
+                        bst[c, b] = 0.0
+                    bij[b, J_CODE] = bint[b, L.I_CRIT] | (bint[b, L.I_INELASTIC] << 4)
+                    bev[b] = EV_REBOND
+                    events |= EV_REBOND
+            continue
+        (ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz, theta
+         ) = kinematics(x[i, 0], x[i, 1], x[i, 2], x[j, 0], x[j, 1], x[j, 2], q[i, 0], q[i, 1],
+                        q[i, 2], q[i, 3], q[j, 0], q[j, 1], q[j, 2], q[j, 3], rec, b)
+        dn = d - rec[b, L.REF + L.R_D0]
+        pt = px * ux + py * uy + pz * uz  # twist φ_t, bending φ_b
+        pbx, pby, pbz = px - pt * ux, py - pt * uy, pz - pt * uz
+        kn = rec[b, L.PAR + L.P_KN]
+        kt = rec[b, L.PAR + L.P_KT]
+        kb = rec[b, L.PAR + L.P_KB]
+        ktw = rec[b, L.PAR + L.P_KTW]
+        kind = code & 15
+        inel = code >> 4
+        ev = 0
+        e0 = 0.5 * (kn * dn * dn + kt * (dtx * dtx + dty * dty + dtz * dtz)
+                    + kb * (pbx * pbx + pby * pby + pbz * pbz) + ktw * pt * pt)
+        if inel == PLASTIC:
+            ew, ex, ey, ez = _mid_frame(q, i, j, rec, b, px, py, pz)
+            (N, tx, ty, tz, bx, by, bz, W, kap, tn, tt, tb, tw, broken, flowed
+             ) = _plastic(b, bst, rec, kind, kn, kt, kb, ktw, dn, dtx, dty, dtz, pbx, pby,
+                          pbz, pt, ux, uy, uz, ew, ex, ey, ez, commit, bacc)
+            if flowed:
+                ev |= EV_PLASTIC
+            e_release = 0.5 * (N * N / kn + ((tx * tx + ty * ty + tz * tz) / kt if kt > 0.0
+                                             else 0.0)
+                               + ((bx * bx + by * by + bz * bz) / kb if kb > 0.0 else 0.0)
+                               + (W * W / ktw if ktw > 0.0 else 0.0))
+        else:
+            N = kn * dn
+            tx, ty, tz = kt * dtx, kt * dty, kt * dtz
+            bx, by, bz = kb * pbx, kb * pby, kb * pbz
+            W = ktw * pt
+            Tm = math.sqrt(tx * tx + ty * ty + tz * tz)
+            Bm = math.sqrt(bx * bx + by * by + bz * bz)
+            kap, tn, tt, tb, tw = kappa_terms4_inv(
+                kind, N, Tm, Bm, W, rec[b, L.Q_FN], rec[b, L.Q_FC], rec[b, L.Q_FT],
+                rec[b, L.Q_MB], rec[b, L.Q_MT], rec[b, L.PAR + L.P_TANPHI])
+            if inel == BRITTLE:
+                broken = kap >= 0.0
+                e_release = e0
+            else:  # damage: η from the memory of the load factor (compression undamaged)
+                sf = load_factor4(kind, N, tn, tt, tb, tw, rec[b, L.Q_FT],
+                                  rec[b, L.PAR + L.P_TANPHI])
+                if commit and sf > bst[L.S_SMAX, b]:
+                    bst[L.S_SMAX, b] = sf
+                eta = damage_from_memory(inel, bst[L.S_SMAX, b], rec[b, L.PAR + L.P_SOFT])
+                e_pos = e0 - (0.5 * kn * dn * dn if dn < 0.0 else 0.0)
+                if commit and eta > bst[L.S_ETA, b]:
+                    # dissipation E0 dη, E0 at mid-step (trapezoid with the last step's)
+                    bacc[A_EI, b] = 0.5 * (e_pos + bst[L.S_E0, b]) * (eta - bst[L.S_ETA, b])
+                    ev |= EV_DAMAGE
+                if commit:
+                    bst[L.S_ETA, b] = eta
+                    bst[L.S_E0, b] = e_pos
+                f = 1.0 - eta
+                if N > 0.0:
+                    N *= f
+                tx, ty, tz, bx, by, bz, W = f * tx, f * ty, f * tz, f * bx, f * by, f * bz, f * W
+                broken = eta >= 1.0
+                e_release = e0 - e_pos + f * e_pos  # what the damaged bond still stores
+        if theta > L.PHI_LIMIT:  # beyond the documented limit of the rotation
+            broken = True
+        keep = record or broken or inel != BRITTLE
+        if keep:
+            bst[L.S_DN, b] = dn
+            bst[L.S_DT, b], bst[L.S_DT + 1, b], bst[L.S_DT + 2, b] = dtx, dty, dtz
+            bst[L.S_PHI, b], bst[L.S_PHI + 1, b], bst[L.S_PHI + 2, b] = px, py, pz
+            bst[L.S_U, b], bst[L.S_U + 1, b], bst[L.S_U + 2, b] = ux, uy, uz
+            bst[L.S_EEL, b] = e_release
+            bst[L.S_KAPPA, b] = kap
+            bst[L.S_KN, b] = tn
+            bst[L.S_KT, b] = tt
+            bst[L.S_KB, b] = tb
+            bst[L.S_KW, b] = tw
+        if broken and commit:
+            # failure: the pair becomes a frictional contact this step; the loads at failure
+            # wait in S_FN.. for the log (``shared_part``)
+            bint[b, L.I_INTACT] = 0
+            bij[b, J_CODE] = -1
+            mode = failure_mode4(N, tn, tt, tb, tw)
+            if theta > L.PHI_LIMIT:
+                mode = MODE_TWIST if abs(pt) > math.sqrt(pbx * pbx + pby * pby + pbz * pbz) \
+                    else MODE_BENDING
+            bint[b, L.I_MODE] = mode
+            bst[L.S_FN, b] = N
+            bst[L.S_FT, b], bst[L.S_FT + 1, b], bst[L.S_FT + 2, b] = tx, ty, tz
+            bst[L.S_MB, b], bst[L.S_MB + 1, b], bst[L.S_MB + 2, b] = bx, by, bz
+            bst[L.S_MT, b] = W
+            for c in range(7):  # a broken bond's dashpots carry nothing
+                bst[L.S_FD + c, b] = 0.0
+            # the bond's energy leaves it; what the contact stores at once stays stored
+            bacc[A_E, b] = e_release - handover_energy(
+                law, coef[mat[i], mat[j]], radius[i], radius[j], rec[b, L.REF + L.R_D0], d)
+            ev |= EV_BREAK
+            bev[b] = ev
+            events |= ev
+            continue
+        # --- dashpots on the objective rates (geometry's module doc)
+        cn = rec[b, L.PAR + L.P_CN]
+        ct = rec[b, L.PAR + L.P_CT]
+        cb = rec[b, L.PAR + L.P_CB]
+        ctw = rec[b, L.PAR + L.P_CTW]
+        yn = ytx = yty = ytz = yfx = yfy = yfz = 0.0
+        if cn != 0.0 or ct != 0.0 or cb != 0.0 or ctw != 0.0:
+            rn, rtx, rty, rtz, rfx, rfy, rfz = objective_rates(
+                v[i, 0], v[i, 1], v[i, 2], v[j, 0], v[j, 1], v[j, 2], omega[i, 0],
+                omega[i, 1], omega[i, 2], omega[j, 0], omega[j, 1], omega[j, 2], ux, uy, uz,
+                d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz, theta)
+            ru = rfx * ux + rfy * uy + rfz * uz
+            yn = cn * rn
+            ytx, yty, ytz = ct * rtx, ct * rty, ct * rtz
+            yfx = cb * (rfx - ru * ux) + ctw * ru * ux
+            yfy = cb * (rfy - ru * uy) + ctw * ru * uy
+            yfz = cb * (rfz - ru * uz) + ctw * ru * uz
+            o = L.S_FD
+            if dt > 0.0:  # trapezoid of the last and new dashpot loads over the step
+                e_group += 0.5 * dt * (
+                    (bst[o, b] + yn) * rn + (bst[o + 1, b] + ytx) * rtx
+                    + (bst[o + 2, b] + yty) * rty + (bst[o + 3, b] + ytz) * rtz
+                    + (bst[o + 4, b] + yfx) * rfx + (bst[o + 5, b] + yfy) * rfy
+                    + (bst[o + 6, b] + yfz) * rfz)
+            if dt > 0.0 or record:  # a probe's loads are those the next half kick applies
+                bst[o, b] = yn
+                bst[o + 1, b], bst[o + 2, b], bst[o + 3, b] = ytx, yty, ytz
+                bst[o + 4, b], bst[o + 5, b], bst[o + 6, b] = yfx, yfy, yfz
+        if keep:  # the user's loads: elastic plus dashpot, ⟂ u parts for T and M_b
+            yu = ytx * ux + yty * uy + ytz * uz
+            fu = yfx * ux + yfy * uy + yfz * uz
+            bst[L.S_FN, b] = N + yn
+            bst[L.S_FT, b] = tx + ytx - yu * ux
+            bst[L.S_FT + 1, b] = ty + yty - yu * uy
+            bst[L.S_FT + 2, b] = tz + ytz - yu * uz
+            bst[L.S_MB, b] = bx + yfx - fu * ux
+            bst[L.S_MB + 1, b] = by + yfy - fu * uy
+            bst[L.S_MB + 2, b] = bz + yfz - fu * uz
+            bst[L.S_MT, b] = W + fu
+        (f1x, f1y, f1z, a1x, a1y, a1z, a2x, a2y, a2z) = conjugate_loads(
+            N, tx, ty, tz, bx, by, bz, W, ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, s,
+            px, py, pz, theta)
+        if yn != 0.0 or ytx != 0.0 or yty != 0.0 or ytz != 0.0 or yfx != 0.0 or yfy != 0.0 \
+                or yfz != 0.0:
+            (g1x, g1y, g1z, c1x, c1y, c1z, c2x, c2y, c2z) = dashpot_particle_loads(
+                yn, ytx, yty, ytz, yfx, yfy, yfz, ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y,
+                r2z, dtx, dty, dtz, s, px, py, pz, theta)
+            f1x += g1x
+            f1y += g1y
+            f1z += g1z
+            a1x += c1x
+            a1y += c1y
+            a1z += c1z
+            a2x += c2x
+            a2y += c2y
+            a2z += c2z
+        bload[b, 0], bload[b, 1], bload[b, 2] = f1x, f1y, f1z
+        bload[b, 3], bload[b, 4], bload[b, 5] = a1x, a1y, a1z
+        bload[b, 6], bload[b, 7], bload[b, 8] = a2x, a2y, a2z
+        if ev != 0:
+            bev[b] = ev
+        events |= ev
+    return e_group, events
+
+
+@keyed
+@njit(cache=True)
+def pair_row(start, partner, i, j):
+    """The row of pair (i, j) (internal rows) in the half list, -1 if not listed."""
+    lo, hi = (i, j) if i < j else (j, i)
+    for k in range(start[lo], start[lo + 1]):
+        if partner[k] == hi:
+            return k
+    return -1
+
+
+@keyed
+@njit(cache=True)
+def shared_part(x, q, radius, rec, bij, bint, bst, start, partner, hist, step, log, info,
+                benergy, bacc, bev, gev):
+    """What the bonds of the step share, in bond order (module doc): the break log, the
+    released and dissipated energy, the contact list's flags of broken and re-formed
+    bonds. Only the groups with an event are visited."""
+    nb = bint.shape[0]
+    for g in range(gev.shape[0]):
+        if gev[g] == 0:
+            continue
+        gev[g] = 0
+        for b in range(g * GROUP, min(nb, (g + 1) * GROUP)):
+            ev = bev[b]
+            if ev == 0:
+                continue
+            bev[b] = 0
+            i = bij[b, J_P1]
+            j = bij[b, J_P2]
+            if ev & EV_DAMAGE:
+                benergy[L.B_DAMAGE] += bacc[A_EI, b]
+            if ev & EV_PLASTIC:
+                benergy[L.B_PLASTIC] += bacc[A_EI, b]
+            if ev & EV_REBOND:
+                k = pair_row(start, partner, i, j)
+                if k >= 0:
+                    hist[k, H3_BOND] = BONDED
+            if ev & EV_BREAK:
+                benergy[L.B_BREAK] += bacc[A_E, b]
+                k = pair_row(start, partner, i, j)
+                if k >= 0:
+                    hist[k, H3_BOND] = broken_offset(radius[i], radius[j],
+                                                     rec[b, L.REF + L.R_D0])
+                r = info[0]
+                if r < log.shape[0]:
+                    _log_row(log, r, b, i, j, x, q, rec, bint, bst, step)
+                    info[0] = r + 1
+                for c in range(L.S_FN, L.S_MT + 1):  # a broken bond carries nothing
+                    bst[c, b] = 0.0
+            bacc[A_E, b] = 0.0
+            bacc[A_EI, b] = 0.0
+
+
+@njit(cache=True, inline="always")
+def _log_row(log, r, b, i, j, x, q, rec, bint, bst, step):
+    """Row r of the break log: step, bond, ids, the bond point (I1 + I2)/2, the mode, the
+    loads (N, |T|, |M_b|, M_t) and the criterion's terms at failure."""
+    o = L.REF
+    log[r, L.L_STEP] = step
+    log[r, L.L_BOND] = b
+    log[r, L.L_ID1] = bint[b, L.I_ID1]
+    log[r, L.L_ID2] = bint[b, L.I_ID2]
+    for c in range(3):
+        log[r, L.L_X + c] = 0.0
+    for p, bc, lc in ((i, L.R_B1, L.R_L1), (j, L.R_B2, L.R_L2)):
+        ax, ay, az = qrotate(q[p, 0], q[p, 1], q[p, 2], q[p, 3], rec[b, o + bc],
+                             rec[b, o + bc + 1], rec[b, o + bc + 2])
+        length = rec[b, o + lc]
+        log[r, L.L_X] += 0.5 * (x[p, 0] + length * ax)
+        log[r, L.L_X + 1] += 0.5 * (x[p, 1] + length * ay)
+        log[r, L.L_X + 2] += 0.5 * (x[p, 2] + length * az)
+    log[r, L.L_MODE] = bint[b, L.I_MODE]
+    log[r, L.L_FN] = bst[L.S_FN, b]
+    log[r, L.L_FT] = math.sqrt(bst[L.S_FT, b] ** 2 + bst[L.S_FT + 1, b] ** 2
+                               + bst[L.S_FT + 2, b] ** 2)
+    log[r, L.L_MB] = math.sqrt(bst[L.S_MB, b] ** 2 + bst[L.S_MB + 1, b] ** 2
+                               + bst[L.S_MB + 2, b] ** 2)
+    log[r, L.L_MT] = bst[L.S_MT, b]
+    log[r, L.L_KN] = bst[L.S_KN, b]
+    log[r, L.L_KT] = bst[L.S_KT, b]
+    log[r, L.L_KB] = bst[L.S_KB, b]
+    log[r, L.L_KW] = bst[L.S_KW, b]
+
+
+@keyed
+@njit(cache=True, parallel=True)
+def bond_pass(x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, law, coef, mat,
+              start, partner, hist, step, log, info, benergy, bload, bacc, bev, gev):
+    """The bond loads of one step into ``bload`` (or of a probe: ``dt`` = 0 and no
+    ``commit``: nothing dissipated, nothing breaks), with the dashpots' dissipation, the
+    events and the break log (module doc). ``record``: store the measures and loads of
+    brittle bonds in ``bst`` (the last step of a chunk, a probe). ``gev`` (groups,) int8:
+    scratch for each group's events. info[0] counts the rows of ``log`` in use."""
+    nb = bint.shape[0]
+    if nb == 0:
+        return
+    ng = gev.shape[0]
+    egroup = np.zeros(ng)
+    for g in prange(ng):
+        e, ev = _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit,
+                       law, coef, mat, bload, bacc, bev)
+        egroup[g] = e
+        gev[g] = ev
+    for g in range(ng):
+        benergy[L.B_DAMP] += egroup[g]
+    shared_part(x, q, radius, rec, bij, bint, bst, start, partner, hist, step, log, info,
+                benergy, bacc, bev, gev)
+
+
+@keyed
+@njit(cache=True)
+def refresh_bonds(bint, rec, radius, pos_of_id, start, partner, hist, bij, pstart, pent):
+    """After a list rebuild: each bond's particle rows in ``bij``, the flags of the bonded
+    and broken pairs in the list (``H3_BOND``), and the index of the bonds by particle,
+    ``pent[pstart[p]:pstart[p + 1]]`` = 2 b + side (side 0: particle 1), b ascending."""
+    n = pos_of_id.shape[0]
+    nb = bint.shape[0]
+    for p in range(n + 1):
+        pstart[p] = 0
+    for b in range(nb):
+        i = pos_of_id[bint[b, L.I_ID1]]
+        j = pos_of_id[bint[b, L.I_ID2]]
+        bij[b, J_P1] = i
+        bij[b, J_P2] = j
+        bij[b, J_CODE] = (bint[b, L.I_CRIT] | (bint[b, L.I_INELASTIC] << 4)
+                          if bint[b, L.I_INTACT] == 1 else -1)
+        k = pair_row(start, partner, i, j)
+        bint[b, L.I_SLOT] = k
+        if k >= 0:
+            hist[k, H3_BOND] = BONDED if bint[b, L.I_INTACT] == 1 else broken_offset(
+                radius[i], radius[j], rec[b, L.REF + L.R_D0])
+        pstart[i + 1] += 1
+        pstart[j + 1] += 1
+    for p in range(n):
+        pstart[p + 1] += pstart[p]
+    fill = pstart[:n].copy()
+    for b in range(nb):  # b ascending: each particle's entries in bond order
+        for side in range(2):
+            p = bij[b, side]
+            pent[fill[p]] = 2 * b + side
+            fill[p] += 1
+
+
+@keyed
+@njit(cache=True, inline="always")
+def bond_loads(i, pstart, pent, bload, fx, fy, fz, tx, ty, tz):
+    """(fx .. tz) plus the loads of particle i's bonds, in increasing bond index."""
+    for e in range(pstart[i], pstart[i + 1]):
+        ent = pent[e]
+        b = ent >> 1
+        if ent & 1 == 0:
+            fx += bload[b, 0]
+            fy += bload[b, 1]
+            fz += bload[b, 2]
+            tx += bload[b, 3]
+            ty += bload[b, 4]
+            tz += bload[b, 5]
+        else:
+            fx -= bload[b, 0]
+            fy -= bload[b, 1]
+            fz -= bload[b, 2]
+            tx += bload[b, 6]
+            ty += bload[b, 7]
+            tz += bload[b, 8]
+    return fx, fy, fz, tx, ty, tz
