@@ -150,10 +150,10 @@ def kappa(name, N, T, Mb, Mt, s):
         return max(N, 0) / s["fn"] + T / s["ft"] + Mb / s["mb"] + abs(Mt) / s["mt"] - 1
     # beam (PFC parallel bond): σ = N/A + β|M_b| r/I, τ = |T|/A + β|M_t| r/J vs c - σ_n tan φ
     rb = s["lam"] * R
-    A, I = math.pi * rb**2, math.pi * rb**4 / 4
-    sigma = N / A + s["beta"] * Mb * rb / I
-    tau = T / A + s["beta"] * abs(Mt) * rb / (2 * I)
-    return max(sigma / s["sigma_c"], tau / (s["c"] - N / A * math.tan(s["phi"]))) - 1
+    area, inertia = math.pi * rb**2, math.pi * rb**4 / 4
+    sigma = N / area + s["beta"] * Mb * rb / inertia
+    tau = T / area + s["beta"] * abs(Mt) * rb / (2 * inertia)
+    return max(sigma / s["sigma_c"], tau / (s["c"] - N / area * math.tan(s["phi"]))) - 1
 
 
 S = {"fn": 2.0, "fc": 5.0, "ft": 1.5, "mb": 2e-3, "mt": 3e-3, "lam": 0.5, "beta": 1.0,

@@ -42,6 +42,13 @@ class Bonding:
         """
         if not isinstance(model, BondModel):
             raise BondemInputError(f"model={model!r}: expected bondem.bonds.BondModel")
+        if not model.criterion.usable_in_2d:
+            raise BondemInputError(f"model.criterion={model.criterion!r}: acts in 3D only "
+                                   "(a twist strength, LinearSum or Beam); the 2D bond has "
+                                   "no twist: use bondem.spheres")
+        if model.law.ktw_given:
+            raise BondemInputError(f"model.law: ktw={model.law.ktw!r} acts in 3D only (the "
+                                   "2D bond has no twist): leave it out")
         given = pairs
         try:
             pairs = np.atleast_2d(np.asarray(pairs))

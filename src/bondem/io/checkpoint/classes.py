@@ -6,7 +6,15 @@ from __future__ import annotations
 
 import dataclasses
 
-from ...bonds.criteria import Elliptic, Paraboloid, TensionOnly, Thresholds, Unbreakable
+from ...bonds.criteria import (
+    Beam,
+    Elliptic,
+    LinearSum,
+    Paraboloid,
+    TensionOnly,
+    Thresholds,
+    Unbreakable,
+)
 from ...bonds.model import BondModel, Damage, LinearElastic, Plasticity
 from ...bonds.store import Bonds
 from ...contact.model import Hertz, Linear, Luding
@@ -43,6 +51,7 @@ for _name, _cls in (("Particles", Particles), ("Bonds", Bonds), ("Material", Mat
                     ("bonds.Plasticity", Plasticity), ("bonds.TensionOnly", TensionOnly),
                     ("bonds.Thresholds", Thresholds), ("bonds.Elliptic", Elliptic),
                     ("bonds.Paraboloid", Paraboloid), ("bonds.Unbreakable", Unbreakable),
+                    ("bonds.LinearSum", LinearSum), ("bonds.Beam", Beam),
                     ("cell.StrainRate", StrainRate), ("cell.Stress", Stress),
                     ("cell.CellControl", CellControl)):
     register(_name, _cls)

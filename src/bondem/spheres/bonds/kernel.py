@@ -101,7 +101,9 @@ def _plastic(b, bst, rec, kind, kn, kt, kb, ktw, dn, tx, ty, tz, bx, by, bz, pt,
     measures less the plastic ones (δt^p, φ_b^p stored by their components in the mid frame
     (ew, ex, ey, ez), projected ⟂ u), the admissible loads, and with ``commit`` the plastic
     increments, their dissipation in bacc[A_EI, b] and the accumulated measure. Returns
-    (N, T (3), M_b (3), M_t, κ, tn, tt, tb, tw, broken, flowed)."""
+    (N, T (3), M_b (3), M_t, κ, tn, tt, tb, tw, broken, flowed, w_t (3), w_b (3)), w_t and
+    w_b the world plastic vectors δt^p, φ_b^p after the step (T ∥ δt - w_t, M_b ∥ φ_b - w_b:
+    the caller adds their frame's torque, ``_group``)."""
     q = 1.0 + rec[b, L.PAR + L.P_HARD] * bst[L.S_P, b]
     fn = q * rec[b, L.PAR + L.P_FN]
     fc = q * rec[b, L.PAR + L.P_FC]
@@ -111,24 +113,27 @@ def _plastic(b, bst, rec, kind, kn, kt, kb, ktw, dn, tx, ty, tz, bx, by, bz, pt,
     wx, wy, wz = qrotate(ew, ex, ey, ez, bst[L.S_DPT, b], bst[L.S_DPT + 1, b],
                          bst[L.S_DPT + 2, b])
     a = wx * ux + wy * uy + wz * uz
-    Tx, Ty, Tz = kt * (tx - (wx - a * ux)), kt * (ty - (wy - a * uy)), kt * (tz - (wz - a * uz))
+    ptx, pty, ptz = wx - a * ux, wy - a * uy, wz - a * uz
+    Tx, Ty, Tz = kt * (tx - ptx), kt * (ty - pty), kt * (tz - ptz)
     wx, wy, wz = qrotate(ew, ex, ey, ez, bst[L.S_DPB, b], bst[L.S_DPB + 1, b],
                          bst[L.S_DPB + 2, b])
     a = wx * ux + wy * uy + wz * uz
-    Bx, By, Bz = kb * (bx - (wx - a * ux)), kb * (by - (wy - a * uy)), kb * (bz - (wz - a * uz))
+    pbx, pby, pbz = wx - a * ux, wy - a * uy, wz - a * uz
+    Bx, By, Bz = kb * (bx - pbx), kb * (by - pby), kb * (bz - pbz)
     Ntr = kn * (dn - bst[L.S_DPN, b])
     Wtr = ktw * (pt - bst[L.S_DPW, b])
     Ttr = math.sqrt(Tx * Tx + Ty * Ty + Tz * Tz)
     Btr = math.sqrt(Bx * Bx + By * By + Bz * Bz)
     kap, tn, tt, tb, tw = kappa_terms4(kind, Ntr, Ttr, Btr, Wtr, fn, fc, ft, mb, mt, 0.0)
     if kap <= 0.0:
-        return Ntr, Tx, Ty, Tz, Bx, By, Bz, Wtr, kap, tn, tt, tb, tw, False, False
+        return (Ntr, Tx, Ty, Tz, Bx, By, Bz, Wtr, kap, tn, tt, tb, tw, False, False, ptx, pty,
+                ptz, pbx, pby, pbz)
     N, Tm, Bm, W = plastic_return4(kind, Ntr, Ttr, Btr, Wtr, kn, kt, kb, ktw, fn, fc, ft, mb, mt)
     st = Tm / Ttr if Ttr > 0.0 else 0.0
     sb = Bm / Btr if Btr > 0.0 else 0.0
     if not commit:
-        return N, st * Tx, st * Ty, st * Tz, sb * Bx, sb * By, sb * Bz, W, kap, tn, tt, tb, \
-            tw, False, False
+        return (N, st * Tx, st * Ty, st * Tz, sb * Bx, sb * By, sb * Bz, W, kap, tn, tt, tb,
+                tw, False, False, ptx, pty, ptz, pbx, pby, pbz)
     # the increments (trial - admissible) / stiffness, world vectors into the mid frame
     dpn = (Ntr - N) / kn
     dpw = (Wtr - W) / ktw if ktw > 0.0 else 0.0
@@ -161,8 +166,9 @@ def _plastic(b, bst, rec, kind, kn, kt, kb, ktw, dn, tx, ty, tz, bx, by, bz, pt,
         dp += abs(dpw) * ktw / rec[b, L.PAR + L.P_MT]
     bst[L.S_P, b] += dp
     broken = bst[L.S_P, b] >= rec[b, L.PAR + L.P_PULT]
-    return N, st * Tx, st * Ty, st * Tz, sb * Bx, sb * By, sb * Bz, W, 0.0, tn, tt, tb, tw, \
-        broken, True
+    return (N, st * Tx, st * Ty, st * Tz, sb * Bx, sb * By, sb * Bz, W, 0.0, tn, tt, tb, tw,
+            broken, True, ptx + ctx * Tx, pty + ctx * Ty, ptz + ctx * Tz, pbx + cbx * Bx,
+            pby + cbx * By, pbz + cbx * Bz)
 
 
 @keyed
@@ -220,9 +226,10 @@ def _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, l
                     + kb * (pbx * pbx + pby * pby + pbz * pbz) + ktw * pt * pt)
         if inel == PLASTIC:
             ew, ex, ey, ez = _mid_frame(q, i, j, rec, b, px, py, pz)
-            (N, tx, ty, tz, bx, by, bz, W, kap, tn, tt, tb, tw, broken, flowed
-             ) = _plastic(b, bst, rec, kind, kn, kt, kb, ktw, dn, dtx, dty, dtz, pbx, pby,
-                          pbz, pt, ux, uy, uz, ew, ex, ey, ez, commit, bacc)
+            (N, tx, ty, tz, bx, by, bz, W, kap, tn, tt, tb, tw, broken, flowed, wtx, wty, wtz,
+             wbx, wby, wbz) = _plastic(b, bst, rec, kind, kn, kt, kb, ktw, dn, dtx, dty, dtz,
+                                       pbx, pby, pbz, pt, ux, uy, uz, ew, ex, ey, ez, commit,
+                                       bacc)
             if flowed:
                 ev |= EV_PLASTIC
             e_release = 0.5 * (N * N / kn + ((tx * tx + ty * ty + tz * tz) / kt if kt > 0.0
@@ -230,6 +237,7 @@ def _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, l
                                + ((bx * bx + by * by + bz * bz) / kb if kb > 0.0 else 0.0)
                                + (W * W / ktw if ktw > 0.0 else 0.0))
         else:
+            wtx = wty = wtz = wbx = wby = wbz = 0.0
             N = kn * dn
             tx, ty, tz = kt * dtx, kt * dty, kt * dtz
             bx, by, bz = kb * pbx, kb * pby, kb * pbz
@@ -341,6 +349,20 @@ def _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, l
         (f1x, f1y, f1z, a1x, a1y, a1z, a2x, a2y, a2z) = conjugate_loads(
             N, tx, ty, tz, bx, by, bz, W, ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, s,
             px, py, pz, theta)
+        if inel == PLASTIC:
+            # the plastic vectors turn with the pair (their components are fixed in the mid
+            # frame): the power of T on d(δt - w_t) has the term ω_m·(w_t × T), i.e. the
+            # torque ½ w_t × T on each particle (and ½ w_b × M_b): with it the loads have no
+            # net moment (T ∥ δt - w_t), as the elastic ones (w = 0)
+            hx = 0.5 * (wty * tz - wtz * ty + wby * bz - wbz * by)
+            hy = 0.5 * (wtz * tx - wtx * tz + wbz * bx - wbx * bz)
+            hz = 0.5 * (wtx * ty - wty * tx + wbx * by - wby * bx)
+            a1x += hx
+            a1y += hy
+            a1z += hz
+            a2x += hx
+            a2y += hy
+            a2z += hz
         if yn != 0.0 or ytx != 0.0 or yty != 0.0 or ytz != 0.0 or yfx != 0.0 or yfy != 0.0 \
                 or yfz != 0.0:
             (g1x, g1y, g1z, c1x, c1y, c1z, c2x, c2y, c2z) = dashpot_particle_loads(

@@ -117,7 +117,8 @@ class Bonds:
     def counts_by_mode(self) -> dict[str, int]:
         """Broken bonds per failure mode [-]."""
         modes = self.int[~self.intact, L.I_MODE]
-        return {name: int(np.sum(modes == k)) for k, name in enumerate(MODE_NAMES_3D) if k}
+        return {name: int(np.sum(modes == k)) for k, name in enumerate(MODE_NAMES_3D)
+                if k and name != "moment"}  # ("moment": the 2D mode; 3D has bending, twist)
 
     @property
     def broken_fraction(self) -> float:
