@@ -147,3 +147,21 @@ def test_the_2d_bond_refuses_what_acts_in_3d_only():
             sim.bond([[0, 1]], BondModel(law, crit))
     with pytest.raises(BondemInputError, match="ktw"):
         sim.bond([[0, 1]], BondModel(LinearElastic(KN, KT, KB, ktw=KTW), Thresholds(1.0)))
+
+
+def test_bonds_enter_the_stress_and_the_coordination():
+    """Love–Weber with a bond: two spheres stretched by δ carry N = k_n δ, so
+    σ_xx = d N / V (tension-positive; d = 2R + δ the branch) and the other components 0;
+    the bond counts as an interaction (mean coordination 2 × 1 / 2 = 1)."""
+    from bondem.spheres.measure import coordination_number, stress
+
+    sim = pair()
+    delta = 2e-6
+    put(sim, x2=(2 * R + delta, 0.0, 0.0))
+    volume = 1e-8  # [m³]
+    sig = stress(sim, volume=volume)
+    expected = np.zeros((3, 3))
+    expected[0, 0] = (2 * R + delta) * KN * delta / volume
+    np.testing.assert_allclose(sig, expected, rtol=1e-9, atol=1e-12 * expected[0, 0])
+    z = coordination_number(sim)
+    assert z["bonds"] == 1 and z["mean"] == 1.0

@@ -1,7 +1,8 @@
 """Measurements on a 3D simulation of spheres: Love–Weber stress (3 × 3), porosity of a box
 and of a cylinder, coordination (mean and mechanical), unbalanced-force ratio and inertial
 number. The conventions are those of the 2D ``bondem.measure`` (tension-positive stress;
-the interactions of a particle are its touching contacts and wall contacts), and so are
+the interactions of a particle are its touching contacts, its intact bonds, touching or
+not, and its wall contacts), and so are
 the dimension-free reductions (``measure.reductions``: coordination counting, the force
 ratio, the stress invariants; the inertial number is the 2D function itself).
 
@@ -30,7 +31,10 @@ from ..kernel_cache import keyed
 from ..measure import _require_current, inertial_number  # the 2D test of current forces
 from ..measure.reductions import coordination, force_ratio, stress_invariants
 from ..validation import positive
+from .bonds import layout as BL
+from .bonds.geometry import conjugate_loads, jacobian_coefficient, kinematics
 from .forces import wall_gap
+from .layout import NGEO
 from .measure_volume import (
     _bounding_box,
     cylinder_porosity,
@@ -128,13 +132,53 @@ def _interaction_kernel(law, x, v, omega, radius, mass, mat, ipid, start, partne
     return sig, force, z, pairs[: counts[0]], counts, fmag
 
 
+@keyed
+@njit(cache=True)
+def _bond_kernel(x, q, bint, rec, bst, sig, force, z):
+    """Add the intact bonds (particles in id order) to ``sig``, ``force`` and ``z`` (as
+    ``_interaction_kernel``): each bond's force on particle 1 from its recorded loads (N, T,
+    M_b, M_t, dashpots included: ``sim.bonds``) at the current geometry
+    (``spheres.bonds.geometry.conjugate_loads``). Returns (their pairs (B, 2), Σ |f| [N])."""
+    nb = bint.shape[0]
+    pairs = np.zeros((nb, 2), np.int64)
+    nbond = 0
+    fmag = 0.0
+    for b in range(nb):
+        if bint[b, BL.I_INTACT] != 1:
+            continue
+        i = bint[b, BL.I_ID1]
+        j = bint[b, BL.I_ID2]
+        (ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s_, px, py, pz, theta
+         ) = kinematics(x[i, 0], x[i, 1], x[i, 2], x[j, 0], x[j, 1], x[j, 2], q[i, 0], q[i, 1],
+                        q[i, 2], q[i, 3], q[j, 0], q[j, 1], q[j, 2], q[j, 3], rec, b)
+        f = conjugate_loads(bst[BL.S_FN, b], bst[BL.S_FT, b], bst[BL.S_FT + 1, b],
+                            bst[BL.S_FT + 2, b], bst[BL.S_MB, b], bst[BL.S_MB + 1, b],
+                            bst[BL.S_MB + 2, b], bst[BL.S_MT, b], ux, uy, uz, d, r1x, r1y,
+                            r1z, r2x, r2y, r2z, s_, px, py, pz,
+                            jacobian_coefficient(theta))
+        br = (x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2])
+        for a in range(3):
+            force[i, a] += f[a]
+            force[j, a] -= f[a]
+            for c in range(3):
+                sig[a, c] += br[a] * f[c]
+        z[i] += 1
+        z[j] += 1
+        pairs[nbond, 0] = i
+        pairs[nbond, 1] = j
+        nbond += 1
+        fmag += math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
+    return pairs[:nbond], fmag
+
+
 def _interactions(sim: Simulation) -> dict:
     """``_interaction_kernel`` on the current state of ``sim`` (raises unless current)."""
     _require_current(sim)
     p = sim.particles
     nw = len(sim.walls)
     wp = np.array([w.point for w in sim.walls], float).reshape(nw, 3)
-    wg = np.array([w.geometry() for w in sim.walls], float).reshape(nw, -1)
+    wg = np.array([w.geometry() for w in sim.walls], float).reshape(nw, NGEO)  # (no walls:
+    # a (0, NGEO) table; -1 cannot be inferred from 0 elements)
     wm = np.array([-1 if w.material is None else sim.materials.index(w.material)
                    for w in sim.walls], np.int64)
     wv = np.zeros((nw, 3))
@@ -144,8 +188,11 @@ def _interactions(sim: Simulation) -> dict:
         sim.contact.law, p.x, p.v, p.omega, p.radius, p.mass, p.material, sim._internal_pid,
         sim._start, sim._partner, sim._hist, sim._coefficients(), wp, wg, wv, wm,
         sim._wall_hist)
-    return {"sig": sig, "force": force, "z": z, "pairs": pairs, "contacts": int(counts[0]),
-            "walls": int(counts[1]), "fmag": float(fmag)}
+    b = sim.bonds
+    bpairs, bmag = _bond_kernel(p.x, p.q, b.int, b.rec, b.st, sig, force, z)
+    return {"sig": sig, "force": force, "z": z, "pairs": np.concatenate([pairs, bpairs]),
+            "contacts": int(counts[0]), "bonds": len(bpairs), "walls": int(counts[1]),
+            "fmag": float(fmag + bmag)}
 
 
 # ---------------------------------------------------------------------------- stress
@@ -154,10 +201,12 @@ def stress(sim: Simulation, volume: float | None = None) -> np.ndarray:
 
         σ_ab = 1/V Σ_p Σ_c (x_c - x_p)_a f_b
 
-    over every particle p and every interaction c on it (touching contacts and wall
-    contacts), f [N] the force on p at the contact point x_c [m], the middle of the overlap
-    (``pair``'s lever arms). A pair (i, j) adds (x_j - x_i) ⊗ f_i; a wall contact
-    l_i n ⊗ f_i. Moments (rolling, twisting) and body loads do not enter; in static
+    over every particle p and every interaction c on it (touching contacts, intact bonds and
+    wall contacts), f [N] the force on p at the contact point x_c [m], the middle of the
+    overlap (``pair``'s lever arms). A pair or a bond (i, j) adds (x_j - x_i) ⊗ f_i (a bond's
+    f_i from its recorded loads, ``sim.bonds``, at the current geometry); a wall contact
+    l_i n ⊗ f_i. Moments (rolling, twisting, the bonds' couples) and body loads do not enter;
+    in static
     equilibrium with no external torque σ is symmetric (no symmetrisation is applied).
     Between walls, the wall contacts' points lie half an overlap behind the walls: for V
     the volume between the walls, σ of a static sample exceeds the wall pressure by the
@@ -188,7 +237,8 @@ def coordination_number(sim: Simulation, min_contacts: int = MECHANICAL_MIN_CONT
                         iterate: bool = False) -> dict:
     """Coordination numbers of the sphere network (walls excluded).
 
-    ``mean`` = 2 C / N (C touching contacts, N spheres); ``mechanical``: the mean contacts
+    ``mean`` = 2 C / N (C touching contacts and intact bonds, N spheres); ``mechanical``: the
+    mean contacts
     of the spheres that are not rattlers, a rattler having fewer than ``min_contacts``
     contacts (default 4: a frictional sphere needs four to be held); not iterated by
     default (their contacts with rattlers count, as the 2D Thornton measure), or with
@@ -210,10 +260,10 @@ def coordination_number(sim: Simulation, min_contacts: int = MECHANICAL_MIN_CONT
         ``mean`` and ``mechanical`` [-], the counts above.
     """
     it = _interactions(sim)
-    z = coordination(it["z"], it["contacts"], int(min_contacts),
+    z = coordination(it["z"], it["contacts"] + it["bonds"], int(min_contacts),
                      it["pairs"] if iterate else None)
     return {"mean": z["mean"], "mechanical": z["mechanical"], "contacts": it["contacts"],
-            "wall_contacts": it["walls"], "particles": sim.particles.n,
+            "bonds": it["bonds"], "wall_contacts": it["walls"], "particles": sim.particles.n,
             "rattlers": z["rattlers"], "per_particle": it["z"]}
 
 
@@ -239,4 +289,4 @@ def unbalanced_force_ratio(sim: Simulation) -> float:
     if not free.any():
         return math.nan
     mean_net = float(np.mean(np.linalg.norm(p.force[free], axis=1)))
-    return force_ratio(mean_net, it["fmag"], it["contacts"] + it["walls"])
+    return force_ratio(mean_net, it["fmag"], it["contacts"] + it["bonds"] + it["walls"])

@@ -142,9 +142,10 @@ def kinematics(x1x, x1y, x1z, x2x, x2y, x2z, q1w, q1x, q1y, q1z, q2w, q2x, q2y, 
 @keyed
 @njit(cache=True, inline="always")
 def conjugate_loads(N, tx, ty, tz, bx, by, bz, mt, ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y,
-                    r2z, s, px, py, pz, theta):
+                    r2z, s, px, py, pz, cc):
     """The particle loads of a bond carrying N [N], T = (tx, ty, tz) [N] ⟂ u, M_b = (bx, by,
-    bz) [N m] ⟂ u and M_t [N m] (module doc): (F1 (3) [N], τ1 (3), τ2 (3) [N m]); F2 = -F1."""
+    bz) [N m] ⟂ u and M_t [N m] (module doc): (F1 (3) [N], τ1 (3), τ2 (3) [N m]); F2 = -F1.
+    ``cc``: c(θ) of ``jacobian_coefficient``, computed once per bond and step."""
     pt = px * ux + py * uy + pz * uz  # φ_t
     pbx, pby, pbz = px - pt * ux, py - pt * uy, pz - pt * uz  # φ_b
     a = 1.0 - s / d
@@ -153,7 +154,6 @@ def conjugate_loads(N, tx, ty, tz, bx, by, bz, mt, ux, uy, uz, d, r1x, r1y, r1z,
     fy = N * uy + a * ty + (mt * pby - pt * by) * inv_d
     fz = N * uz + a * tz + (mt * pbz - pt * bz) * inv_d
     gx, gy, gz = bx + mt * ux, by + mt * uy, bz + mt * uz
-    cc = jacobian_coefficient(theta)
     jrx, jry, jrz = inverse_jacobian(px, py, pz, cc, gx, gy, gz, 1.0)
     jlx, jly, jlz = inverse_jacobian(px, py, pz, cc, gx, gy, gz, -1.0)
     c1x, c1y, c1z = _cross(r1x, r1y, r1z, tx, ty, tz)
@@ -164,9 +164,9 @@ def conjugate_loads(N, tx, ty, tz, bx, by, bz, mt, ux, uy, uz, d, r1x, r1y, r1z,
 @keyed
 @njit(cache=True, inline="always")
 def objective_rates(v1x, v1y, v1z, v2x, v2y, v2z, w1x, w1y, w1z, w2x, w2y, w2z, ux, uy, uz,
-                    d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz, theta):
+                    d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz, cc):
     """(ρ_n [m/s], ρ_t (3) [m/s], ρ_φ (3) [rad/s]): the rates of δn, δt and φ relative to the
-    pair's mean spin (module doc); zero under any rigid motion."""
+    pair's mean spin (module doc); zero under any rigid motion. ``cc``: c(θ)."""
     gx, gy, gz = v2x - v1x, v2y - v1y, v2z - v1z
     rn = gx * ux + gy * uy + gz * uz
     inv_d = 1.0 / d
@@ -183,7 +183,6 @@ def objective_rates(v1x, v1y, v1z, v2x, v2y, v2z, w1x, w1y, w1z, w2x, w2y, w2z, 
     rty = ey - eu * uy - k * uy - s * duy - cy
     rtz = ez - eu * uz - k * uz - s * duz - cz
     # φ̇ = J_l⁻¹ ω1 - J_r⁻¹ ω2
-    cc = jacobian_coefficient(theta)
     l1x, l1y, l1z = inverse_jacobian(px, py, pz, cc, w1x, w1y, w1z, -1.0)
     j2x, j2y, j2z = inverse_jacobian(px, py, pz, cc, w2x, w2y, w2z, 1.0)
     ox, oy, oz = _cross(mx, my, mz, px, py, pz)
@@ -193,7 +192,7 @@ def objective_rates(v1x, v1y, v1z, v2x, v2y, v2z, w1x, w1y, w1z, w2x, w2y, w2z, 
 @keyed
 @njit(cache=True, inline="always")
 def dashpot_particle_loads(yn, ytx, yty, ytz, yfx, yfy, yfz, ux, uy, uz, d, r1x, r1y, r1z,
-                           r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz, theta):
+                           r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz, cc):
     """The particle loads -∂D/∂q̇ of dashpot loads y_n [N], y_t (3) [N], y_φ (3) [N m] along
     the rates of ``objective_rates``: (F1 (3) [N], τ1 (3), τ2 (3) [N m]); F2 = -F1.
 
@@ -212,7 +211,6 @@ def dashpot_particle_loads(yn, ytx, yty, ytz, yfx, yfy, yfz, ux, uy, uz, d, r1x,
     hx, hy, hz = 0.5 * hx, 0.5 * hy, 0.5 * hz
     c1x, c1y, c1z = _cross(r1x, r1y, r1z, ypx, ypy, ypz)
     c2x, c2y, c2z = _cross(r2x, r2y, r2z, ypx, ypy, ypz)
-    cc = jacobian_coefficient(theta)
     ax, ay, az = _cross(px, py, pz, yfx, yfy, yfz)
     bx, by, bz = _cross(px, py, pz, ax, ay, az)
     kx, ky, kz = yfx + cc * bx, yfy + cc * by, yfz + cc * bz
@@ -317,7 +315,8 @@ def _loads(x1, x2, q1, q2, rec, k):
     return conjugate_loads(
         k[0] * (d - rec[0, L.REF + L.R_D0]), k[1] * dtx, k[1] * dty, k[1] * dtz,
         k[2] * (px - pt * ux), k[2] * (py - pt * uy), k[2] * (pz - pt * uz), k[3] * pt,
-        ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, s, px, py, pz, theta)
+        ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, s, px, py, pz,
+        jacobian_coefficient(theta))
 
 
 def loads(x1, x2, q1, q2, ref, k):
@@ -335,7 +334,7 @@ def _rates(x1, x2, q1, q2, v1, v2, w1, w2, rec):
      ) = _kin(x1, x2, q1, q2, rec)
     return objective_rates(v1[0], v1[1], v1[2], v2[0], v2[1], v2[2], w1[0], w1[1], w1[2],
                            w2[0], w2[1], w2[2], ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y,
-                           r2z, dtx, dty, dtz, s, px, py, pz, theta)
+                           r2z, dtx, dty, dtz, s, px, py, pz, jacobian_coefficient(theta))
 
 
 def _args(*a):
@@ -363,7 +362,8 @@ def _dashpot(x1, x2, q1, q2, v1, v2, w1, w2, rec, c):
     yfy = c[2] * (rfy - ru * uy) + c[3] * ru * uy
     yfz = c[2] * (rfz - ru * uz) + c[3] * ru * uz
     return dashpot_particle_loads(yn, ytx, yty, ytz, yfx, yfy, yfz, ux, uy, uz, d, r1x, r1y,
-                                  r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz, theta)
+                                  r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz,
+                                  jacobian_coefficient(theta))
 
 
 def dashpot_loads(x1, x2, q1, q2, v1, v2, w1, w2, ref, c):

@@ -43,6 +43,7 @@ from . import layout as L
 from .geometry import (
     conjugate_loads,
     dashpot_particle_loads,
+    jacobian_coefficient,
     kinematics,
     objective_rates,
     set_reference,
@@ -308,6 +309,7 @@ def _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, l
             events |= ev
             continue
         # --- dashpots on the objective rates (geometry's module doc)
+        cc = jacobian_coefficient(theta)  # c(θ) of the Jacobians, once per bond and step
         cn = rec[b, L.PAR + L.P_CN]
         ct = rec[b, L.PAR + L.P_CT]
         cb = rec[b, L.PAR + L.P_CB]
@@ -317,7 +319,7 @@ def _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, l
             rn, rtx, rty, rtz, rfx, rfy, rfz = objective_rates(
                 v[i, 0], v[i, 1], v[i, 2], v[j, 0], v[j, 1], v[j, 2], omega[i, 0],
                 omega[i, 1], omega[i, 2], omega[j, 0], omega[j, 1], omega[j, 2], ux, uy, uz,
-                d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz, theta)
+                d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz, cc)
             ru = rfx * ux + rfy * uy + rfz * uz
             yn = cn * rn
             ytx, yty, ytz = ct * rtx, ct * rty, ct * rtz
@@ -348,7 +350,7 @@ def _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, l
             bst[L.S_MT, b] = W + fu
         (f1x, f1y, f1z, a1x, a1y, a1z, a2x, a2y, a2z) = conjugate_loads(
             N, tx, ty, tz, bx, by, bz, W, ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, s,
-            px, py, pz, theta)
+            px, py, pz, cc)
         if inel == PLASTIC:
             # the plastic vectors turn with the pair (their components are fixed in the mid
             # frame): the power of T on d(δt - w_t) has the term ω_m·(w_t × T), i.e. the
@@ -367,7 +369,7 @@ def _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, l
                 or yfz != 0.0:
             (g1x, g1y, g1z, c1x, c1y, c1z, c2x, c2y, c2z) = dashpot_particle_loads(
                 yn, ytx, yty, ytz, yfx, yfy, yfz, ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y,
-                r2z, dtx, dty, dtz, s, px, py, pz, theta)
+                r2z, dtx, dty, dtz, s, px, py, pz, cc)
             f1x += g1x
             f1y += g1y
             f1z += g1z
