@@ -165,3 +165,41 @@ def test_bonds_enter_the_stress_and_the_coordination():
     np.testing.assert_allclose(sig, expected, rtol=1e-9, atol=1e-12 * expected[0, 0])
     z = coordination_number(sim)
     assert z["bonds"] == 1 and z["mean"] == 1.0
+
+
+def test_bonds_are_written_for_paraview(tmp_path):
+    """``bonds_*.vtu``: one line cell per bond between the two centres, with the loads."""
+    import meshio
+
+    from bondem.spheres.vtk import write_frame
+
+    sim = pair()
+    put(sim, x2=(2 * R + 2e-6, 0.0, 0.0))
+    files = write_frame(sim, tmp_path, 0)
+    bonds = [f for f in files if f.name.startswith("bonds_")]
+    assert len(bonds) == 1
+    m = meshio.read(bonds[0])
+    assert m.cells[0].data.tolist() == [[0, 1]]
+    assert m.cell_data["fn"][0][0] == pytest.approx(KN * 2e-6, rel=1e-6)
+    assert m.cell_data["intact"][0][0] == 1
+
+
+def test_weibull_scattered_strengths_in_3d():
+    """``generation.bond_packing`` (dimension-free) scatters each 3D bond's five strengths
+    by one Weibull factor of mean 1: the ratios of a bond's strengths stay those of the
+    model, and the factors' mean is 1 within 4 standard errors (Weibull m = 5:
+    CV = 0.229, 4 × 0.229/sqrt(k))."""
+    from bondem.generation import bond_packing
+
+    sim = block()  # its packing and bond count
+    n0 = len(sim.bonds)
+    law = LinearElastic(KN, KT, KB, ktw=KTW)
+    model = BondModel(law, Thresholds(fn_c=1.0, fc_c=2.0, ft_c=3.0, m_c=4.0, mt_c=5.0))
+    sim2 = Simulation(bondem.contact.Linear(kn=1e4, friction=0.4), dt=DT)
+    sim2.add_particles(sim.particles.x, sim.particles.radius, density=RHO)
+    new = bond_packing(sim2, model, gap=0.1 * R, weibull_modulus=5.0,
+                       rng=np.random.default_rng(1))
+    assert len(new) == n0
+    s = sim2.bonds.strength
+    np.testing.assert_allclose(s / s[:, :1], [[1, 2, 3, 4, 5]] * len(new), rtol=1e-12)
+    assert abs(s[:, 0].mean() - 1.0) < 4 * 0.229 / np.sqrt(len(new))

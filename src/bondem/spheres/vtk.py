@@ -24,6 +24,12 @@ written atomically: temporary file, fsync, rename; frame names ``KIND_NUMBER.vtu
   tangential force), ``ft_vector`` [N] (3, the tangential force on i), ``normal`` (3, unit,
   from i to j) and, with rolling or twisting resistance, ``moment_rolling`` [N m] (3, on i)
   and ``moment_twisting`` [N m] (on i, along ``normal``);
+* ``bonds_{index:06d}.vtu`` (when the simulation has bonds): the same points, one line cell
+  per bond (intact or broken, in bond order); cell data ``bond`` (its index), ``i``, ``j``,
+  ``intact`` (1/0), ``mode`` (failure mode code, ``bondem.bonds.criteria.MODE_NAMES_3D``),
+  the loads of the last evaluation (``sim.bonds``): ``fn`` [N] (tension-positive), ``ft``
+  [N] (|T|), ``ft_vector`` [N] (3), ``mb`` [N m] (|M_b|), ``mb_vector`` [N m] (3), ``mt``
+  [N m], and ``kappa``, ``damage`` [-];
 * ``walls_{index:06d}.vtu`` (when the simulation has plane walls): each ``PlaneWall`` as a
   finite quad over the particles' extent (their centres projected on the plane, widened by
   the largest radius); cell data ``wall`` (index into ``sim.walls``), ``force`` [N] (3,
@@ -50,6 +56,7 @@ from ..io.vtk import PvdSeries, write_meshes
 from ..io.vtk import frame_mesh as _mesh
 from ..validation import BondemInputError
 from . import quaternion
+from .bonds.layout import I_MODE
 from .walls import DrivenBox, DrivenSphere, PlaneWall
 
 UNITS3 = {  # the unit of each array [SI]; "-": none (field data ``unit:NAME [UNIT]``)
@@ -57,6 +64,8 @@ UNITS3 = {  # the unit of each array [SI]; "-": none (field data ``unit:NAME [UN
                   "torque": "N m", "mass": "kg", "displacement": "m"},
     "contacts": {"overlap": "m", "fn": "N", "ft": "N", "ft_vector": "N",
                  "moment_rolling": "N m", "moment_twisting": "N m"},
+    "bonds": {"fn": "N", "ft": "N", "ft_vector": "N", "mb": "N m", "mb_vector": "N m",
+              "mt": "N m"},
     "walls": {"force": "N", "velocity": "m/s"},
     "bodies": {"force": "N", "velocity": "m/s"},
 }
@@ -130,6 +139,22 @@ def contact_mesh(sim) -> meshio.Mesh:
     rows[sim.particles.id] = np.arange(sim.particles.n)
     lines = np.column_stack([rows[c["i"]], rows[c["j"]]]).astype(np.int64).reshape(-1, 2)
     return _mesh("contacts", sim, sim.particles.x.reshape(-1, 3), "line", lines,
+                 cell_data=data, units=UNITS3)
+
+
+def bond_mesh(sim) -> meshio.Mesh:
+    """Every bond of ``sim.bonds`` as a line cell between the two centres, with its cell
+    data (module docstring)."""
+    b = sim.bonds
+    data = {"bond": np.arange(len(b)), "i": b.i.copy(), "j": b.j.copy(),
+            "intact": b.intact.astype(np.int64), "mode": b.int[:, I_MODE].copy(),
+            "fn": b.fn.copy(), "ft": np.linalg.norm(b.ft, axis=1), "ft_vector": b.ft.copy(),
+            "mb": np.linalg.norm(b.mb, axis=1), "mb_vector": b.mb.copy(), "mt": b.mt.copy(),
+            "kappa": b.kappa.copy(), "damage": b.damage.copy()}
+    rows = np.empty(sim.particles.n, np.int64)
+    rows[sim.particles.id] = np.arange(sim.particles.n)
+    lines = np.column_stack([rows[b.i], rows[b.j]]).astype(np.int64).reshape(-1, 2)
+    return _mesh("bonds", sim, sim.particles.x.reshape(-1, 3), "line", lines,
                  cell_data=data, units=UNITS3)
 
 
@@ -225,12 +250,15 @@ def body_mesh(sim) -> meshio.Mesh:
 
 def write_frame(sim, folder: str | os.PathLike, index: int,
                 reference: np.ndarray | None = None) -> list[Path]:
-    """Write ``particles_{index:06d}.vtu`` and ``contacts_…`` (and ``walls_…`` with plane
-    walls, ``bodies_…`` with driven bodies) of the 3D simulation ``sim`` into ``folder``
-    (created if needed), each atomically; returns their paths. ``reference`` (n, 3) [m]: the
-    positions by particle id that ``displacement`` is measured from (none: no such field).
+    """Write ``particles_{index:06d}.vtu`` and ``contacts_…`` (and ``bonds_…`` with bonds,
+    ``walls_…`` with plane walls, ``bodies_…`` with driven bodies) of the 3D simulation
+    ``sim`` into ``folder`` (created if needed), each atomically; returns their paths.
+    ``reference`` (n, 3) [m]: the positions by particle id that ``displacement`` is measured
+    from (none: no such field).
     The forces are those of the last evaluation (``sim.run``, ``sim.compute_forces``)."""
     meshes = {"particles": particle_mesh(sim, reference), "contacts": contact_mesh(sim)}
+    if len(sim.bonds):
+        meshes["bonds"] = bond_mesh(sim)
     if any(isinstance(w, PlaneWall) for w in sim.walls):
         meshes["walls"] = wall_mesh(sim)
     if any(isinstance(w, DrivenSphere | DrivenBox) for w in sim.walls):
@@ -273,10 +301,11 @@ class VTKSeries:
 
     def pvd(self, kind: str = "particles") -> Path:
         """The ``.pvd`` file of one kind of frame file (``particles``, ``contacts``,
-        ``walls``, ``bodies``)."""
+        ``bonds``, ``walls``, ``bodies``)."""
         return self.series.path(kind)
 
 
 __all__ = ["BODY_AXIS", "SPHERE_SEGMENTS", "UNITS3", "PvdSeries", "VTKSeries", "body_mesh",
+           "bond_mesh",
            "box_surface", "contact_mesh", "particle_mesh", "plane_quad", "sphere_surface",
            "wall_mesh", "write_frame"]

@@ -93,6 +93,9 @@ class Bonds:
     kappa_b = property(lambda self: self.st[L.S_KB])
     kappa_tw = property(lambda self: self.st[L.S_KW])
     damage = property(lambda self: self.st[L.S_ETA])
+    # the strengths (tension, compression, shear, bending, twist) [N], [N m], writable (a
+    # Weibull scatter multiplies them: ``bondem.generation.bond_packing``)
+    strength = property(lambda self: self.par[:, L.P_FN:L.P_MT + 1])
 
     @property
     def u(self) -> np.ndarray:
