@@ -32,7 +32,7 @@ from ..measure import _require_current, inertial_number  # the 2D test of curren
 from ..measure.reductions import coordination, force_ratio, stress_invariants
 from ..validation import positive
 from .bonds import layout as BL
-from .bonds.geometry import conjugate_loads, jacobian_coefficient, kinematics
+from .bonds.geometry import conjugate_loads, kinematics
 from .forces import wall_gap
 from .layout import NGEO
 from .measure_volume import (
@@ -148,14 +148,13 @@ def _bond_kernel(x, q, bint, rec, bst, sig, force, z):
             continue
         i = bint[b, BL.I_ID1]
         j = bint[b, BL.I_ID2]
-        (ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s_, px, py, pz, theta
-         ) = kinematics(x[i, 0], x[i, 1], x[i, 2], x[j, 0], x[j, 1], x[j, 2], q[i, 0], q[i, 1],
+        (ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s_, px, py, pz, theta,
+         cc) = kinematics(x[i, 0], x[i, 1], x[i, 2], x[j, 0], x[j, 1], x[j, 2], q[i, 0], q[i, 1],
                         q[i, 2], q[i, 3], q[j, 0], q[j, 1], q[j, 2], q[j, 3], rec, b)
         f = conjugate_loads(bst[BL.S_FN, b], bst[BL.S_FT, b], bst[BL.S_FT + 1, b],
                             bst[BL.S_FT + 2, b], bst[BL.S_MB, b], bst[BL.S_MB + 1, b],
                             bst[BL.S_MB + 2, b], bst[BL.S_MT, b], ux, uy, uz, d, r1x, r1y,
-                            r1z, r2x, r2y, r2z, s_, px, py, pz,
-                            jacobian_coefficient(theta))
+                            r1z, r2x, r2y, r2z, s_, px, py, pz, cc)
         br = (x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2])
         for a in range(3):
             force[i, a] += f[a]

@@ -91,7 +91,10 @@ def inverse_jacobian(px, py, pz, cc, gx, gy, gz, side):
 @keyed
 @njit(cache=True, inline="always")
 def relative_rotation(q1w, q1x, q1y, q1z, q2w, q2x, q2y, q2z, cw, cx, cy, cz):
-    """φ = log(q1 ⊗ c ⊗ q2*) [rad] (3) and θ = |φ|, taken with w >= 0 (|φ| <= π)."""
+    """φ = log(q1 ⊗ c ⊗ q2*) [rad] (3), θ = |φ| and c(θ) of the Jacobians, taken with w >= 0
+    (|φ| <= π). c(θ) from the quaternion itself: (1 + cos θ)/sin θ = cot(θ/2) = w/|v|, so
+    c = 1/θ² - w/(2 θ |v|) with no trigonometric call (``jacobian_coefficient`` is the same
+    function of θ)."""
     aw, ax, ay, az = qmul(q1w, q1x, q1y, q1z, cw, cx, cy, cz)
     rw, rx, ry, rz = qmul(aw, ax, ay, az, q2w, -q2x, -q2y, -q2z)
     if rw < 0.0:
@@ -99,10 +102,15 @@ def relative_rotation(q1w, q1x, q1y, q1z, q2w, q2x, q2y, q2z, cw, cx, cy, cz):
     sn = math.sqrt(rx * rx + ry * ry + rz * rz)
     if sn < 1e-8:  # θ/sn = 2 atan2(sn, w)/sn = (2/w)(1 - sn²/3w² + ...): 1e-16 relative
         k = 2.0 / rw
-        return k * rx, k * ry, k * rz, k * sn
+        theta = k * sn
+        return k * rx, k * ry, k * rz, theta, 1.0 / 12.0 + theta * theta / 720.0
     theta = 2.0 * math.atan2(sn, rw)
     k = theta / sn
-    return k * rx, k * ry, k * rz, theta
+    if theta < SERIES_BELOW:
+        cc = 1.0 / 12.0 + theta * theta / 720.0
+    else:
+        cc = 1.0 / (theta * theta) - rw / (2.0 * theta * sn)
+    return k * rx, k * ry, k * rz, theta, cc
 
 
 @keyed
@@ -111,8 +119,8 @@ def kinematics(x1x, x1y, x1z, x2x, x2y, x2z, q1w, q1x, q1y, q1z, q2w, q2x, q2y, 
     """The measures of bond b (its ``rec`` row: ``layout``) at the particles' state.
 
     Returns (ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz,
-    theta): u, d [m], the lever arms r1, r2 [m], δt [m], s = u·(I2 - I1) [m], φ [rad] and
-    θ = |φ| [rad]."""
+    theta, cc): u, d [m], the lever arms r1, r2 [m], δt [m], s = u·(I2 - I1) [m], φ [rad],
+    θ = |φ| [rad] and the Jacobians' c(θ) [-]."""
     o = L.REF
     dx = x2x - x1x
     dy = x2y - x1y
@@ -132,11 +140,11 @@ def kinematics(x1x, x1y, x1z, x2x, x2y, x2z, q1w, q1x, q1y, q1z, q2w, q2x, q2y, 
     ey = dy + r2y - r1y
     ez = dz + r2z - r1z
     s = ex * ux + ey * uy + ez * uz
-    px, py, pz, theta = relative_rotation(
+    px, py, pz, theta, cc = relative_rotation(
         q1w, q1x, q1y, q1z, q2w, q2x, q2y, q2z, rec[b, o + L.R_C], rec[b, o + L.R_C + 1],
         rec[b, o + L.R_C + 2], rec[b, o + L.R_C + 3])
     return (ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, ex - s * ux, ey - s * uy,
-            ez - s * uz, s, px, py, pz, theta)
+            ez - s * uz, s, px, py, pz, theta, cc)
 
 
 @keyed
@@ -289,6 +297,7 @@ def measures(x1, x2, q1, q2, ref) -> dict:
     dict of dn [m], dt (3) [m], phi (3) [rad], phi_t [rad], phi_b (3) [rad], u (3) [-],
     d [m], s [m], r1, r2 (3) [m] (module doc)."""
     k = _kin(np.asarray(x1, float), np.asarray(x2, float), _unit(q1), _unit(q2), _row(ref))
+    # (u, d, r1, r2, δt, s, φ, θ, c(θ))
     u = np.array(k[0:3])
     phi = np.array(k[14:17])
     pt = float(phi @ u)
@@ -309,14 +318,13 @@ def energy(x1, x2, q1, q2, ref, k) -> float:
 @keyed
 @njit(cache=True)
 def _loads(x1, x2, q1, q2, rec, k):
-    (ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz, theta
-     ) = _kin(x1, x2, q1, q2, rec)
+    (ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz, theta,
+     cc) = _kin(x1, x2, q1, q2, rec)
     pt = px * ux + py * uy + pz * uz
     return conjugate_loads(
         k[0] * (d - rec[0, L.REF + L.R_D0]), k[1] * dtx, k[1] * dty, k[1] * dtz,
         k[2] * (px - pt * ux), k[2] * (py - pt * uy), k[2] * (pz - pt * uz), k[3] * pt,
-        ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, s, px, py, pz,
-        jacobian_coefficient(theta))
+        ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, s, px, py, pz, cc)
 
 
 def loads(x1, x2, q1, q2, ref, k):
@@ -330,11 +338,11 @@ def loads(x1, x2, q1, q2, ref, k):
 @keyed
 @njit(cache=True)
 def _rates(x1, x2, q1, q2, v1, v2, w1, w2, rec):
-    (ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz, theta
-     ) = _kin(x1, x2, q1, q2, rec)
+    (ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz, theta,
+     cc) = _kin(x1, x2, q1, q2, rec)
     return objective_rates(v1[0], v1[1], v1[2], v2[0], v2[1], v2[2], w1[0], w1[1], w1[2],
                            w2[0], w2[1], w2[2], ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y,
-                           r2z, dtx, dty, dtz, s, px, py, pz, jacobian_coefficient(theta))
+                           r2z, dtx, dty, dtz, s, px, py, pz, cc)
 
 
 def _args(*a):
@@ -352,8 +360,8 @@ def rates(x1, x2, q1, q2, v1, v2, w1, w2, ref):
 @keyed
 @njit(cache=True)
 def _dashpot(x1, x2, q1, q2, v1, v2, w1, w2, rec, c):
-    (ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz, theta
-     ) = _kin(x1, x2, q1, q2, rec)
+    (ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz, theta,
+     cc) = _kin(x1, x2, q1, q2, rec)
     rn, rtx, rty, rtz, rfx, rfy, rfz = _rates(x1, x2, q1, q2, v1, v2, w1, w2, rec)
     ru = rfx * ux + rfy * uy + rfz * uz
     yn = c[0] * rn
@@ -362,8 +370,7 @@ def _dashpot(x1, x2, q1, q2, v1, v2, w1, w2, rec, c):
     yfy = c[2] * (rfy - ru * uy) + c[3] * ru * uy
     yfz = c[2] * (rfz - ru * uz) + c[3] * ru * uz
     return dashpot_particle_loads(yn, ytx, yty, ytz, yfx, yfy, yfz, ux, uy, uz, d, r1x, r1y,
-                                  r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz,
-                                  jacobian_coefficient(theta))
+                                  r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz, cc)
 
 
 def dashpot_loads(x1, x2, q1, q2, v1, v2, w1, w2, ref, c):

@@ -43,7 +43,6 @@ from . import layout as L
 from .geometry import (
     conjugate_loads,
     dashpot_particle_loads,
-    jacobian_coefficient,
     kinematics,
     objective_rates,
     set_reference,
@@ -210,8 +209,8 @@ def _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, l
                     bev[b] = EV_REBOND
                     events |= EV_REBOND
             continue
-        (ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz, theta
-         ) = kinematics(x[i, 0], x[i, 1], x[i, 2], x[j, 0], x[j, 1], x[j, 2], q[i, 0], q[i, 1],
+        (ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz, theta,
+         cc) = kinematics(x[i, 0], x[i, 1], x[i, 2], x[j, 0], x[j, 1], x[j, 2], q[i, 0], q[i, 1],
                         q[i, 2], q[i, 3], q[j, 0], q[j, 1], q[j, 2], q[j, 3], rec, b)
         dn = d - rec[b, L.REF + L.R_D0]
         pt = px * ux + py * uy + pz * uz  # twist φ_t, bending φ_b
@@ -309,7 +308,6 @@ def _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, l
             events |= ev
             continue
         # --- dashpots on the objective rates (geometry's module doc)
-        cc = jacobian_coefficient(theta)  # c(θ) of the Jacobians, once per bond and step
         cn = rec[b, L.PAR + L.P_CN]
         ct = rec[b, L.PAR + L.P_CT]
         cb = rec[b, L.PAR + L.P_CB]
