@@ -387,3 +387,21 @@ def test_perfect_plasticity_caps_the_load_and_dissipates_f_c_times_the_plastic_s
     e = sim.energy()
     assert e["dissipated_bond_plastic"] == pytest.approx(fc * (delta - fc / KN), rel=1e-2)
     assert sim.bonds.intact[0]
+
+
+def test_linear_hardening_follows_its_closed_form():
+    """Tension-only plasticity with hardening h: the threshold is F_c (1 + h p), p = k_n δ_p /
+    F_c, so along a monotonic stretch δ: δ_p = (k_n δ - F_c)/(k_n (1 + h)),
+    N = F_c + h (k_n δ - F_c)/(1 + h), and the dissipation ∫N dδ_p = F_c δ_p + h k_n δ_p²/2
+    (1 % tolerance: the path's sampling, as above). The threshold of a step is scaled by the
+    p of the step before (explicit hardening, as 2D): N lags by at most one step's
+    hardening, h k_n v dt (v the pulling speed)."""
+    fc, h = 2.0, 0.5
+    sim, curve = stretch_run({"plasticity": Plasticity(hardening=h)}, TensionOnly(fc), 2500)
+    delta = sim.particles.x[1, 0] - 2 * R
+    dp = (KN * delta - fc) / (KN * (1 + h))
+    lag = h * KN * 0.2 * DT  # one step's hardening [N] (v = 0.2 m/s: stretch_run's)
+    assert sim.bonds.fn[0] == pytest.approx(fc + h * (KN * delta - fc) / (1 + h), abs=lag)
+    e = sim.energy()
+    assert e["dissipated_bond_plastic"] == pytest.approx(fc * dp + h * KN * dp**2 / 2,
+                                                          rel=1e-2)
