@@ -405,3 +405,29 @@ def test_linear_hardening_follows_its_closed_form():
     e = sim.energy()
     assert e["dissipated_bond_plastic"] == pytest.approx(fc * dp + h * KN * dp**2 / 2,
                                                           rel=1e-2)
+
+
+def test_the_pass_applies_the_conjugate_and_dashpot_loads_of_the_geometry():
+    """The bond pass's fused loads (``geometry.bond_particle_loads``) are the sum of the
+    separately tested ``geometry.loads`` and ``geometry.dashpot_loads`` (their own tests:
+    ``test_bond_geometry.py``), at a preloaded state with arbitrary velocities: to 1e-12 of
+    the largest load (round-off of two orders of summation)."""
+    from bondem.spheres.bonds import geometry as G
+    from bondem.spheres.bonds import layout as BL
+
+    sim, x2_0, q2_0 = preloaded()
+    v = np.array([[0.01, -0.02, 0.005], [-0.01, 0.03, 0.02]])
+    w = np.array([[5.0, -8.0, 3.0], [-2.0, 7.0, 9.0]])
+    f, t = put(sim, x2=x2_0, q2=q2_0, v=v, omega=w)
+    p, b = sim.particles, sim.bonds
+    args = (p.x[0], p.x[1], p.q[0], p.q[1])
+    k = b.par[0, BL.P_KN:BL.P_KTW + 1]
+    c = b.par[0, BL.P_CN:BL.P_CTW + 1]
+    f1, t1, t2 = G.loads(*args, b.ref[0], k)
+    g1, s1, s2, _ = G.dashpot_loads(*args, v[0], v[1], w[0], w[1], b.ref[0], c)
+    scale = max(np.abs(f).max(), np.abs(t).max() / R)
+    np.testing.assert_allclose(f[0], f1 + g1, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(f[1], -(f1 + g1), rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(t[0], t1 + s1, rtol=0, atol=1e-12 * scale * R)
+    np.testing.assert_allclose(t[1], t2 + s2, rtol=0, atol=1e-12 * scale * R)
+    assert np.abs(g1).max() > 1e-3 * np.abs(f1).max()  # the dashpots act in this state

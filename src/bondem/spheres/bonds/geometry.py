@@ -227,6 +227,40 @@ def dashpot_particle_loads(yn, ytx, yty, ytz, yfx, yfy, yfz, ux, uy, uz, d, r1x,
 
 
 @keyed
+@njit(cache=True)  # (numba's inliner refuses a call of this many arguments; LLVM inlines it)
+def bond_particle_loads(N, tx, ty, tz, bx, by, bz, mt, yn, ytx, yty, ytz, yfx, yfy, yfz, ux,
+                        uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz,
+                        cc):
+    """``conjugate_loads`` of (N, T, M_b, M_t) plus ``dashpot_particle_loads`` of (y_n, y_t,
+    y_φ) in one pass (the kernel's: the shared cross products once): (F1 (3) [N], τ1 (3),
+    τ2 (3) [N m]); F2 = -F1. With A = g + y_φ + c φ×(φ×(g + y_φ)), B = ½ φ × g,
+    T' = T + P y_t: τ1 = r1 × T' + ½ δt × y_t - A - B, τ2 = -r2 × T' + ½ δt × y_t + A - B."""
+    pt = px * ux + py * uy + pz * uz
+    pbx, pby, pbz = px - pt * ux, py - pt * uy, pz - pt * uz
+    yu = ytx * ux + yty * uy + ytz * uz
+    Tx, Ty, Tz = tx + ytx - yu * ux, ty + yty - yu * uy, tz + ytz - yu * uz  # T + P y_t
+    a = 1.0 - s / d
+    inv_d = 1.0 / d
+    e = yu * inv_d
+    fx = (N + yn) * ux + a * Tx - e * dtx + (mt * pbx - pt * bx) * inv_d
+    fy = (N + yn) * uy + a * Ty - e * dty + (mt * pby - pt * by) * inv_d
+    fz = (N + yn) * uz + a * Tz - e * dtz + (mt * pbz - pt * bz) * inv_d
+    gx, gy, gz = bx + mt * ux, by + mt * uy, bz + mt * uz
+    hx, hy, hz = gx + yfx, gy + yfy, gz + yfz
+    ax, ay, az = _cross(px, py, pz, hx, hy, hz)
+    ax, ay, az = _cross(px, py, pz, ax, ay, az)
+    Ax, Ay, Az = hx + cc * ax, hy + cc * ay, hz + cc * az
+    Bx, By, Bz = _cross(px, py, pz, gx, gy, gz)
+    Bx, By, Bz = 0.5 * Bx, 0.5 * By, 0.5 * Bz
+    sx, sy, sz = _cross(dtx, dty, dtz, ytx, yty, ytz)
+    sx, sy, sz = 0.5 * sx - Bx, 0.5 * sy - By, 0.5 * sz - Bz
+    c1x, c1y, c1z = _cross(r1x, r1y, r1z, Tx, Ty, Tz)
+    c2x, c2y, c2z = _cross(r2x, r2y, r2z, Tx, Ty, Tz)
+    return (fx, fy, fz, c1x + sx - Ax, c1y + sy - Ay, c1z + sz - Az,
+            sx - c2x + Ax, sy - c2y + Ay, sz - c2z + Az)
+
+
+@keyed
 @njit(cache=True)
 def set_reference(b, i, j, x, q, radius, bint, bref):
     """Take the current configuration of particles i, j as bond b's unstressed reference:

@@ -41,8 +41,7 @@ from ..pair import H3_BOND
 from ..quaternion import qmul, qrotate
 from . import layout as L
 from .geometry import (
-    conjugate_loads,
-    dashpot_particle_loads,
+    bond_particle_loads,
     kinematics,
     objective_rates,
     set_reference,
@@ -346,9 +345,9 @@ def _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, l
             bst[L.S_MB + 1, b] = by + yfy - fu * uy
             bst[L.S_MB + 2, b] = bz + yfz - fu * uz
             bst[L.S_MT, b] = W + fu
-        (f1x, f1y, f1z, a1x, a1y, a1z, a2x, a2y, a2z) = conjugate_loads(
-            N, tx, ty, tz, bx, by, bz, W, ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, s,
-            px, py, pz, cc)
+        (f1x, f1y, f1z, a1x, a1y, a1z, a2x, a2y, a2z) = bond_particle_loads(
+            N, tx, ty, tz, bx, by, bz, W, yn, ytx, yty, ytz, yfx, yfy, yfz, ux, uy, uz, d,
+            r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz, cc)
         if inel == PLASTIC:
             # the plastic vectors turn with the pair (their components are fixed in the mid
             # frame): the power of T on d(δt - w_t) has the term ω_m·(w_t × T), i.e. the
@@ -363,20 +362,6 @@ def _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, l
             a2x += hx
             a2y += hy
             a2z += hz
-        if yn != 0.0 or ytx != 0.0 or yty != 0.0 or ytz != 0.0 or yfx != 0.0 or yfy != 0.0 \
-                or yfz != 0.0:
-            (g1x, g1y, g1z, c1x, c1y, c1z, c2x, c2y, c2z) = dashpot_particle_loads(
-                yn, ytx, yty, ytz, yfx, yfy, yfz, ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y,
-                r2z, dtx, dty, dtz, s, px, py, pz, cc)
-            f1x += g1x
-            f1y += g1y
-            f1z += g1z
-            a1x += c1x
-            a1y += c1y
-            a1z += c1z
-            a2x += c2x
-            a2y += c2y
-            a2z += c2z
         bload[b, 0], bload[b, 1], bload[b, 2] = f1x, f1y, f1z
         bload[b, 3], bload[b, 4], bload[b, 5] = a1x, a1y, a1z
         bload[b, 6], bload[b, 7], bload[b, 8] = a2x, a2y, a2z
