@@ -203,3 +203,22 @@ def test_weibull_scattered_strengths_in_3d():
     s = sim2.bonds.strength
     np.testing.assert_allclose(s / s[:, :1], [[1, 2, 3, 4, 5]] * len(new), rtol=1e-12)
     assert abs(s[:, 0].mean() - 1.0) < 4 * 0.229 / np.sqrt(len(new))
+
+
+def test_the_default_time_step_accounts_for_the_bonds():
+    """Bonds stiffer than the contacts set the stable step: for two equal spheres bonded at
+    contact (lever lengths R) the two-body modes are normal k_n 2/m, shear
+    k_t (2/m + 2R²/I), bending k_b 2/I and twist k_tw 2/I; dt_c = 2/ω of the stiffest
+    (undamped), below the contacts' own."""
+    import math
+
+    sim = pair()
+    p = sim.particles
+    m, inertia = p.mass[0], p.inertia[0]
+    l = R  # lever length of a bond made at contact
+    w2 = max(KN * 2 / m, KT * (2 / m + 2 * l**2 / inertia), KB * 2 / inertia,
+             KTW * 2 / inertia)
+    assert sim.critical_dt() == pytest.approx(2 / math.sqrt(w2), rel=1e-12)
+    soft = Simulation(bondem.contact.Linear(kn=1e4, friction=0.5))
+    soft.add_particles(p.x, R, density=RHO)
+    assert sim.critical_dt() < soft.critical_dt()

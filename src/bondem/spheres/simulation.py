@@ -28,6 +28,7 @@ from ..validation import (
 from . import checkpoint
 from . import layout as L
 from .bonds.facade import Bonding3
+from .bonds.store import critical_time_step as bond_critical_time_step
 from .checks import StateChecks3
 from .run import BUFFERS, MAX_CHUNK, SCRATCH, RunContext3
 from .state import DOF_NAMES, FIX_BITS, Spheres, sphere_masses
@@ -183,10 +184,12 @@ class Simulation(StateChecks3, RunContext3, Bonding3):
     # ------------------------------------------------------------------ parameters
     def critical_dt(self) -> float:
         """Two-body stable time step [s] of the contacts (``bondem.integrator``: normal,
-        tangential with rotation, rolling; and twisting, k_tw 2/I)."""
+        tangential with rotation, rolling; and twisting, k_tw 2/I) and of the bonds
+        (``spheres.bonds.store.critical_time_step``: the stiffest of their four modes)."""
         p = self.particles
-        return critical_time_step(self.contact, self._coefficients(), p.radius, p.mass,
-                                  p.inertia, p.material)
+        dt = critical_time_step(self.contact, self._coefficients(), p.radius, p.mass,
+                                p.inertia, p.material)
+        return min(dt, bond_critical_time_step(self.bonds, p.mass, p.inertia))
 
     def _checked_dt(self) -> float:
         dtc = self.critical_dt()

@@ -13,6 +13,14 @@ concept in (the set-up, the prescribed motion and the conventions: ``driver``):
 * ``outputs``: ``write_envelope`` (CSV, JSON and figures);
 * ``cli``: ``make_model``, ``run_envelope``, ``add_arguments``, ``cli_envelope``,
   ``main`` (``bondem envelope``, ``python -m bondem.scenarios.bonded_pair``).
+
+In 3D (spheres, issue 33; ``bondem envelope --dimension 3``, the set-up in ``driver3d``):
+
+* ``geometry3d``: ``frame``, ``Pair3`` (the kinematic inversion ``pose``, ``lam_star``),
+  ``pair3``, ``Path3``, ``default_paths3``, ``make_model3``;
+* ``driver3d``: ``envelope3``, ``PathResult3``, ``EnvelopeResult3``, ``run_envelope3``,
+  ``cli_envelope3``;
+* ``figures3d``: ``plot_envelope3``, ``plot_curves3``, ``section3``, ``write_envelope3``.
 """
 
 from __future__ import annotations
@@ -35,6 +43,13 @@ from .driver import (  # noqa: F401
     _StopPathError,
     envelope,
 )
+from .driver3d import (  # noqa: F401
+    EnvelopeResult3,
+    PathResult3,
+    cli_envelope3,
+    envelope3,
+    run_envelope3,
+)
 from .figures import (  # noqa: F401
     _LABEL,
     _PLANES,
@@ -46,6 +61,7 @@ from .figures import (  # noqa: F401
     plot_envelope,
     section,
 )
+from .figures3d import plot_curves3, plot_envelope3, section3, write_envelope3  # noqa: F401
 from .geometry import (  # noqa: F401
     CRITERIA,
     Path,
@@ -58,6 +74,15 @@ from .geometry import (  # noqa: F401
     normalised_load,
     ray_failure,
     reference_strengths,
+)
+from .geometry3d import (  # noqa: F401
+    CRITERIA3,
+    Pair3,
+    Path3,
+    default_paths3,
+    frame,
+    make_model3,
+    pair3,
 )
 from .outputs import _csv_bytes, write_envelope  # noqa: F401
 from .results import (  # noqa: F401

@@ -12,6 +12,7 @@ from pathlib import Path as _FsPath
 from ...bonds import BondModel, LinearElastic, Paraboloid, TensionOnly
 from ...validation import BondemInputError, positive
 from .geometry import CRITERIA
+from .geometry3d import CRITERIA3, OPTIONS3, add_arguments3
 from .outputs import write_envelope
 
 # ---------------------------------------------------------------------- command line
@@ -75,7 +76,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``bondem envelope`` (to add to a subcommand's parser); the parsed
     namespace goes to ``cli_envelope``."""
     a = parser.add_argument
-    a("--criterion", choices=sorted(CRITERIA), default="paraboloid")
+    a("--criterion", choices=sorted(set(CRITERIA) | set(CRITERIA3)), default="paraboloid",
+      help="linear_sum and beam: --dimension 3 only")
     a("--fn-c", type=float, default=None, help="tensile strength [N] (default 2)")
     a("--fc-c", type=float, default=None,
       help="compressive strength [N] (thresholds, elliptic; default inf)")
@@ -94,6 +96,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     a("--max-load", type=float, default=10.0,
       help="paths that do not fail stop at this load / reference strengths")
     a("--out", type=_FsPath, default=_FsPath("results/envelope"))
+    add_arguments3(parser)  # --dimension and the options only 3D reads
 
 
 _RUN_KEYS = ("criterion", "fn_c", "fc_c", "ft_c", "m_c", "kn", "kt", "kr", "damping_ratio",
@@ -106,7 +109,20 @@ def cli_envelope(args: argparse.Namespace | None = None, /, verbose: bool = True
     of ``run_envelope`` (keywords win). Unlike ``run_envelope`` it ignores the strengths the
     chosen criterion does not have (a parser's defaults may give all four), and lists them
     under "ignored_options" of the summary. Prints one line per path unless ``verbose`` is
-    False; returns the summary (as envelope.json)."""
+    False; returns the summary (as envelope.json). ``dimension`` 3 (an option or
+    ``args.dimension``) runs the 3D envelope instead (``driver3d.cli_envelope3``)."""
+    dimension = options.pop("dimension", getattr(args, "dimension", 2))
+    if dimension == 3:
+        from .driver3d import cli_envelope3
+
+        return cli_envelope3(args, verbose=verbose, **options)
+    if dimension != 2:
+        raise BondemInputError(f"dimension={dimension!r}: 2 or 3")
+    given3 = sorted(k for k in OPTIONS3 if getattr(args, k, None) is not None
+                    or options.get(k) is not None)
+    if given3:
+        raise BondemInputError(f"{', '.join(given3)}: 3D options (--dimension 3)")
+    options = {k: v for k, v in options.items() if k not in OPTIONS3}
     opts = {k: v for k, v in vars(args).items() if k in _RUN_KEYS} if args is not None else {}
     unknown = sorted(set(options) - set(_RUN_KEYS))
     if unknown:

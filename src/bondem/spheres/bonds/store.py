@@ -175,3 +175,23 @@ def break_table(chunks, step_time) -> dict[str, np.ndarray]:
            "kappa_b": rows[:, L.L_KB], "kappa_tw": rows[:, L.L_KW]}
     out["time"] = np.array([step_time.get(int(k), np.nan) for k in out["step"]])
     return out
+
+
+def critical_time_step(bonds: Bonds, mass, inertia) -> float:
+    """Two-body stable step [s] of the 3D bonds (as 2D's ``integrator.bond_critical_time_step``
+    with the twist): normal k_n/m*, shear with the rotations of both spheres about their
+    centres k_t (1/m1 + 1/m2 + l1²/I1 + l2²/I2), bending k_b (1/I1 + 1/I2), twist
+    k_tw (1/I1 + 1/I2); l_i the lever lengths; the central-difference limit
+    2(sqrt(1 + ζ²) - ζ)/ω with the normal dashpot's ζ. Particle arrays in id order."""
+    if len(bonds) == 0:
+        return np.inf
+    i, j = bonds.int[:, L.I_ID1], bonds.int[:, L.I_ID2]
+    par, ref = bonds.par, bonds.ref
+    kn, kt, kb, ktw = (par[:, c] for c in (L.P_KN, L.P_KT, L.P_KB, L.P_KTW))
+    inv_m = 1.0 / mass[i] + 1.0 / mass[j]
+    inv_i = 1.0 / inertia[i] + 1.0 / inertia[j]
+    w2 = np.maximum.reduce([kn * inv_m, kt * (inv_m + ref[:, L.R_L1] ** 2 / inertia[i]
+                                              + ref[:, L.R_L2] ** 2 / inertia[j]),
+                            kb * inv_i, ktw * inv_i])
+    zeta = np.maximum(par[:, L.P_CN] / (2 * np.sqrt(kn / inv_m)), 0.0)
+    return float((2.0 * (np.sqrt(1.0 + zeta**2) - zeta) / np.sqrt(w2)).min())
