@@ -215,8 +215,8 @@ def test_the_default_time_step_accounts_for_the_bonds():
     sim = pair()
     p = sim.particles
     m, inertia = p.mass[0], p.inertia[0]
-    l = R  # lever length of a bond made at contact
-    w2 = max(KN * 2 / m, KT * (2 / m + 2 * l**2 / inertia), KB * 2 / inertia,
+    lever = R  # lever length of a bond made at contact
+    w2 = max(KN * 2 / m, KT * (2 / m + 2 * lever**2 / inertia), KB * 2 / inertia,
              KTW * 2 / inertia)
     assert sim.critical_dt() == pytest.approx(2 / math.sqrt(w2), rel=1e-12)
     soft = Simulation(bondem.contact.Linear(kn=1e4, friction=0.5))
