@@ -87,3 +87,18 @@ def test_the_3d_quick_start_pile_comes_to_rest_on_its_walls(tmp_path, monkeypatc
     m = meshio.read(frames[-1])
     np.testing.assert_array_equal(m.point_data["radius"], sim.particles.radius)
     assert m.point_data["axis"].shape == (64, 3)
+
+
+def test_the_3d_bond_quick_start_twists_its_bond_to_failure(capsys):
+    # the twist of particle 2 at ω = 100 rad/s for 0.5 ms is exactly 0.05 rad (the drift is
+    # the exact exponential of a constant ω), M_t = -k_tw φ_t = -0.0025 N m; the paraboloid's
+    # twist term (M_t/M_tc)² reaches 1 at φ_t = 0.06 rad, t = 0.60 ms
+    env: dict = {}
+    exec(_snippet("## 3D bonds"), env)  # noqa: S102 - the README's own code
+    assert capsys.readouterr().out.strip().splitlines() == [
+        "M_t = -0.0025 N m (k_tw φ_t = -0.0025)",
+        "broken at t = 0.60 ms in twist: M_t = -0.003 N m"]
+    sim = env["sim"]
+    assert sim.bonds.mode[0] == "twist" and not sim.bonds.intact[0]
+    # one step past the threshold at most: |M_t| - 3e-3 <= k_tw ω dt = 5e-7 N m
+    assert 0.0 <= -sim.breaks["mt"][0] - 3e-3 <= 5e-7 * (1 + 1e-9)
