@@ -101,4 +101,4 @@ def test_the_3d_bond_quick_start_twists_its_bond_to_failure(capsys):
     sim = env["sim"]
     assert sim.bonds.mode[0] == "twist" and not sim.bonds.intact[0]
     # one step past the threshold at most: |M_t| - 3e-3 <= k_tw ω dt = 5e-7 N m
-    assert 0.0 <= -sim.breaks["mt"][0] - 3e-3 <= 5e-7 * (1 + 1e-9)
+    assert -1e-12 <= -sim.breaks["mt"][0] - 3e-3 <= 5e-7 * (1 + 1e-9)  # (κ = 0 rounds)
