@@ -13,7 +13,7 @@ from .model import BondModel
 from .store import break_table
 from .table import set_reference
 
-__all__ = ["Bonding"]
+__all__ = ["Bonding", "new_bond_pairs"]
 
 
 class Bonding:
@@ -49,31 +49,9 @@ class Bonding:
         if model.law.ktw_given:
             raise BondemInputError(f"model.law: ktw={model.law.ktw!r} acts in 3D only (the "
                                    "2D bond has no twist): leave it out")
-        given = pairs
-        try:
-            pairs = np.atleast_2d(np.asarray(pairs))
-        except (TypeError, ValueError):  # ragged nesting
-            raise BondemInputError(f"pairs={given!r:.80}: expected (k, 2) integer particle "
-                                   "ids") from None
-        if pairs.size == 0:
+        ids = new_bond_pairs(self, pairs)
+        if ids.size == 0:
             return np.zeros(0, np.int64)
-        if pairs.ndim != 2 or pairs.shape[1] != 2:
-            raise BondemInputError(f"pairs: expected shape (k, 2), got {pairs.shape}")
-        if has_bool(given):  # numpy turns them into 0/1
-            raise BondemInputError(f"pairs={given!r:.80}: expected integer particle ids "
-                                   "(bools are refused)")
-        ids = self._ids(pairs.ravel(), "pairs").reshape(-1, 2)
-        same = ids[:, 0] == ids[:, 1]
-        if same.any():
-            raise BondemInputError(f"pairs[{int(np.argmax(same))}]: a particle cannot be "
-                                   "bonded to itself")
-        lo, hi = ids.min(axis=1), ids.max(axis=1)
-        key = lo * self.particles.n + hi
-        old = self.bonds.int[:, :2]
-        old_key = old.min(axis=1) * self.particles.n + old.max(axis=1)
-        dup = np.isin(key, old_key) | (np.unique(key, return_counts=True)[1].max() > 1)
-        if np.any(dup):
-            raise BondemInputError("pairs: a pair is given twice or is already bonded")
         self._validate_state()
         p = self.particles
         k = ids.shape[0]
@@ -135,3 +113,36 @@ class Bonding:
         return break_table(self._break_rows, self._step_time)
 
     # ------------------------------------------------------------------ parameters
+
+
+def new_bond_pairs(sim, pairs) -> np.ndarray:
+    """The particle ids (k, 2) of ``pairs`` to bond in ``sim`` (a 2D or 3D simulation:
+    ``sim._ids``, ``sim.particles.n``, ``sim.bonds.int``), checked: a (k, 2) table of ids
+    (no bools), no particle with itself, no pair twice nor already bonded; (0, 2) for none.
+    Shared by the 2D and 3D ``bond``."""
+    given = pairs
+    try:
+        pairs = np.atleast_2d(np.asarray(pairs))
+    except (TypeError, ValueError):  # ragged nesting
+        raise BondemInputError(f"pairs={given!r:.80}: expected (k, 2) integer particle "
+                               "ids") from None
+    if pairs.size == 0:
+        return np.zeros((0, 2), np.int64)
+    if pairs.ndim != 2 or pairs.shape[1] != 2:
+        raise BondemInputError(f"pairs: expected shape (k, 2), got {pairs.shape}")
+    if has_bool(given):  # numpy turns them into 0/1
+        raise BondemInputError(f"pairs={given!r:.80}: expected integer particle ids "
+                               "(bools are refused)")
+    ids = sim._ids(pairs.ravel(), "pairs").reshape(-1, 2)
+    same = ids[:, 0] == ids[:, 1]
+    if same.any():
+        raise BondemInputError(f"pairs[{int(np.argmax(same))}]: a particle cannot be "
+                               "bonded to itself")
+    n = sim.particles.n
+    key = ids.min(axis=1) * n + ids.max(axis=1)
+    old = sim.bonds.int[:, :2]
+    old_key = old.min(axis=1) * n + old.max(axis=1)
+    dup = np.isin(key, old_key) | (np.unique(key, return_counts=True)[1].max() > 1)
+    if np.any(dup):
+        raise BondemInputError("pairs: a pair is given twice or is already bonded")
+    return ids

@@ -6,8 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...bonds.facade import new_bond_pairs
 from ...bonds.model import BondModel
-from ...validation import BondemInputError, has_bool, positive
+from ...validation import BondemInputError, positive
 from ..neighbors import pairs_within3
 from . import kernel as K
 from . import layout as BL
@@ -51,30 +52,10 @@ class Bonding3:
         """
         if not isinstance(model, BondModel):
             raise BondemInputError(f"model={model!r}: expected bondem.bonds.BondModel")
-        given = pairs
-        try:
-            pairs = np.atleast_2d(np.asarray(pairs))
-        except (TypeError, ValueError):
-            raise BondemInputError(f"pairs={given!r:.80}: expected (k, 2) integer particle "
-                                   "ids") from None
-        if pairs.size == 0:
+        ids = new_bond_pairs(self, pairs)
+        if ids.size == 0:
             return np.zeros(0, np.int64)
-        if pairs.ndim != 2 or pairs.shape[1] != 2:
-            raise BondemInputError(f"pairs: expected shape (k, 2), got {pairs.shape}")
-        if has_bool(given):
-            raise BondemInputError(f"pairs={given!r:.80}: expected integer particle ids "
-                                   "(bools are refused)")
         p = self.particles
-        ids = self._ids(pairs.ravel(), "pairs").reshape(-1, 2)
-        same = ids[:, 0] == ids[:, 1]
-        if same.any():
-            raise BondemInputError(f"pairs[{int(np.argmax(same))}]: a particle cannot be "
-                                   "bonded to itself")
-        key = ids.min(axis=1) * p.n + ids.max(axis=1)
-        old = self.bonds.int[:, :2]
-        old_key = old.min(axis=1) * p.n + old.max(axis=1)
-        if np.isin(key, old_key).any() or np.unique(key).size < key.size:
-            raise BondemInputError("pairs: a pair is given twice or is already bonded")
         self._validate_state()
         r1, r2 = p.radius[ids[:, 0]], p.radius[ids[:, 1]]
         with np.errstate(over="ignore", under="ignore", invalid="ignore"):
