@@ -222,3 +222,18 @@ def test_the_default_time_step_accounts_for_the_bonds():
     soft = Simulation(bondem.contact.Linear(kn=1e4, friction=0.5))
     soft.add_particles(p.x, R, density=RHO)
     assert sim.critical_dt() < soft.critical_dt()
+
+
+def test_the_books_close_through_breaks():
+    """The bonded block converging and breaking (dashpots, breaks handed over to contacts):
+    kinetic + elastic (bonds and contacts) + dissipated (the bonds' dashpots, the energy
+    released by breaks, the contacts' books) stays at its start: measured drift 2.5e-4 to
+    4.5e-4 of the initial kinetic energy over 800 steps (dt² effects of the fast, breaking
+    block); bound 2e-3."""
+    sim = block()
+    b0 = sim.energy()["balance"]
+    sim.run(800)
+    e = sim.energy()
+    assert len(sim.breaks["bond"]) > 20
+    assert e["released_bond_breaks"] > 0 and e["dissipated_bond_damping"] > 0
+    assert abs(e["balance"] - b0) < 2e-3 * b0
