@@ -18,9 +18,9 @@ In 3D (spheres, issue 33; ``bondem envelope --dimension 3``, the set-up in ``dri
 
 * ``geometry3d``: ``frame``, ``Pair3`` (the kinematic inversion ``pose``, ``lam_star``),
   ``pair3``, ``Path3``, ``default_paths3``, ``make_model3``;
-* ``driver3d``: ``envelope3``, ``PathResult3``, ``EnvelopeResult3``, ``run_envelope3``,
-  ``cli_envelope3``;
-* ``figures3d``: ``plot_envelope3``, ``plot_curves3``, ``section3``, ``write_envelope3``.
+* ``driver3d``: ``envelope3``, ``PathResult3``, ``EnvelopeResult3``;
+* ``figures3d``: ``plot_envelope3``, ``plot_curves3``, ``section3``, ``write_envelope3``,
+  ``run_envelope3``, ``cli_envelope3``.
 """
 
 from __future__ import annotations
@@ -43,13 +43,7 @@ from .driver import (  # noqa: F401
     _StopPathError,
     envelope,
 )
-from .driver3d import (  # noqa: F401
-    EnvelopeResult3,
-    PathResult3,
-    cli_envelope3,
-    envelope3,
-    run_envelope3,
-)
+from .driver3d import EnvelopeResult3, PathResult3, envelope3  # noqa: F401
 from .figures import (  # noqa: F401
     _LABEL,
     _PLANES,
@@ -61,7 +55,14 @@ from .figures import (  # noqa: F401
     plot_envelope,
     section,
 )
-from .figures3d import plot_curves3, plot_envelope3, section3, write_envelope3  # noqa: F401
+from .figures3d import (  # noqa: F401
+    cli_envelope3,
+    plot_curves3,
+    plot_envelope3,
+    run_envelope3,
+    section3,
+    write_envelope3,
+)
 from .geometry import (  # noqa: F401
     CRITERIA,
     Path,

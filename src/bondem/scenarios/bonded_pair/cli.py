@@ -110,10 +110,10 @@ def cli_envelope(args: argparse.Namespace | None = None, /, verbose: bool = True
     chosen criterion does not have (a parser's defaults may give all four), and lists them
     under "ignored_options" of the summary. Prints one line per path unless ``verbose`` is
     False; returns the summary (as envelope.json). ``dimension`` 3 (an option or
-    ``args.dimension``) runs the 3D envelope instead (``driver3d.cli_envelope3``)."""
+    ``args.dimension``) runs the 3D envelope instead (``figures3d.cli_envelope3``)."""
     dimension = options.pop("dimension", getattr(args, "dimension", 2))
     if dimension == 3:
-        from .driver3d import cli_envelope3
+        from .figures3d import cli_envelope3
 
         return cli_envelope3(args, verbose=verbose, **options)
     if dimension != 2:

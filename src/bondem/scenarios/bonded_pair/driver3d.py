@@ -313,11 +313,11 @@ def _drive3(model, g: Pair3, path: Path3, density, steps, every, max_load, overs
         b = s.bonds
         return components(-b.u[0], b.dn[0], b.dt[0], b.phi[0])
 
-    def record(s, k, intact=True):
+    def record(s, k):
         b = s.bonds
         e1, e2 = frame(-b.u[0])
         rows.append((k, k * dlam, *measured(s), b.fn[0], b.ft[0] @ e1, b.ft[0] @ e2,
-                     b.mb[0] @ e1, b.mb[0] @ e2, b.mt[0], b.kappa[0], float(intact)))
+                     b.mb[0] @ e1, b.mb[0] @ e2, b.mt[0], b.kappa[0], 1.0))
 
     sim.compute_forces()
     record(sim, 0)
@@ -372,64 +372,4 @@ def _drive3(model, g: Pair3, path: Path3, density, steps, every, max_load, overs
         failure=failure, lam_star=lam_star, rel_error=rel_error, predicted=pred,
         curves=curves, path_deviation=float(np.max(dev)), reached=float(load[top]),
         largest=largest, stop=stop, steps=int(sim.step), dlam=dlam)
-
-
-# ---------------------------------------------------------------------- command line
-RUN_KEYS3 = ("criterion", "fn_c", "fc_c", "ft_c", "m_c", "mt_c", "sigma_c", "cohesion",
-             "friction_angle", "moment_factor", "radius_ratio", "kn", "kt", "kr", "ktw",
-             "damping_ratio", "radius", "radius2", "density", "steps", "max_load", "out")
-
-
-def run_envelope3(criterion: str = "paraboloid", kn: float | None = None,
-                  kt: float | None = None, kr: float | None = None, ktw: float | None = None,
-                  radius: float = 1e-3, radius2: float | None = None, density: float = 2500.0,
-                  steps: int = 1000, max_load: float = 10.0, out="results/envelope3",
-                  meta: dict | None = None, **strengths) -> dict:
-    """``bondem envelope --dimension 3`` with plain arguments: the model
-    (``geometry3d.make_model3``, strict about strengths), the default paths on radii
-    (radius, radius2 or radius) [m], the outputs into ``out``; returns the summary."""
-    from .figures3d import write_envelope3
-    from .geometry3d import make_model3
-
-    model = make_model3(criterion, kn, kt, kr, ktw, radius, **strengths)
-    r2 = radius if radius2 is None else radius2
-    return write_envelope3(out, model, radius=(radius, r2), density=density, steps=steps,
-                           max_load=max_load, meta=meta)
-
-
-def cli_envelope3(args=None, /, verbose: bool = True, **options) -> dict:
-    """``bondem envelope --dimension 3``: ``args`` from the parser of ``cli.add_arguments``
-    and/or keyword ``options`` of ``run_envelope3`` (keywords win). Strengths the criterion
-    lacks are ignored (listed under "ignored_options"), as is ``damping_ratio`` (no particle
-    moves: the dashpots carry nothing). Prints one line per path unless ``verbose`` is
-    False; returns the summary (as envelope.json)."""
-    from .geometry3d import ALL_STRENGTHS3, CRITERIA3, STRENGTHS3
-
-    opts = {k: v for k, v in vars(args).items() if k in RUN_KEYS3} if args is not None else {}
-    unknown = sorted(set(options) - set(RUN_KEYS3) - {"dimension"})
-    if unknown:
-        raise TypeError(f"cli_envelope3: unknown option(s) {unknown}; allowed: {RUN_KEYS3}")
-    opts.update({k: v for k, v in options.items() if k != "dimension"})
-    crit = opts.get("criterion", "paraboloid")
-    if crit not in CRITERIA3:
-        raise BondemInputError(f"criterion={crit!r}: allowed {sorted(CRITERIA3)}")
-    ignored = sorted(k for k in ALL_STRENGTHS3
-                     if opts.get(k) is not None and k not in STRENGTHS3[crit])
-    if opts.pop("damping_ratio", 0.0):
-        ignored.append("damping_ratio")
-    for k in ignored:
-        opts.pop(k, None)
-    strengths = {k: opts.pop(k) for k in ALL_STRENGTHS3 if opts.get(k) is not None}
-    for k in ALL_STRENGTHS3:
-        opts.pop(k, None)
-    s = run_envelope3(**opts, **strengths, meta={"ignored_options": ignored})
-    if verbose:
-        for p in s["paths"]:
-            err = p["path_rel_error"]
-            tail = f"  (rel. error {err:.2e})" if err is not None else ""
-            print(f"{p['name']:>14}: {p['status']}{tail}")
-        if ignored:
-            print(f"ignored (not read by the 3D {crit} envelope): {', '.join(ignored)}")
-        print(f"results written to {s['out_dir']}/ ({', '.join(s['files'])})")
-    return s
 

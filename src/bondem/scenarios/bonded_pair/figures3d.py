@@ -1,7 +1,9 @@
-"""The figures and written outputs of the 3D bonded-pair envelope (``driver3d``): the failure
-points over sections of the analytic surface κ(N, |T|, |M_b|, M_t) = 0 (``plot_envelope3``,
-``section3``), the load-measure curves (``plot_curves3``) and ``write_envelope3`` (CSV with
-units, columns.json, figures, envelope.json; every file atomic, through the 2D helpers)."""
+"""The figures, written outputs and command line of the 3D bonded-pair envelope
+(``driver3d``; in 2D ``figures``, ``outputs`` and ``cli``): the failure points over sections
+of the analytic surface κ(N, |T|, |M_b|, M_t) = 0 (``plot_envelope3``, ``section3``), the
+load-measure curves (``plot_curves3``), ``write_envelope3`` (CSV with units, columns.json,
+figures, envelope.json; every file atomic, through the 2D helpers) and ``run_envelope3``,
+``cli_envelope3`` (``bondem envelope --dimension 3``, routed there by ``cli``)."""
 
 from __future__ import annotations
 
@@ -12,10 +14,11 @@ from pathlib import Path as _FsPath
 import numpy as np
 
 from ...io import atomic_write, json_safe, write_json
+from ...validation import BondemInputError
 from .. import columns
 from .driver3d import CURVE_FIELDS3, EnvelopeResult3, envelope3
 from .figures import _plt, _save
-from .geometry3d import Pair3
+from .geometry3d import ALL_STRENGTHS3, CRITERIA3, STRENGTHS3, Pair3, make_model3
 
 MODE_COLORS3 = {"tension": "tab:red", "compression": "tab:blue", "shear": "tab:green",
                 "bending": "tab:purple", "twist": "tab:brown", "mixed": "tab:orange",
@@ -233,3 +236,59 @@ def write_envelope3(out_dir, model, *, meta: dict | None = None, **kwargs) -> di
     summary.update(json_safe(meta or {}))
     atomic_write(out / "envelope.json", json.dumps(summary, indent=2, allow_nan=False).encode())
     return summary
+
+
+# ---------------------------------------------------------------------- command line
+RUN_KEYS3 = ("criterion", "fn_c", "fc_c", "ft_c", "m_c", "mt_c", "sigma_c", "cohesion",
+             "friction_angle", "moment_factor", "radius_ratio", "kn", "kt", "kr", "ktw",
+             "damping_ratio", "radius", "radius2", "density", "steps", "max_load", "out")
+
+
+def run_envelope3(criterion: str = "paraboloid", kn: float | None = None,
+                  kt: float | None = None, kr: float | None = None, ktw: float | None = None,
+                  radius: float = 1e-3, radius2: float | None = None, density: float = 2500.0,
+                  steps: int = 1000, max_load: float = 10.0, out="results/envelope3",
+                  meta: dict | None = None, **strengths) -> dict:
+    """``bondem envelope --dimension 3`` with plain arguments: the model
+    (``geometry3d.make_model3``, strict about strengths), the default paths on radii
+    (radius, radius2 or radius) [m], the outputs into ``out``; returns the summary."""
+    model = make_model3(criterion, kn, kt, kr, ktw, radius, **strengths)
+    r2 = radius if radius2 is None else radius2
+    return write_envelope3(out, model, radius=(radius, r2), density=density, steps=steps,
+                           max_load=max_load, meta=meta)
+
+
+def cli_envelope3(args=None, /, verbose: bool = True, **options) -> dict:
+    """``bondem envelope --dimension 3``: ``args`` from the parser of ``cli.add_arguments``
+    and/or keyword ``options`` of ``run_envelope3`` (keywords win). Strengths the criterion
+    lacks are ignored (listed under "ignored_options"), as is ``damping_ratio`` (no particle
+    moves: the dashpots carry nothing). Prints one line per path unless ``verbose`` is
+    False; returns the summary (as envelope.json)."""
+    opts = {k: v for k, v in vars(args).items() if k in RUN_KEYS3} if args is not None else {}
+    unknown = sorted(set(options) - set(RUN_KEYS3) - {"dimension"})
+    if unknown:
+        raise TypeError(f"cli_envelope3: unknown option(s) {unknown}; allowed: {RUN_KEYS3}")
+    opts.update({k: v for k, v in options.items() if k != "dimension"})
+    crit = opts.get("criterion", "paraboloid")
+    if crit not in CRITERIA3:
+        raise BondemInputError(f"criterion={crit!r}: allowed {sorted(CRITERIA3)}")
+    ignored = sorted(k for k in ALL_STRENGTHS3
+                     if opts.get(k) is not None and k not in STRENGTHS3[crit])
+    if opts.pop("damping_ratio", 0.0):
+        ignored.append("damping_ratio")
+    for k in ignored:
+        opts.pop(k, None)
+    strengths = {k: opts.pop(k) for k in ALL_STRENGTHS3 if opts.get(k) is not None}
+    for k in ALL_STRENGTHS3:
+        opts.pop(k, None)
+    s = run_envelope3(**opts, **strengths, meta={"ignored_options": ignored})
+    if verbose:
+        for p in s["paths"]:
+            err = p["path_rel_error"]
+            tail = f"  (rel. error {err:.2e})" if err is not None else ""
+            print(f"{p['name']:>14}: {p['status']}{tail}")
+        if ignored:
+            print(f"ignored (not read by the 3D {crit} envelope): {', '.join(ignored)}")
+        print(f"results written to {s['out_dir']}/ ({', '.join(s['files'])})")
+    return s
+
