@@ -126,8 +126,14 @@ def transport(hx, hy, hz, ox, oy, oz, nx, ny, nz, phi):
         rz = c * hz + (ax * hy - ay * hx) + g * az
         hx, hy, hz = rx, ry, rz
     if phi != 0.0:
-        cs = math.cos(phi)
-        sn = math.sin(phi)
+        p2_ = phi * phi
+        if p2_ < 1e-6:  # |φ| < 1e-3: the series to φ⁵ (error < φ⁶/720 < 2e-21: below an ulp),
+            # a step's spin being tiny; no libm call per contact and step
+            cs = 1.0 - 0.5 * p2_ * (1.0 - p2_ / 12.0)
+            sn = phi * (1.0 - p2_ / 6.0 * (1.0 - p2_ / 20.0))
+        else:
+            cs = math.cos(phi)
+            sn = math.sin(phi)
         d = (nx * hx + ny * hy + nz * hz) * (1.0 - cs)
         rx = cs * hx + sn * (ny * hz - nz * hy) + d * nx
         ry = cs * hy + sn * (nz * hx - nx * hz) + d * ny
