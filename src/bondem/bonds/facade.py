@@ -75,8 +75,9 @@ class Bonding:
         return new
 
     def bond_touching(self, model: BondModel, gap: float = 0.0) -> np.ndarray:
-        """Bond every pair closer than r_i + r_j + ``gap``, across the periodic cell's sides
-        too.
+        """Bond every pair closer than r_i + r_j + ``gap`` (in 2D across the periodic cell's
+        sides too). Shared by the 2D and 3D simulations (``_touching_pairs``: each its own
+        cell search).
 
         Parameters
         ----------
@@ -97,10 +98,14 @@ class Bonding:
         if p.n == 0:
             return self.bond(np.zeros((0, 2), np.int64), model)  # checks the model
         self._validate_state()
-        reach = gap + 1e-9 * float(p.radius.min())
-        pairs = (self._periodic_pairs(reach) if self._cellv.shape[0]
-                 else pairs_within(p.x, p.radius, reach))
-        return self.bond(pairs, model)
+        return self.bond(self._touching_pairs(gap + 1e-9 * float(p.radius.min())), model)
+
+    def _touching_pairs(self, reach: float) -> np.ndarray:
+        """The pairs (k, 2) of ids closer than r_i + r_j + ``reach`` [m], across the periodic
+        cell's sides when there is one."""
+        p = self.particles
+        return (self._periodic_pairs(reach) if self._cellv.shape[0]
+                else pairs_within(p.x, p.radius, reach))
 
     @property
     def breaks(self) -> dict[str, np.ndarray]:

@@ -156,21 +156,7 @@ def _drive(model, g: _Geometry, path: Path, density, steps, every, max_load, ove
     cap = np.array(GEOMETRIC_CAP) * np.array([min(g.r1, g.r2), min(g.r1, g.r2), 1.0])
     with np.errstate(divide="ignore"):
         lam_geom = float(np.min(np.where(d != 0, cap / np.abs(d), np.inf)))
-    if math.isfinite(lam_star):
-        factor = overshoot
-        if model.damage is not None:
-            factor = max(factor, 1.2 * model.damage.softening_ratio)
-        if model.plasticity is not None:
-            factor = max_load / lam_star  # ductile: its failure is not on κ = 0
-        lam_end, stop = factor * lam_star, "overshoot"
-        dlam = lam_star / (steps + 0.5)  # κ = 0 mid-step: no floating-point tie
-    else:
-        lam_end, stop = max_load, "max_load"
-        dlam = max_load / steps
-    if max_load < lam_end:
-        lam_end, stop = max_load, "max_load"
-    if lam_geom < lam_end:
-        lam_end, stop = lam_geom, "geometry"
+    lam_end, stop, dlam = drive_end(model, lam_star, lam_geom, overshoot, max_load, steps)
     n_chunks = max(1, math.ceil(lam_end / (dlam * every) - 1e-9))
     n_total = n_chunks * every
 
@@ -263,3 +249,28 @@ def _drive(model, g: _Geometry, path: Path, density, steps, every, max_load, ove
         path_deviation=float(np.max(dev)), reached=reached, largest=largest, stop=stop,
         steps=int(sim.step), dlam=dlam, rates=d * dlam / dt), dt
 
+
+def drive_end(model, lam_star: float, lam_geom: float, overshoot: float, max_load: float,
+              steps: int) -> tuple[float, str, float]:
+    """Where a path's drive ends and its load increment (2D and 3D alike): past the
+    analytic failure λ* by ``overshoot`` (damage: past its softening, 1.2 s_f; plasticity:
+    to ``max_load``, its failure not on κ = 0), else at ``max_load``, or at the geometric
+    cap ``lam_geom``, whichever comes first. Returns (λ_end, why it stops: "overshoot",
+    "max_load" or "geometry", Δλ); Δλ = λ*/(``steps`` + ½) puts κ = 0 mid-step (no
+    floating-point tie)."""
+    if math.isfinite(lam_star):
+        factor = overshoot
+        if model.damage is not None:
+            factor = max(factor, 1.2 * model.damage.softening_ratio)
+        if model.plasticity is not None:
+            factor = max_load / lam_star  # ductile: its failure is not on κ = 0
+        lam_end, stop = factor * lam_star, "overshoot"
+        dlam = lam_star / (steps + 0.5)
+    else:
+        lam_end, stop = max_load, "max_load"
+        dlam = max_load / steps
+    if max_load < lam_end:
+        lam_end, stop = max_load, "max_load"
+    if lam_geom < lam_end:
+        lam_end, stop = lam_geom, "geometry"
+    return lam_end, stop, dlam

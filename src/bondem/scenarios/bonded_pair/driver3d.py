@@ -63,6 +63,7 @@ import numpy as np
 from ...bonds import BondModel
 from ...io import json_safe
 from ...validation import BondemInputError, positive
+from .driver import drive_end
 from .geometry3d import (
     COMPONENTS,
     GEOMETRIC_CAP3,
@@ -281,21 +282,7 @@ def _drive3(model, g: Pair3, path: Path3, density, steps, every, max_load, overs
             (GEOMETRIC_CAP3[1] * rmin, math.hypot(d[1], d[2])),
             (GEOMETRIC_CAP3[2], math.sqrt(float(d[3:] @ d[3:])))]
     lam_geom = min((c / a for c, a in caps if a > 0), default=math.inf)
-    if math.isfinite(lam_star):
-        factor = overshoot
-        if model.damage is not None:
-            factor = max(factor, 1.2 * model.damage.softening_ratio)
-        if model.plasticity is not None:
-            factor = max_load / lam_star  # ductile: its failure is not on κ = 0
-        lam_end, stop = factor * lam_star, "overshoot"
-        dlam = lam_star / (steps + 0.5)  # κ = 0 mid-step: no floating-point tie
-    else:
-        lam_end, stop = max_load, "max_load"
-        dlam = max_load / steps
-    if max_load < lam_end:
-        lam_end, stop = max_load, "max_load"
-    if lam_geom < lam_end:
-        lam_end, stop = lam_geom, "geometry"
+    lam_end, stop, dlam = drive_end(model, lam_star, lam_geom, overshoot, max_load, steps)
     if stop != "overshoot":  # the path ends before λ*: resolve it with ``steps`` steps
         dlam = min(dlam, lam_end / steps)
     n_total = max(1, math.floor(lam_end / dlam + 1e-9))

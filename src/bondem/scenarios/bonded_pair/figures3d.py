@@ -19,6 +19,7 @@ from .. import columns
 from .driver3d import CURVE_FIELDS3, EnvelopeResult3, envelope3
 from .figures import _plt, _save
 from .geometry3d import ALL_STRENGTHS3, CRITERIA3, STRENGTHS3, Pair3, make_model3
+from .outputs import curve_rows
 
 MODE_COLORS3 = {"tension": "tab:red", "compression": "tab:blue", "shear": "tab:green",
                 "bending": "tab:purple", "twist": "tab:brown", "mixed": "tab:orange",
@@ -213,15 +214,7 @@ def write_envelope3(out_dir, model, *, meta: dict | None = None, **kwargs) -> di
     table = res.table()
     tcols, data = _csv(table)
     atomic_write(out / "envelope.csv", data)
-    rows = []
-    for p in res.paths:
-        c = p.curves
-        for k in range(c["step"].shape[0]):
-            row = {"path": p.name}
-            for name in CURVE_FIELDS3:
-                v = c[name][k]
-                row[name] = int(v) if name in ("step", "intact") else float(v)
-            rows.append(row)
+    rows = curve_rows(res.paths, CURVE_FIELDS3)
     ccols, data = _csv(rows)
     atomic_write(out / "curves.csv", data)
     write_json(out / "columns.json", columns.package(

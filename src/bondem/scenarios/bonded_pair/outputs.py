@@ -33,15 +33,7 @@ def write_envelope(out_dir, model: BondModel, *, meta: dict | None = None, **kwa
     res = envelope(model, **kwargs)
     table = res.table()
     atomic_write(out / "envelope.csv", _csv_bytes(table))
-    rows = []
-    for p in res.paths:
-        c = p.curves
-        for k in range(c["step"].shape[0]):
-            row = {"path": p.name}
-            for name in CURVE_FIELDS:
-                v = c[name][k]
-                row[name] = int(v) if name in ("step", "intact") else float(v)
-            rows.append(row)
+    rows = curve_rows(res.paths, CURVE_FIELDS)
     atomic_write(out / "curves.csv", _csv_bytes(rows))
     write_json(out / "columns.json", columns.package(
         [columns.resource("envelope", columns.envelope_columns(table[0])),
@@ -55,4 +47,19 @@ def write_envelope(out_dir, model: BondModel, *, meta: dict | None = None, **kwa
     summary.update(json_safe(meta or {}))
     atomic_write(out / "envelope.json", json.dumps(summary, indent=2, allow_nan=False).encode())
     return summary
+
+
+def curve_rows(paths, fields) -> list[dict]:
+    """Every record of every path as the rows of curves.csv ("path" then ``fields``; step
+    and intact as integers), 2D and 3D alike."""
+    rows = []
+    for p in paths:
+        c = p.curves
+        for k in range(c["step"].shape[0]):
+            row = {"path": p.name}
+            for name in fields:
+                v = c[name][k]
+                row[name] = int(v) if name in ("step", "intact") else float(v)
+            rows.append(row)
+    return rows
 

@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...bonds.facade import new_bond_pairs
+from ...bonds.facade import Bonding, new_bond_pairs
 from ...bonds.model import BondModel
-from ...validation import BondemInputError, positive
+from ...validation import BondemInputError
 from ..neighbors import pairs_within3
 from . import kernel as K
 from . import layout as BL
@@ -74,29 +74,11 @@ class Bonding3:
         self._list_valid = False  # the contact list must learn which pairs are bonded
         return new
 
-    def bond_touching(self, model: BondModel, gap: float = 0.0) -> np.ndarray:
-        """Bond every pair of spheres closer than r_i + r_j + ``gap``.
+    bond_touching = Bonding.bond_touching  # dimension-free: the 2D method itself
 
-        Parameters
-        ----------
-        model : BondModel
-            The bonds' law, criterion, damage or plasticity (see ``bond``).
-        gap : float, optional
-            Largest surface gap bonded [m], >= 0; 0 (the default): touching or overlapping
-            pairs (exact contact counts, with a tolerance of 1e-9 of the smallest radius).
-
-        Returns
-        -------
-        (k,) ndarray of int
-            The new bonds' indices in ``bonds`` [-].
-        """
-        gap = positive("gap", gap, allow_zero=True)
-        p = self.particles
-        if p.n == 0:
-            return self.bond(np.zeros((0, 2), np.int64), model)
-        self._validate_state()
-        reach = gap + 1e-9 * float(p.radius.min())
-        return self.bond(pairs_within3(p.x, p.radius, reach), model)
+    def _touching_pairs(self, reach: float) -> np.ndarray:
+        """The pairs (k, 2) of ids closer than r_i + r_j + ``reach`` [m] (the 3D cell list)."""
+        return pairs_within3(self.particles.x, self.particles.radius, reach)
 
     @property
     def breaks(self) -> dict[str, np.ndarray]:
