@@ -117,16 +117,8 @@ def envelope(model: BondModel, radius=(1e-3, 1e-3), density: float = 2500.0, pat
     """
     t0 = time.perf_counter()
     g = _geometry(model, radius, gap)
-    density = positive("density", density)
-    if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
-        raise BondemInputError(f"steps={steps!r}: must be an integer >= 1")
-    every = max(1, int(steps) // 100) if every is None else int(every)
-    if every < 1:
-        raise BondemInputError(f"every={every!r}: must be >= 1")
-    max_load = positive("max_load", max_load)
-    overshoot = positive("overshoot", overshoot)
-    if overshoot <= 1.0:
-        raise BondemInputError(f"overshoot={overshoot!r}: must be > 1")
+    density, every, max_load, overshoot = drive_arguments(density, steps, every, max_load,
+                                                          overshoot)
     contact = contact or _contact.Linear(kn=g.kn, friction=0.5, damping_ratio=0.0)
     plist = default_paths(model, (g.r1, g.r2), gap) if paths is None else _as_paths(paths)
     res = EnvelopeResult(model=model, radius=(g.r1, g.r2), gap=gap, density=density,
@@ -274,3 +266,21 @@ def drive_end(model, lam_star: float, lam_geom: float, overshoot: float, max_loa
     if lam_geom < lam_end:
         lam_end, stop = lam_geom, "geometry"
     return lam_end, stop, dlam
+
+
+def drive_arguments(density, steps, every, max_load, overshoot) -> tuple:
+    """The checked (density [kg/m³], records every ``every`` steps, max_load [-],
+    overshoot [-]) of an envelope run, 2D and 3D alike (``steps`` an integer >= 1; ``every``
+    None: ``steps`` // 100)."""
+    density = positive("density", density)
+    if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
+        raise BondemInputError(f"steps={steps!r}: must be an integer >= 1")
+    every = max(1, int(steps) // 100) if every is None else int(every)
+    if every < 1:
+        raise BondemInputError(f"every={every!r}: must be >= 1")
+    max_load = positive("max_load", max_load)
+    overshoot = positive("overshoot", overshoot)
+    if overshoot <= 1.0:
+        raise BondemInputError(f"overshoot={overshoot!r}: must be > 1")
+    return density, every, max_load, overshoot
+

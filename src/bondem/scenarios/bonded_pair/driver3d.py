@@ -62,8 +62,8 @@ import numpy as np
 
 from ...bonds import BondModel
 from ...io import json_safe
-from ...validation import BondemInputError, positive
-from .driver import drive_end
+from ...validation import BondemInputError
+from .driver import drive_arguments, drive_end
 from .geometry3d import (
     COMPONENTS,
     GEOMETRIC_CAP3,
@@ -239,16 +239,8 @@ def envelope3(model: BondModel, radius=(1e-3, 1e-3), density: float = 2500.0, pa
 
     t0 = time.perf_counter()
     g = pair3(model, radius, gap)
-    density = positive("density", density)
-    if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
-        raise BondemInputError(f"steps={steps!r}: must be an integer >= 1")
-    every = max(1, int(steps) // 100) if every is None else int(every)
-    if every < 1:
-        raise BondemInputError(f"every={every!r}: must be >= 1")
-    max_load = positive("max_load", max_load)
-    overshoot = positive("overshoot", overshoot)
-    if overshoot <= 1.0:
-        raise BondemInputError(f"overshoot={overshoot!r}: must be > 1")
+    density, every, max_load, overshoot = drive_arguments(density, steps, every, max_load,
+                                                          overshoot)
     contact = contact or _contact.Linear(kn=g.k[0], friction=0.5, damping_ratio=0.0)
     plist = (default_paths3(model, (g.r1, g.r2), gap) if paths is None
              else as_paths3(paths))
