@@ -72,7 +72,7 @@ def test_the_3d_quick_start_pile_comes_to_rest_on_its_walls(tmp_path, monkeypatc
     env: dict = {}
     exec(_snippet("## 3D quick start"), env)  # noqa: S102 - the README's own code
     assert capsys.readouterr().out.strip() == (
-        "t = 0.28 s, 96 contacts; of the weight the floor carries 0.993, the walls 1.000")
+        "t = 0.28 s, 103 contacts; of the weight the floor carries 0.972, the walls 1.000")
     sim = env["sim"]
     # at rest, statics: the walls' vertical forces balance the weight, sum F_z = sum m a_z;
     # the pile's kinetic energy is 5e-5 of gravity's work, its residual accelerations a few

@@ -29,4 +29,6 @@ def damping_coefficient(law: int, a_coef: float, b_coef: float, k: float, s: flo
     if law == HERTZ:
         # sqrt(m* k_H) ov^{1/4} = sqrt(m* (4/3 E*) sqrt(R* ov))
         return a_coef * math.sqrt(m_eff * k * s)
+    if a_coef == 0.0:  # a constant dashpot: no square root a contact (0 sqrt(.) + b is b)
+        return b_coef
     return a_coef * math.sqrt(m_eff * k) + b_coef

@@ -8,11 +8,13 @@ Parallel and bitwise reproducible: compute, then reduce. The pair pass runs owne
 blocks of ``BLOCK`` particles (``prange``); each pair writes its force on i and the torques
 on i and j into its own rows of ``fpair``, ``tpi``, ``tpj`` (no two pairs share a row, so no
 atomics and no races). The particle pass (``spheres.kick.finish_step``) then sums, for each
-particle, the rows of the pairs it owns (k ascending) and then of the pairs where it is the
-partner (``rpair``, k ascending), then its walls in their order, then gravity and the loads.
-Every particle therefore receives its contributions in an order fixed by the list alone,
-and the per-block energy partials are reduced in block order: the trajectory is bitwise the
-same for any number of threads and any threading layer.
+particle, its bond loads, the rows of the pairs where it is the partner (``rpair``, k
+ascending) and then of the pairs it owns (k ascending), then its walls in their order, then
+gravity and the loads. Every particle therefore receives its contributions in an order fixed
+by the list alone, and the per-block energy partials are reduced in block order: the
+trajectory is bitwise the same for any number of threads and any threading layer. On one
+thread ``spheres.serial`` does the same sums in the same order in one sweep, adding each
+pair's loads to its two particles at once (no rows written and read back).
 
 Why not the 2D strip scheme (slabs of cells, even slabs then odd, forces added in place)?
 In 3D a slab of cells along x must be at least one cell (2 r_max + skin) thick and its
@@ -21,7 +23,8 @@ thousand spheres) has few slabs, which caps the parallelism at half of them per 
 the balance of the slabs' pair counts depends on the packing. Compute-then-reduce has no
 such limit (any block count), no phase barrier, and one simple invariant (each pair's rows
 are its own); it costs 9 doubles of memory traffic per pair and step, less than the force
-evaluation itself in 3D (a rotated tangential spring, rolling and twisting histories).
+evaluation itself in 3D (a rotated tangential spring, rolling and twisting histories), and
+one thread does without it.
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..kernel_cache import keyed
-from .layout import BLOCK, G_A, G_KIND, G_R, PLANE, SPHERE
+from .layout import BLOCK, EB_WALL, G_A, G_KIND, G_R, PLANE, SPHERE
 from .pair import H3_BOND, forget_history
 from .pair import sphere_contact_call as contact  # the law compiled once, called (below)
 
@@ -119,6 +122,46 @@ def clear_row(h, k):
             return
 
 
+@njit(cache=True, inline="always")
+def pair_row(law, k, i, j, xi, yi, zi, ri, mi, c, x, v, omega, radius, mass, hist, dt, skip,
+             reach):
+    """The loads of listed pair k = (i, j) (i's position, radius and mass given), or
+    touching = False for a pair apart (its history then cleared, unless ``skip`` shows it
+    was apart at the last evaluation too: ``pair_forces``' doc) or bonded. Returns
+    (touching, force on i (3), torque on i (3), torque on j (3), dissipated by the dashpot,
+    slip, rolling, twisting, hysteresis). One function for the parallel pass
+    (``pair_forces``) and the serial one (``spheres.serial``)."""
+    dx = x[j, 0] - xi
+    dy = x[j, 1] - yi
+    dz = x[j, 2] - zi
+    rj = radius[j]
+    rs = ri + rj
+    d2 = dx * dx + dy * dy + dz * dz
+    if skip:
+        far = (rs + reach) * (1.0 + 1e-12)  # 1e-12: the rounding of d2, rs
+        if d2 >= far * far:  # apart now and at the last evaluation
+            return (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                    0.0)
+    off = hist[k, H3_BOND]
+    rc = rs - off  # the reach: R_i + R_j less a broken bond's reference overlap
+    if off < 0.0 or d2 >= rc * rc:  # apart, or bonded (a bond carries it all)
+        if off >= 0.0:
+            clear_row(hist, k)
+        return (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    d = math.sqrt(d2)
+    inv = 1.0 / d
+    ov = rc - d
+    half = 0.5 * (rs - d)  # lever arms to the middle of the geometric overlap
+    mj = mass[j]
+    (fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, fn, ed, es, er, et, eh
+     ) = contact(
+        law, c, hist, k, ov, dx * inv, dy * inv, dz * inv, ri - half, rj - half,
+        v[i, 0], v[i, 1], v[i, 2], v[j, 0], v[j, 1], v[j, 2],
+        omega[i, 0], omega[i, 1], omega[i, 2], omega[j, 0], omega[j, 1],
+        omega[j, 2], mi * mj / (mi + mj), ri * rj / rs, dt)
+    return True, fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, ed, es, er, et, eh
+
+
 @keyed
 @njit(cache=True, parallel=True)
 def pair_forces(law, x, v, omega, radius, mass, mat, start, partner, hist, coef, dt,
@@ -155,42 +198,10 @@ def pair_forces(law, x, v, omega, radius, mass, mat, start, partner, hist, coef,
             mati = 0 if single else mat[i]
             for k in range(start[i], start[i + 1]):
                 j = partner[k]
-                dx = x[j, 0] - xi
-                dy = x[j, 1] - yi
-                dz = x[j, 2] - zi
-                rj = radius[j]
-                rs = ri + rj
-                d2 = dx * dx + dy * dy + dz * dz
-                if skip:
-                    far = (rs + reach) * (1.0 + 1e-12)  # 1e-12: the rounding of d2, rs
-                    if d2 >= far * far:  # apart now and at the last evaluation
-                        for c in range(3):
-                            fpair[k, c] = 0.0
-                            tpi[k, c] = 0.0
-                            tpj[k, c] = 0.0
-                        continue
-                off = hist[k, H3_BOND]
-                rc = rs - off  # the reach: R_i + R_j less a broken bond's reference overlap
-                if off < 0.0 or d2 >= rc * rc:  # apart, or bonded (a bond carries it all)
-                    if off >= 0.0:
-                        clear_row(hist, k)
-                    for c in range(3):
-                        fpair[k, c] = 0.0
-                        tpi[k, c] = 0.0
-                        tpj[k, c] = 0.0
-                    continue
-                d = math.sqrt(d2)
-                inv = 1.0 / d
-                ov = rc - d
-                half = 0.5 * (rs - d)  # lever arms to the middle of the geometric overlap
-                mj = mass[j]
-                (fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, fn, ed, es, er, et, eh
-                 ) = contact(
-                    law, c00 if single else coef[mati, mat[j]], hist, k, ov,
-                    dx * inv, dy * inv, dz * inv, ri - half, rj - half,
-                    v[i, 0], v[i, 1], v[i, 2], v[j, 0], v[j, 1], v[j, 2],
-                    omega[i, 0], omega[i, 1], omega[i, 2], omega[j, 0], omega[j, 1],
-                    omega[j, 2], mi * mj / (mi + mj), ri * rj / rs, dt)
+                (touch, fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, ed, es, er, et, eh
+                 ) = pair_row(law, k, i, j, xi, yi, zi, ri, mi,
+                              c00 if single else coef[mati, mat[j]], x, v, omega, radius,
+                              mass, hist, dt, skip, reach)
                 fpair[k, 0] = fx
                 fpair[k, 1] = fy
                 fpair[k, 2] = fz
@@ -200,11 +211,12 @@ def pair_forces(law, x, v, omega, radius, mass, mat, start, partner, hist, coef,
                 tpj[k, 0] = tjx
                 tpj[k, 1] = tjy
                 tpj[k, 2] = tjz
-                e_damp += ed
-                e_slip += es
-                e_roll += er
-                e_twist += et
-                e_hyst += eh
+                if touch:
+                    e_damp += ed
+                    e_slip += es
+                    e_roll += er
+                    e_twist += et
+                    e_hyst += eh
         eblock[b, 0] = e_damp
         eblock[b, 1] = e_slip
         eblock[b, 2] = e_roll
@@ -213,25 +225,52 @@ def pair_forces(law, x, v, omega, radius, mass, mat, start, partner, hist, coef,
 
 
 @njit(cache=True, inline="always")
+def wall_reach(wall_v, dt, step_disp):
+    """Per wall, how far [m] a particle's gap to it can have changed over this step: the
+    particle's largest displacement ``step_disp`` plus the wall's own step |v_w| dt, with a
+    relative margin of 1e-9 for the roundings (the gap is 1-Lipschitz in the relative
+    position). -1 when ``step_disp`` < 0 (unknown: every row is checked). Computed once a
+    step, not per particle (``wall_contacts``)."""
+    nw = wall_v.shape[0]
+    out = np.empty(nw)
+    for w in range(nw):
+        vw = math.sqrt(wall_v[w, 0] ** 2 + wall_v[w, 1] ** 2 + wall_v[w, 2] ** 2)
+        out[w] = (step_disp + vw * dt) * (1.0 + 1e-9) if step_disp >= 0.0 else -1.0
+    return out
+
+
+@njit(cache=True, inline="always")
 def wall_contacts(law, i, b, x, v, omega, radius, mass, mat, wall_p, wall_geo, wall_v,
-                  wall_mat, wall_hist, coef, dt, step_disp, wblock, eblock, fx, fy, fz, tx,
+                  wall_mat, wall_hist, coef, dt, reach, wblock, eblock, fx, fy, fz, tx,
                   ty, tz):
     """Add the walls' forces and torques on particle i (walls in order) to (fx ... tz);
-    the reactions into wblock[b, w], the dissipation into eblock[b, 0:5]. The history of
-    particle i with wall w is row i nw + w of ``wall_hist``. ``step_disp`` [m] >= 0: the
-    largest displacement of a particle over this step; a wall's gap changes by at most it
-    plus the wall's own step |v_w| dt (the gap is 1-Lipschitz in the relative position), so
-    a particle farther than that was apart at the last evaluation too and its row is clear
-    already: not read (as ``pair_forces``)."""
+    the reactions into wblock[b, w], the walls' dissipation into eblock[b, EB_WALL:]. The
+    history of particle i with wall w is row i nw + w of ``wall_hist``. ``reach``
+    (``wall_reach``): a particle whose gap to wall w exceeds reach[w] (>= 0) was apart at
+    the last evaluation too and its row is clear already: not read (as ``pair_forces``);
+    the margin 1e-15 |x| covers the rounding of the gap of a particle far from the origin."""
     nw = wall_p.shape[0]
+    slack = -1.0
+    xi = x[i, 0]
+    yi = x[i, 1]
+    zi = x[i, 2]
+    ri = radius[i]
     for w in range(nw):
         row = i * nw + w
-        nx, ny, nz, ov, li, lj, r_eff = wall_gap(x, radius, wall_p, wall_geo, i, w)
+        if wall_geo[w, G_KIND] == PLANE:  # ``wall_gap``'s plane, on the particle's locals
+            ax = wall_geo[w, G_A]
+            ay = wall_geo[w, G_A + 1]
+            az = wall_geo[w, G_A + 2]
+            ov = ri - ((xi - wall_p[w, 0]) * ax + (yi - wall_p[w, 1]) * ay
+                       + (zi - wall_p[w, 2]) * az)
+            nx, ny, nz, li, lj, r_eff = -ax, -ay, -az, ri - 0.5 * ov, 0.0, ri
+        else:
+            nx, ny, nz, ov, li, lj, r_eff = wall_gap(x, radius, wall_p, wall_geo, i, w)
         if ov <= 0.0:
-            if step_disp >= 0.0:
-                vw = math.sqrt(wall_v[w, 0] ** 2 + wall_v[w, 1] ** 2 + wall_v[w, 2] ** 2)
-                ax = abs(x[i, 0]) + abs(x[i, 1]) + abs(x[i, 2]) + radius[i]
-                if ov < -(step_disp + vw * dt) * (1.0 + 1e-9) - 1e-15 * ax:
+            if reach[w] >= 0.0:
+                if slack < 0.0:
+                    slack = 1e-15 * (abs(xi) + abs(yi) + abs(zi) + ri)
+                if ov < -reach[w] - slack:
                     continue
             clear_row(wall_hist, row)
             continue
@@ -250,9 +289,9 @@ def wall_contacts(law, i, b, x, v, omega, radius, mass, mat, wall_p, wall_geo, w
         wblock[b, w, 0] -= cfx
         wblock[b, w, 1] -= cfy
         wblock[b, w, 2] -= cfz
-        eblock[b, 0] += ed
-        eblock[b, 1] += es
-        eblock[b, 2] += er
-        eblock[b, 3] += et
-        eblock[b, 4] += eh
+        eblock[b, EB_WALL] += ed
+        eblock[b, EB_WALL + 1] += es
+        eblock[b, EB_WALL + 2] += er
+        eblock[b, EB_WALL + 3] += et
+        eblock[b, EB_WALL + 4] += eh
     return fx, fy, fz, tx, ty, tz

@@ -38,7 +38,9 @@ EB_GRAV = 6
 EB_EXT = 7
 EB_DMAX = 8  # largest squared displacement since the last rebuild [m²]
 EB_STEP = 9  # largest squared displacement of this step [m²] (``forces``: skipping)
-NEBLOCK = 10
+EB_WALL = 10  # the walls' five contact terms (as CONTACT_TERMS), apart from the pairs' so that
+# the serial and the parallel passes add them in the same order (``spheres.serial``)
+NEBLOCK = 15
 
 # integer status words ``info`` (I_NPAIR, I_NBUILD, I_NEEDED) and the return codes of
 # run_steps (DONE, OVERFLOW, BLOWUP): those of 2D (``engine.layout``)

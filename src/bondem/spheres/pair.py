@@ -15,11 +15,12 @@ is incremented (``transport``): rotated with the change of the normal, by the ro
 takes the last step's n_old to n about n_old × n (Rodrigues' formula, exact:
 R v = c v + a × v + (a·v)/(1 + c) a with a = n_old × n, c = n_old·n), then about n by the
 pair's mean spin φ = ½(ω_i + ω_j)·n dt (YADE's ``ScGeom::rotate``, with exact rotations
-instead of its first-order cross products), projected on the tangent plane and rescaled to
-its stored magnitude. Under a rigid rotation of the pair about n or about an axis
+instead of its first-order cross products), and projected on the tangent plane (which
+removes round-off only: both rotations keep |f_t| and take a vector ⊥ n_old to one ⊥ n, so
+no rescaling is needed). Under a rigid rotation of the pair about n or about an axis
 perpendicular to n the transported load is the rotated load to round-off; about any other
 axis the split of a step's rotation θ into these two is exact to O(θ³), so the direction is
-second order in dt and the magnitude exact (``tests/spheres/test_contact_law.py``).
+second order in dt and the magnitude exact to round-off (``tests/spheres/test_contact_law.py``).
 Then the trial f* = f_t - k_t v_t dt (k_t = C_KT, Hertz: 8 G* a) and the Coulomb cap |f_t|
 <= μ f_n as a radial return, f_t = f* μ f_n/|f*| when |f*| > μ f_n. The slip displacement
 is the part of the trial increment the spring does not store, Δs = (f* - f_t)/k_t, along f*;
@@ -108,19 +109,32 @@ def forget_history(h, k):
 
 @njit(cache=True)  # a call, not inlined in numba's IR (LLVM inlines it): compiles faster
 def transport(hx, hy, hz, ox, oy, oz, nx, ny, nz, phi):
-    """The stored tangential vector h made objective: rotated by the rotation that takes the
-    old normal o to n (none when o = 0, a new contact), then by ``phi`` [rad] about n,
-    projected on the plane ⊥ n and rescaled to |h|. Returns its components."""
+    """The stored tangential vector h (⊥ o) made objective: rotated by the rotation that
+    takes the old normal o to n (none when o = 0, a new contact), then by ``phi`` [rad]
+    about n, projected on the plane ⊥ n. Returns its components.
+
+    Both rotations are exact (they keep |h| and take h ⊥ o to h ⊥ n), so the projection
+    removes round-off only and |h| is kept to round-off (a few eps a step, as a rotation's
+    roundings); no square root or division a contact and step, bar the rare normal turned
+    by more than 0.6° in a step (Rodrigues' 1/(1 + c) then divided, not its series) and the
+    fallback of a normal reversed (projected, then rescaled to |h|)."""
     mag2 = hx * hx + hy * hy + hz * hz
     if mag2 == 0.0:
         return 0.0, 0.0, 0.0
     c = ox * nx + oy * ny + oz * nz
-    if ox * ox + oy * oy + oz * oz > 0.5 and c > -1.0 + 1e-6:
+    exact = ox * ox + oy * oy + oz * oz > 0.5 and c > -1.0 + 1e-6
+    if exact:
         # Rodrigues about a = o × n (|a| = sin θ, c = cos θ): R h = c h + a × h + (a·h)/(1+c) a
         ax = oy * nz - oz * ny
         ay = oz * nx - ox * nz
         az = ox * ny - oy * nx
-        g = (ax * hx + ay * hy + az * hz) / (1.0 + c)
+        s2 = ax * ax + ay * ay + az * az
+        if s2 < 1e-4:  # 1/(1 + c) = (1 - c)/s² with c = sqrt(1 - s²): its series in s²,
+            # whose next term 7 s⁸/256 < 3e-18 is below an ulp of 1/2; no division
+            inv1c = 0.5 + s2 * (0.125 + s2 * (0.0625 + s2 * 0.0390625))
+        else:
+            inv1c = 1.0 / (1.0 + c)
+        g = (ax * hx + ay * hy + az * hz) * inv1c
         rx = c * hx + (ay * hz - az * hy) + g * ax
         ry = c * hy + (az * hx - ax * hz) + g * ay
         rz = c * hz + (ax * hy - ay * hx) + g * az
@@ -143,6 +157,8 @@ def transport(hx, hy, hz, ox, oy, oz, nx, ny, nz, phi):
     hx -= d * nx
     hy -= d * ny
     hz -= d * nz
+    if exact:
+        return hx, hy, hz
     p2 = hx * hx + hy * hy + hz * hz
     if p2 > 0.0:
         r = math.sqrt(mag2 / p2)

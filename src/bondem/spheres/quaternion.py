@@ -49,10 +49,19 @@ def qrotate(w, x, y, z, vx, vy, vz):
 
 @njit(cache=True, inline="always")
 def qexp(wx, wy, wz, dt):
-    """exp(ω dt): the unit quaternion of the rotation by the angle |ω| dt [rad] about ω."""
+    """exp(ω dt): the unit quaternion of the rotation by the angle |ω| dt [rad] about ω.
+
+    For a half angle h = |ω| dt/2 below 1e-3 (a step's rotation is far smaller) cos h and
+    sin(h)/|ω| are their series to h⁶, whose next terms h⁸/8! < 3e-29 and h⁸/9! are below
+    an ulp: no square root, division or libm call a particle and step."""
     s2 = wx * wx + wy * wy + wz * wz
     if s2 == 0.0:
         return 1.0, 0.0, 0.0, 0.0
+    h2 = 0.25 * s2 * dt * dt
+    if h2 < 1e-6:
+        c = 1.0 - 0.5 * h2 * (1.0 - h2 / 12.0 * (1.0 - h2 / 30.0))
+        k = 0.5 * dt * (1.0 - h2 / 6.0 * (1.0 - h2 / 20.0 * (1.0 - h2 / 42.0)))
+        return c, k * wx, k * wy, k * wz
     s = math.sqrt(s2)
     half = 0.5 * s * dt
     k = math.sin(half) / s
@@ -61,8 +70,16 @@ def qexp(wx, wy, wz, dt):
 
 @njit(cache=True, inline="always")
 def qnormalize(w, x, y, z):
-    """q / |q| (the drift keeps |q| = 1 to round-off; this stops the drift of round-off)."""
-    inv = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
+    """q / |q| (the drift keeps |q| = 1 to round-off; this stops the drift of round-off).
+    For |q|² = 1 + e with |e| < 1e-8 (always, bar a q set by hand) 1/|q| is the series
+    1 - e/2 + 3e²/8, whose next term 5|e|³/16 < 4e-25 is below an ulp: no square root or
+    division a particle and step."""
+    n2 = w * w + x * x + y * y + z * z
+    e = n2 - 1.0
+    if abs(e) < 1e-8:
+        inv = 1.0 - e * (0.5 - 0.375 * e)
+    else:
+        inv = 1.0 / math.sqrt(n2)
     return w * inv, x * inv, y * inv, z * inv
 
 

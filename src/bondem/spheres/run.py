@@ -200,8 +200,9 @@ class RunContext3:
     def _steps(self, k: int, mode: int, dt: float, wall_vt: np.ndarray, done: int = 0):
         p = self.particles
         return run_steps(
-            self.contact.law, k, mode, dt, p.x, p.v, p.q, p.omega, p.force, p.torque,
-            p.ext_force, p.ext_torque, p.radius, p.mass, p.inertia, p.material, p.id, p.dof,
+            numba.get_num_threads() == 1, self.contact.law, k, mode, dt, p.x, p.v, p.q,
+            p.omega, p.force, p.torque, p.ext_force, p.ext_torque, p.radius, p.mass,
+            p.inertia, p.material, p.id, p.dof,
             self._xbuild, self._wall_hist, self.skin, self._start, self._partner, self._hist,
             self._start2, self._partner2, self._hist2, self._pos_of_id, self._hist_flip,
             self._cell_start, self._rstart, self._rpair, self._info, self._fpair, self._tpi,

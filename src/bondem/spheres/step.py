@@ -21,6 +21,7 @@ from .layout import (
     EB_EXT,
     EB_GRAV,
     EB_LOCAL,
+    EB_WALL,
     MID_STEP,
     OVERFLOW,
     PROBE,
@@ -29,6 +30,7 @@ from .layout import (
     W_WALL,
 )
 from .rebuild import rebuild
+from .serial import serial_forces
 
 
 @keyed
@@ -40,6 +42,8 @@ def reduce_step(energy, eblock, nb, wblock, wall_force, wall_v, dt):
     for b in range(nb):
         for c in range(5):
             energy[CONTACT_TERMS[c]] += eblock[b, c]
+        for c in range(5):
+            energy[CONTACT_TERMS[c]] += eblock[b, EB_WALL + c]
         energy[E_LOCAL] += eblock[b, EB_LOCAL]
         energy[W_GRAV] += eblock[b, EB_GRAV]
         energy[W_EXT] += eblock[b, EB_EXT]
@@ -56,7 +60,7 @@ def reduce_step(energy, eblock, nb, wblock, wall_force, wall_v, dt):
 
 @keyed
 @njit(cache=True)
-def run_steps(law, nsteps, mode, dt, x, v, q, omega, force, torque, fext, text, radius,
+def run_steps(serial, law, nsteps, mode, dt, x, v, q, omega, force, torque, fext, text, radius,
               mass, inertia, mat, pid, dof, xbuild, wall_hist, skin, start, partner, hist,
               start2, partner2, hist2, pos_of_id, hist_flip, cell_start, rstart, rpair, info,
               fpair, tpi, tpj, coef, wall_p, wall_geo, wall_vt, wall_mat, wall_force,
@@ -71,6 +75,9 @@ def run_steps(law, nsteps, mode, dt, x, v, q, omega, force, torque, fext, text, 
     The bonds (``spheres.bonds``: ``bint`` .. ``benergy``, none when empty) act before the
     pairs of each step (``bond_pass``); their list flags and particle rows are refreshed
     after each rebuild; ``step0``: the step count before this call (the break log's).
+
+    ``serial``: take the one-thread pass (``spheres.serial``; the same bits as the
+    parallel one, faster on one thread).
 
     Returns (steps completed, status): on OVERFLOW the current step has drifted but has no
     forces yet: grow the list and call again with MID_STEP; on BLOWUP a displacement was
@@ -114,12 +121,18 @@ def run_steps(law, nsteps, mode, dt, x, v, q, omega, force, torque, fext, text, 
                       probe or k == nsteps - 1, not probe, law, coef, mat, start, partner,
                       hist, step0 + (0 if probe else k + 1), blog, binfo, benergy, bload,
                       bacc, bev, gev)
-        pair_forces(law, x, v, omega, radius, mass, mat, start, partner, hist, coef, step_dt,
-                    step_disp, fpair, tpi, tpj, eblock)
-        finish_step(law, x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext,
-                    text, start, rstart, rpair, fpair, tpi, tpj, wall_p, wall_geo,
-                    wall_vt[k], wall_mat, wall_hist, coef, gravity, alpha, step_dt, step_disp,
-                    not probe, eblock, wblock, pstart, pent, bload)
+        if serial:  # the same bits as the parallel pass, faster on one thread
+            serial_forces(law, x, v, omega, force, torque, radius, mass, inertia, mat, dof,
+                          fext, text, start, partner, hist, coef, wall_p, wall_geo,
+                          wall_vt[k], wall_mat, wall_hist, gravity, alpha, step_dt,
+                          step_disp, not probe, eblock, wblock, pstart, pent, bload, fpair)
+        else:
+            pair_forces(law, x, v, omega, radius, mass, mat, start, partner, hist, coef,
+                        step_dt, step_disp, fpair, tpi, tpj, eblock)
+            finish_step(law, x, v, omega, force, torque, radius, mass, inertia, mat, dof,
+                        fext, text, start, rstart, rpair, fpair, tpi, tpj, wall_p, wall_geo,
+                        wall_vt[k], wall_mat, wall_hist, coef, gravity, alpha, step_dt,
+                        step_disp, not probe, eblock, wblock, pstart, pent, bload)
         if probe:
             for w in range(nw):
                 for c in range(3):
