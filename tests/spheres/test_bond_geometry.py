@@ -10,6 +10,8 @@ or touching, both particles rotated before bonding; k_n, k_t, k_b, k_tw all diff
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from bond_reference import (
@@ -335,7 +337,7 @@ def test_rates_are_the_co_rotated_time_derivatives_of_the_measures(spin, rot):
     D from these independent rates, their loads are -∂D/∂q̇ (D is quadratic in the velocities:
     central differences with a step of the velocity scale are exact but for round-off,
     1e-11), and they exert no net force nor net moment (D vanishes on rigid motions).
-    |phi| ~ 1e-6: the Jacobians' series (the stencil's states straddle θ = 1e-4)."""
+    |phi| ~ 1e-6: the series of the rotation log and of the Jacobians."""
     for rng, ref, c in _preloaded(9 + spin, rot):
         v = [VS * rng.normal(size=3), VS * rng.normal(size=3),
              WS * spin * rng.normal(size=3), WS * spin * rng.normal(size=3)]
@@ -466,14 +468,21 @@ def test_a_smooth_closed_loop_does_no_work_to_round_off():
 
 
 # --- 8. the Jacobian's series ---------------------------------------------------------------
-def test_loads_are_continuous_across_the_series_switch():
-    """θ = |phi| = 1e-4 (1 + kδ), k = -3, -1, 1, 3, δ = 1e-9: two states below the switch to
-    the series of c(θ), two above. The loads are smooth in θ, so their third difference
+# the two switches of ``relative_rotation``: c(θ) by its series below θ = SERIES_BELOW; φ and
+# c(θ) by the series of atan below |v| = sin(θ/2) = 1e-3
+SWITCHES = [pytest.param(G.SERIES_BELOW, id="c-series"),
+            pytest.param(2.0 * math.asin(1e-3), id="atan-series")]
+
+
+@pytest.mark.parametrize("theta_s", SWITCHES)
+def test_loads_are_continuous_across_the_series_switch(theta_s):
+    """θ = |phi| = θ_s (1 + kδ), k = -3, -1, 1, 3, δ = 1e-9: two states below a switch to a
+    series, two above. The loads are smooth in θ, so their third difference
     L3 - 3 L1 + 3 L-1 - L-3 is (2δθ)³ L''' ~ 0 while a jump J at the switch gives 2J. With
     q1⁰ = q2⁰ = 1 the relative rotation is exp(phi) without rounding of the products: phi,
     and the rotational loads (k_n = k_t = 0), are good to a few eps relative: the 8 ulps of
-    the difference stay below 1e-12 of the load scale (c(θ) θ² ~ 1e-9: the test sees series
-    errors δc >~ 1e-3). With k_n, k_t too, dt ~ θ L is a difference of O(X) coordinates,
+    the difference stay below 1e-12 of the load scale (c(θ) θ² >= 3e-7: the test sees series
+    errors δc >~ 1e-5). With k_n, k_t too, dt ~ θ L is a difference of O(X) coordinates,
     eps X / (θ L) ~ 6e-12 relative a state: 8 of those, 5e-11."""
     rng = np.random.default_rng(15)
     a1, a2 = L, 1.6 * L
@@ -485,7 +494,7 @@ def test_loads_are_continuous_across_the_series_switch():
     for k_, tol in (((0, 0, KB, KTW), 1e-12), ((0, 0, KTW, KB), 1e-12), (K, 5e-11)):
         out = []
         for k in (-3, -1, 1, 3):
-            c = dict(p, q1=qexp(1e-4 * (1 + k * 1e-9) * n))
+            c = dict(p, q1=qexp(theta_s * (1 + k * 1e-9) * n))
             f1, t1, t2 = G.loads(*_xq(c), ref, k_)
             out.append(np.concatenate([f1, t1 / L, t2 / L]))
         out = np.array(out)
@@ -493,6 +502,6 @@ def test_loads_are_continuous_across_the_series_switch():
         third = out[3] - 3 * out[2] + 3 * out[1] - out[0]
         assert np.abs(third).max() <= tol * S, (third, S)
         # and the states straddle the switch as intended
-        th = [np.linalg.norm(G.measures(*_xq(dict(p, q1=qexp(1e-4 * (1 + k * 1e-9) * n))),
+        th = [np.linalg.norm(G.measures(*_xq(dict(p, q1=qexp(theta_s * (1 + k * 1e-9) * n))),
                                         ref)["phi"]) for k in (-1, 1)]
-        assert th[0] < 1e-4 < th[1]
+        assert th[0] < theta_s < th[1]

@@ -27,7 +27,7 @@ particles (positions, and world-frame virtual rotations δQ_i = [δθ_i]× Q_i) 
 
 from δφ = J_l⁻¹ δθ1 - J_r⁻¹ δθ2 (the left and right Jacobians of SO(3)'s exponential,
 J_l⁻¹ = I - ½[φ]× + c(θ)[φ]×², J_r⁻¹ = I + ½[φ]× + c(θ)[φ]×²,
-c = 1/θ² - (1 + cos θ)/(2 θ sin θ), its series 1/12 + θ²/720 below θ = 1e-4) and from the
+c = 1/θ² - (1 + cos θ)/(2 θ sin θ), its series to θ⁶ below θ = 0.05) and from the
 dependence of the split (φ_t, φ_b) on u, which gives the centre force (M_t φ_b - φ_t M_b)/d
 ((k_tw - k_b) φ_t φ_b / d for the linear law: a pure couple is not the conjugate when
 k_b ≠ k_tw). The power of these loads is exactly -(N δ̇n + T·δ̇t + M_b·φ̇_b + M_t φ̇_t): an
@@ -60,7 +60,15 @@ from ...kernel_cache import keyed
 from ..quaternion import qmul, qrotate
 from . import layout as L
 
-SERIES_BELOW = 1e-4  # θ [rad] below which c(θ) is its series (error < θ⁴/30240 ≈ 3e-21)
+# θ [rad] below which c(θ) is its series to θ⁶ (``c_series``): its next term θ⁸/47900160 is
+# < 1e-18 there, while the closed form loses ~eps/θ² to cancellation (1e-13 at 0.05)
+SERIES_BELOW = 0.05
+
+
+@njit(cache=True, inline="always")
+def c_series(th2):
+    """c(θ) = 1/12 + θ²/720 + θ⁴/30240 + θ⁶/1209600 from θ² (the series of 1/θ² - cot(θ/2)/(2θ))."""
+    return 1.0 / 12.0 + th2 * (1.0 / 720.0 + th2 * (1.0 / 30240.0 + th2 / 1209600.0))
 
 
 @keyed
@@ -68,7 +76,7 @@ SERIES_BELOW = 1e-4  # θ [rad] below which c(θ) is its series (error < θ⁴/3
 def jacobian_coefficient(theta):
     """c(θ) = 1/θ² - (1 + cos θ)/(2 θ sin θ) [-] of the inverse Jacobians (module doc)."""
     if theta < SERIES_BELOW:
-        return 1.0 / 12.0 + theta * theta / 720.0
+        return c_series(theta * theta)
     return 1.0 / (theta * theta) - (1.0 + math.cos(theta)) / (2.0 * theta * math.sin(theta))
 
 
@@ -99,15 +107,20 @@ def relative_rotation(q1w, q1x, q1y, q1z, q2w, q2x, q2y, q2z, cw, cx, cy, cz):
     rw, rx, ry, rz = qmul(aw, ax, ay, az, q2w, -q2x, -q2y, -q2z)
     if rw < 0.0:
         rw, rx, ry, rz = -rw, -rx, -ry, -rz
-    sn = math.sqrt(rx * rx + ry * ry + rz * rz)
-    if sn < 1e-8:  # θ/sn = 2 atan2(sn, w)/sn = (2/w)(1 - sn²/3w² + ...): 1e-16 relative
-        k = 2.0 / rw
+    sn2 = rx * rx + ry * ry + rz * rz
+    sn = math.sqrt(sn2)
+    if sn < 1e-3:  # θ < 2e-3, a bond's usual rotation: series, no atan2 and no cancellation
+        # θ/sn = 2 atan(t)/sn = (2/w)(1 - t²/3 + t⁴/5 - t⁶/7), t = sn/w (next term t⁸/9 <
+        # 2e-25); c(θ) its series
+        inv = 1.0 / rw
+        t2 = sn2 * inv * inv
+        k = 2.0 * inv * (1.0 - t2 * (1.0 / 3.0 - t2 * (0.2 - t2 / 7.0)))
         theta = k * sn
-        return k * rx, k * ry, k * rz, theta, 1.0 / 12.0 + theta * theta / 720.0
+        return k * rx, k * ry, k * rz, theta, c_series(theta * theta)
     theta = 2.0 * math.atan2(sn, rw)
     k = theta / sn
     if theta < SERIES_BELOW:
-        cc = 1.0 / 12.0 + theta * theta / 720.0
+        cc = c_series(theta * theta)
     else:
         cc = 1.0 / (theta * theta) - rw / (2.0 * theta * sn)
     return k * rx, k * ry, k * rz, theta, cc
