@@ -22,13 +22,17 @@ HERE = Path(__file__).resolve().parent
 def test_thread_count_does_not_change_the_trajectory():
     """Each pair writes its own rows, each particle sums them in the list's order, energy
     partials are reduced in block order: 1 and 2 threads give the same bits (the pile has
-    5 blocks of 64 owners, so both threads work)."""
+    5 blocks of 64 owners, so both threads work). One thread runs the serial sweep
+    (``spheres.serial``), two the parallel pass: the same trajectory, the same books (the
+    walls' dissipation and work included) and the same wall forces."""
     runs = []
     for threads in (1, 2):
         sim = pile(threads=threads, n=(8, 8, 5))
         sim.run(1500)
-        runs.append(state(sim))
-    assert np.array_equal(runs[0], runs[1])
+        runs.append((state(sim), sim.energy(), [w.force.tobytes() for w in sim.walls]))
+    assert np.array_equal(runs[0][0], runs[1][0])
+    assert runs[0][1] == runs[1][1] and runs[0][2] == runs[1][2]
+    assert runs[0][1]["dissipated_damping"] > 0.0  # the books are not trivially equal
 
 
 def test_split_runs_and_checkpoint_resume_are_bitwise(tmp_path):
