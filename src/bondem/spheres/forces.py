@@ -112,17 +112,6 @@ def wall_overlaps(x, radius, wall_p, wall_geo):
 
 
 @njit(cache=True, inline="always")
-def clear_row(h, k):
-    """Forget the history of contact row k, which opened (``pair.forget_history``: all but
-    the bond column), unless it is clear already (most listed pairs are apart: a read, not a
-    write, of their rows)."""
-    for c in range(h.shape[1]):
-        if c != H3_BOND and h[k, c] != 0.0:
-            forget_history(h, k)
-            return
-
-
-@njit(cache=True, inline="always")
 def pair_row(law, k, i, j, xi, yi, zi, ri, mi, c, x, v, omega, radius, mass, hist, dt, skip,
              reach):
     """The loads of listed pair k = (i, j) (i's position, radius and mass given), or
@@ -146,7 +135,7 @@ def pair_row(law, k, i, j, xi, yi, zi, ri, mi, c, x, v, omega, radius, mass, his
     rc = rs - off  # the reach: R_i + R_j less a broken bond's reference overlap
     if off < 0.0 or d2 >= rc * rc:  # apart, or bonded (a bond carries it all)
         if off >= 0.0:
-            clear_row(hist, k)
+            forget_history(hist, k)
         return (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     d = math.sqrt(d2)
     inv = 1.0 / d
@@ -272,7 +261,7 @@ def wall_contacts(law, i, b, x, v, omega, radius, mass, mat, wall_p, wall_geo, w
                     slack = 1e-15 * (abs(xi) + abs(yi) + abs(zi) + ri)
                 if ov < -reach[w] - slack:
                     continue
-            clear_row(wall_hist, row)
+            forget_history(wall_hist, row)
             continue
         wm = wall_mat[w] if wall_mat[w] >= 0 else mat[i]
         (cfx, cfy, cfz, tix, tiy, tiz, tjx, tjy, tjz, fn, ed, es, er, et, eh

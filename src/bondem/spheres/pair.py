@@ -101,10 +101,27 @@ def hist3_flip(model: ContactModel) -> tuple[float, ...]:
 
 @njit(cache=True, inline="always")
 def forget_history(h, k):
-    """Zero row ``k`` of ``h`` but its ``H3_BOND`` column: the contact opened."""
-    for col in range(h.shape[1]):
-        if col != H3_BOND:
-            h[k, col] = 0.0
+    """Zero row ``k`` of ``h`` but its ``H3_BOND`` column: the contact opened. The passes
+    call it only for rows they cannot skip (a pair or wall within a step's reach of
+    touching; every row in a probe), so it writes without reading first. Written out
+    without a loop: in a loop calling ``forces.wall_contacts`` alone over a 40 960-sphere
+    pile, a loop here, on that rarely taken path, made the walls' checks ~6 times slower
+    (141 against 23 ns a sphere for five walls); in the engine's passes no difference
+    showed."""
+    h[k, H3_FT] = 0.0
+    h[k, H3_FT + 1] = 0.0
+    h[k, H3_FT + 2] = 0.0
+    h[k, H3_FD] = 0.0
+    h[k, H3_N] = 0.0
+    h[k, H3_N + 1] = 0.0
+    h[k, H3_N + 2] = 0.0
+    if h.shape[1] > H3_MR:
+        h[k, H3_MR] = 0.0
+        h[k, H3_MR + 1] = 0.0
+        h[k, H3_MR + 2] = 0.0
+        h[k, H3_MTW] = 0.0
+    if h.shape[1] > H3_DMAX:
+        h[k, H3_DMAX] = 0.0
 
 
 @njit(cache=True)  # a call, not inlined in numba's IR (LLVM inlines it): compiles faster
