@@ -67,3 +67,32 @@ def test_drift_composes_in_the_world_frame_and_renormalises(draws):
     want = _ours(Rotation.from_rotvec(w * dt) * a)
     assert np.abs(_canon(out) - want).max() < TOL
     assert np.abs(np.linalg.norm(out, axis=1) - 1.0).max() < 4e-16
+
+
+def test_drift_series_branches_match_scipy():
+    """The drift's series (exp(ω dt) below a half angle of 1e-3, 1/|q| for |q|² = 1 + e,
+    |e| < 1e-8) against scipy on both sides of each switch. The series' truncation is below
+    1e-28, so what remains is the product's and scipy's roundings of unit-size numbers: a
+    few ulps (measured 2.2e-16); 1e-15 leaves a factor ~4."""
+    rng = np.random.default_rng(5)
+    a = Rotation.random(400, random_state=rng)
+    q = _ours(a)
+    half = 10 ** rng.uniform(-7, -1.5, 400)  # |ω| dt / 2 from 1e-7 to 0.03
+    assert 50 < (half < 1e-3).sum() < 350  # both branches drawn (~290 below)
+    axis = rng.normal(size=(400, 3))
+    axis /= np.linalg.norm(axis, axis=1)[:, None]
+    dt = 1e-4
+    w = axis * (2.0 * half / dt)[:, None]
+    out = q.copy()
+    for i in range(400):
+        Q.drift_orientation(out, i, w[i, 0], w[i, 1], w[i, 2], dt)
+    assert np.abs(_canon(out) - _ours(Rotation.from_rotvec(w * dt) * a)).max() < 1e-15
+    # the renormalisation alone (ω = 0: exp(0) is the identity, exactly): q off the unit
+    # sphere by δ from 1e-12 to 1e-6, both signs, |e| = |2δ + δ²| either side of 1e-8
+    delta = 10 ** rng.uniform(-12, -6, 400) * rng.choice([-1.0, 1.0], 400)
+    assert 50 < (np.abs(2 * delta) < 1e-8).sum() < 350  # ~250 below
+    off = q * (1.0 + delta)[:, None]
+    for i in range(400):
+        Q.drift_orientation(off, i, 0.0, 0.0, 0.0, dt)
+    assert np.abs(off - q).max() < 1e-15
+    assert np.abs(np.linalg.norm(off, axis=1) - 1.0).max() < 4e-16
