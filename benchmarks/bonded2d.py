@@ -13,17 +13,27 @@ bending). Broken bonds become Coulomb contacts (μ = 0.5).
 
 YADE's reference (RESULTS.md, same machine type, 1 core): 28 000 steps in 165-170 s, i.e.
 1.65e6-1.70e6 particle-steps/s, ~300 ns per interaction-step. Ratios are only meaningful
-against a YADE run on the same machine; the figure is printed for orientation.
+against a YADE run on the same machine: when ``yade`` is on the PATH (``apt-get install
+yade``) it runs the peers' script (``../shared/peers/yade/bonded2d.py``, the arguments of
+``run_peers.sh``) for the same number of steps, in turn with bondem's rows (``--repeats``
+times: each row keeps its fastest run, so that a ratio compares both codes at their best on
+this machine, whose speed drifts by tens of percent over minutes), and the ratios are
+against that run; ``--no-yade`` skips it.
 
-Usage: python benchmarks/bonded2d.py [--steps 28000] [--threads 1 2]
+Usage: python benchmarks/bonded2d.py [--steps 28000] [--threads 1 2] [--repeats 1]
+       [--no-yade]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import re
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -108,16 +118,64 @@ def run(threads: int, steps: int, every: int) -> dict:
                 modes=sim.bonds.counts_by_mode())
 
 
+def run_yade(steps: int, every: int) -> dict | None:
+    """The peers' YADE script on the same packing for ``steps`` steps (one core), or None
+    without ``yade`` on the PATH."""
+    yade = shutil.which("yade")
+    if yade is None:
+        return None
+    packing()
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    with tempfile.TemporaryDirectory() as d:
+        # run_peers.sh's arguments, the step count aside
+        cmd = [yade, "-x", "-n", "-j1", str(PEERS / "yade" / "bonded2d.py"),
+               f"data={DATA / 'bonded_10000.txt'}", "young=1e8", "kskn=0.5", "coh=1e5",
+               "mu=0.5", "vel=0.01", "dtfac=0.5", "damping=0.2", f"maxsteps={steps}",
+               f"nsample={every}", "stopfrac=0.5", "maxwall=1e9", f"out={Path(d) / 'o'}"]
+        text = subprocess.run(cmd, check=True, env=env, cwd=d, capture_output=True,
+                              text=True).stdout
+    res = dict(kv.split("=") for kv in re.search(r"^RESULT (.*)$", text, re.M).group(1).split())
+    n, done, wall = int(res["n"]), int(res["steps"]), float(res["wall_s"])
+    return dict(code="yade-cohfrict", threads=1, n=n, bonds0=int(res["bonds0"]), steps=done,
+                wall_s=wall, ps_per_s=n * done / wall, ms_per_step=float(res["ms_per_step"]),
+                ns_per_bond_step=wall / (done * int(res["bonds0"])) * 1e9,
+                broken_end=int(res["broken"]), peak_strain=float(res["peak_strain"]))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=28000)
     ap.add_argument("--every", type=int, default=500)
     ap.add_argument("--threads", type=int, nargs="+", default=[1])
+    ap.add_argument("--repeats", type=int, default=1, help="runs of each row, in turn")
+    ap.add_argument("--no-yade", action="store_true")
     a = ap.parse_args(argv)
-    for t in a.threads:
-        print(json.dumps(run(t, a.steps, a.every)), flush=True)
-    print(f"YADE reference: {YADE_PS:.3g} particle-steps/s, ~{YADE_NS_PER_INTERACTION:.0f} ns "
-          "per interaction-step (RESULTS.md); peak F/W 39.8 N/m at strain 1.48e-3")
+    best: dict = {}
+    for _ in range(a.repeats):  # the rows in turn, each keeping its fastest run
+        rows = [] if a.no_yade else [("yade", lambda: run_yade(a.steps, a.every))]
+        rows += [(t, lambda t=t: run(t, a.steps, a.every)) for t in a.threads]
+        for key, job in rows:
+            row = job()
+            if row is None:
+                continue
+            print(json.dumps(row), flush=True)
+            if key not in best or row["ps_per_s"] > best[key]["ps_per_s"]:
+                best[key] = row
+    yade = best.pop("yade", None)
+    if yade is None:
+        print(f"YADE reference: {YADE_PS:.3g} particle-steps/s, ~{YADE_NS_PER_INTERACTION:.0f} "
+              "ns per interaction-step (RESULTS.md); peak F/W 39.8 N/m at strain 1.48e-3")
+    else:
+        print(f"YADE CohFrict, this run: {yade['ms_per_step']:.2f} ms/step, "
+              f"{yade['ps_per_s']:.3g} particle-steps/s ({yade['steps']} steps)")
+    one = best.get(1)
+    for t, row in sorted(best.items()):
+        vs = f", {row['ps_per_s'] / yade['ps_per_s']:.1f}× YADE" if yade else ""
+        own = (f", {row['ps_per_s'] / one['ps_per_s']:.2f}× its 1 thread"
+               if one is not None and t != 1 else "")
+        print(f"bondem {t} thread(s): {1e3 * row['wall_s'] / row['steps']:.3f} ms/step, "
+              f"{row['ns_per_bond_step']:.1f} ns per bond-step{vs}{own}; after the peak "
+              f"{row['after_over_before']:.2f}× the throughput before it")
     return 0
 
 

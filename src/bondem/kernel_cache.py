@@ -173,10 +173,11 @@ class KernelCache(FunctionCache or object):
     """numba's cache of one kernel, keyed on its bytecode, ``SOURCES`` and its contact law
     (None: a kernel of every law), not on its closure cells."""
 
-    def __init__(self, py_func, law: int | None, periodic: bool):
+    def __init__(self, py_func, law: int | None, periodic: bool, serial: bool = False):
         super().__init__(py_func)
         self._law = law
         self._periodic = periodic
+        self._serial = serial
         old = self._cache_file
         self._cache_file = KeyedDataFile(
             cache_path=old._cache_path, filename_base=old._index_name[:-len(".nbi")],
@@ -187,14 +188,17 @@ class KernelCache(FunctionCache or object):
         law = "" if self._law is None else f"contact law {self._law}"
         if self._periodic:
             law += " periodic"
+        if self._serial:
+            law += " serial"
         return (sig, codegen.magic_tuple(), (code, digest_of(self._py_func.__module__), law))
 
 
-def keyed(dispatcher, law: int | None = None, periodic: bool = False):
+def keyed(dispatcher, law: int | None = None, periodic: bool = False, serial: bool = False):
     """Give the ``njit(cache=True)`` ``dispatcher`` (not compiled yet) the cache above;
     returns it (a decorator, above ``@njit``, for the kernels of every law; ``periodic``:
-    the periodic cell's variant of a closure)."""
-    if law is not None or periodic:
+    the periodic cell's variant of a closure; ``serial``: a one-thread twin,
+    ``serial_twin``)."""
+    if law is not None or periodic or serial:
         # numba names a function's machine-code symbols by its qualname and a per-process
         # counter ("...pair_forces v2"): the closures of two laws compiled by two processes
         # in the same order get the same names, and once one is loaded the JIT binds the
@@ -203,10 +207,47 @@ def keyed(dispatcher, law: int | None = None, periodic: bool = False):
         # variant's names (and index files) its own.
         tag = ("" if law is None else f"_law{law}") + ("_periodic" if periodic else "")
         py_func = dispatcher.py_func
-        if not py_func.__qualname__.endswith(tag):
+        name = py_func.__qualname__.removesuffix("_serial")
+        if not name.endswith(tag) or serial != py_func.__qualname__.endswith("_serial"):
             if dispatcher.overloads:
                 raise RuntimeError("keyed() must be applied before the kernel compiles")
-            py_func.__qualname__ += tag
+            py_func.__qualname__ = (name if name.endswith(tag) else name + tag) + (
+                "_serial" if serial else "")
     if FunctionCache is not None:
-        dispatcher._cache = KernelCache(dispatcher.py_func, law, periodic)
+        dispatcher._cache = KernelCache(dispatcher.py_func, law, periodic, serial)
     return dispatcher
+
+
+_TWINS: dict[int, object] = {}
+
+
+def serial_twin(dispatcher, law: int | None = None, periodic: bool = False,
+                calls: dict | None = None):
+    """The one-thread twin of the parallel kernel ``dispatcher``: the same Python function
+    compiled without ``parallel`` (each ``prange`` a plain loop, so the same operations in
+    the same order: the same bits), cached under a key of its own; one twin per kernel.
+    ``calls``: globals of its module replaced in the twin (name -> the twin of a kernel it
+    calls), so that a driver's twin calls twins.
+
+    Why: numba's workqueue layer hands every parallel region to its pool's threads and waits
+    for them, twice (it first sets each thread's count), whatever the thread count: ~0.1 ms
+    a region on a 2-core VM against ~1 µs under OpenMP, which made a 500-disk run on one
+    thread 13× slower (measured, ``docs/guide/threads.md``). A one-thread run under any
+    layer but OpenMP takes the twins (``parallel.serial_kernels``) and launches nothing."""
+    import types
+
+    from numba import njit
+
+    twin = _TWINS.get(id(dispatcher))
+    if twin is None:
+        f = dispatcher.py_func
+        scope = f.__globals__ if not calls else {**f.__globals__, **calls}
+        g = types.FunctionType(f.__code__, scope, f.__name__, f.__defaults__, f.__closure__)
+        g.__qualname__, g.__module__, g.__doc__ = f.__qualname__, f.__module__, f.__doc__
+        g.__kwdefaults__ = f.__kwdefaults__
+        options = {k: v for k, v in dispatcher.targetoptions.items()
+                   if k not in ("parallel", "nopython")}  # (njit sets nopython itself)
+        twin = keyed(njit(**options)(g), law, periodic, serial=True)
+        _TWINS[id(dispatcher)] = twin
+        twin._parallel_original = dispatcher  # (keeps id(dispatcher) from being reused)
+    return twin

@@ -20,20 +20,24 @@ A user forces a layer with ``BONDEM_THREADING_LAYER`` (``omp``, ``workqueue``, `
 ``default``: numba's own choice) or numba's ``NUMBA_THREADING_LAYER``; ``OMP_WAIT_POLICY`` or
 ``GOMP_SPINCOUNT`` in the environment replace bondem's OpenMP settings. numba's threads are
 started by ``configure``, so the layer is fixed for the process from ``import bondem`` on.
-Kernels cached by numba (``cache=True``) do not depend on the layer.
+Kernels cached by numba (``cache=True``) do not depend on the layer. A run on one thread
+under any layer but OpenMP takes the step kernels' one-thread twins (``serial_kernels``):
+the same code compiled without ``parallel``, which gives the same bits and launches nothing.
 
 The thread count of a run whose ``threads`` is None (``default_threads``): one below
-``PARALLEL_MIN_PARTICLES``, else what the process may really use: the CPU affinity capped by
-a cgroup CPU quota (cgroup v2 ``cpu.max``, v1 ``cpu.cfs_quota_us``; numba reads only the
-affinity, so a container limited to 2 CPUs on a 64-core host would otherwise run 64 threads
-in each process), less the cores that other processes kept busy since the previous run call
-(``/proc/stat``; niced processes do not count). Parallel regions wait for their slowest
-thread, and a thread that shares its core with a busy process is the slowest by far: beside
-a CPU hog a 2-thread run was slower than a 1-thread one under every layer. The count is
-decided at each ``Simulation.run`` call (trajectories do not depend on it). When numba is
-imported after bondem and ``NUMBA_NUM_THREADS`` is unset, numba's pool itself is capped to
-the quota. Pools of worker processes must start them with ``spawn`` (libgomp is not
-fork-safe: a forked child of a process that ran an OpenMP region can hang in its first one).
+``PARALLEL_MIN_PARTICLES`` (``WORKQUEUE_MIN_PARTICLES`` under workqueue, whose parallel
+regions cost ~0.1 ms each to launch against ~1 µs under OpenMP), else what the process may
+really use: the CPU affinity capped by a cgroup CPU quota (cgroup v2 ``cpu.max``, v1
+``cpu.cfs_quota_us``; numba reads only the affinity, so a container limited to 2 CPUs on a
+64-core host would otherwise run 64 threads in each process), less the cores that other
+processes kept busy since the previous run call (``/proc/stat``; niced processes do not
+count). Parallel regions wait for their slowest thread, and a thread that shares its core
+with a busy process is the slowest by far: beside a CPU hog a 2-thread run was slower than a
+1-thread one under every layer. The count is decided at each ``Simulation.run`` call
+(trajectories do not depend on it). When numba is imported after bondem and
+``NUMBA_NUM_THREADS`` is unset, numba's pool itself is capped to the quota. Pools of worker
+processes must start them with ``spawn`` (libgomp is not fork-safe: a forked child of a
+process that ran an OpenMP region can hang in its first one).
 """
 
 from __future__ import annotations
@@ -191,10 +195,19 @@ class _Load:
         return self.value
 
 
+# below this many particles a run under numba's workqueue takes one thread when ``threads`` is
+# unset: each parallel region costs ~0.1 ms there (a hand-over to the pool and back, twice),
+# a few per step, so 2 threads were slower than 1 up to 40 000 disks on a 2-core VM and
+# 1.46x faster at 10^5 (measured, 2D settling, docs/guide/threads.md)
+WORKQUEUE_MIN_PARTICLES = 50_000
+
+
 def default_threads(n_particles: int, min_particles: int) -> int:
     """The thread count of a run whose ``threads`` is None (see the module's text)."""
     import numba
 
+    if _state.get("layer") == "workqueue":
+        min_particles = max(min_particles, WORKQUEUE_MIN_PARTICLES)
     if n_particles < min_particles:
         return 1
     n = max(1, min(numba.config.NUMBA_NUM_THREADS, _state.get("cpus") or available_cpus()))
@@ -321,6 +334,17 @@ def info() -> dict:
             "omp_settings": omp, "numba_threads": numba.config.NUMBA_NUM_THREADS,
             "affinity_cpus": _affinity(), "cpu_quota": cpu_quota(),
             "available_cpus": s.get("cpus") or available_cpus()}
+
+
+def serial_kernels() -> bool:
+    """Whether a run now takes the step kernels' one-thread twins (``engine.kernels``,
+    ``kernel_cache.serial_twin``): on one thread under any layer but OpenMP. numba's
+    workqueue hands each parallel region to its pool and back whatever the thread count
+    (~0.1 ms a region on a 2-core VM, ~1 µs under OpenMP: measured); the twins launch
+    none, and give the same bits."""
+    import numba
+
+    return _state.get("layer") != "omp" and numba.get_num_threads() == 1
 
 
 def log_fields() -> dict:

@@ -39,7 +39,7 @@ import math
 import numba
 import numpy as np
 
-from . import engine
+from . import engine, parallel
 from .bonds import events as bond_events
 from .bonds import layout as BL
 from .bonds import table as bond_table
@@ -303,8 +303,14 @@ class RunContext:
             self._flush_breaks()
 
     def _kernels(self):
+        """The step kernels of this run's law, cell and thread count (``engine.kernels``)."""
         law = self.contact.law
-        return engine.PERIODIC_KERNELS[law] if self._cellv.shape[0] else engine.KERNELS[law]
+        if parallel.serial_kernels():
+            table = engine.PERIODIC_SERIAL_KERNELS if self._cellv.shape[0] else \
+                engine.SERIAL_KERNELS
+        else:
+            table = engine.PERIODIC_KERNELS if self._cellv.shape[0] else engine.KERNELS
+        return table[law]
 
     def _grow_or_refuse(self) -> None:
         """After a failed rebuild: grow the list, or (info[I_NEEDED] = -1) refuse a periodic

@@ -7,8 +7,9 @@
   honoured. The layer is per process: each case runs in a subprocess.
 * Determinism: under each layer that loads (OpenMP and workqueue at least, TBB where it
   loads), two consecutive runs of the same sample in one process (2 threads) give bitwise
-  the same trajectory, so does the run split in two ``run`` calls, and every layer gives the
-  same one.
+  the same trajectory, so does the run split in two ``run`` calls and the run on one thread
+  (which takes the step kernels' serial twins under every layer but OpenMP, and only
+  there), and every layer gives the same one.
 * The command line leaves when its work is done: ``bondem run`` with TBB forced on a small
   2-thread case exits 0 within a generous deadline, its outputs complete; run.log names the
   layer, summary.json does not.
@@ -140,9 +141,9 @@ RUN_TWICE = """
     import bondem
     from bondem.io import checkpoint
 
-    def trajectory(path, calls):
+    def trajectory(path, calls, threads=2):
         sim, _ = checkpoint.load(path)
-        sim.threads = min(2, numba.config.NUMBA_NUM_THREADS)
+        sim.threads = min(threads, numba.config.NUMBA_NUM_THREADS)
         h = hashlib.sha256()
         def cb(s):
             p = s.particles
@@ -155,7 +156,11 @@ RUN_TWICE = """
     # the same run twice, then split in two calls
     a, b = trajectory(sys.argv[1], [3000]), trajectory(sys.argv[1], [3000])
     c = trajectory(sys.argv[1], [1500, 1500])
-    print(numba.threading_layer(), a, b, c)
+    # one thread: under a layer but OpenMP the step kernels' serial twins (engine.kernels)
+    d = trajectory(sys.argv[1], [3000], threads=1)
+    from bondem import engine
+    twins = any(k.run_steps.signatures for k in engine.SERIAL_KERNELS.values())
+    print(numba.threading_layer(), a, b, c, d, twins)
 """
 
 
@@ -176,12 +181,15 @@ def test_two_runs_are_bitwise_equal_under_each_layer(sample, tbb_loads):
                            env=_env(BONDEM_THREADING_LAYER=layer), capture_output=True,
                            text=True, timeout=DEADLINE, cwd=ROOT)
         assert r.returncode == 0, r.stderr[-2000:]
-        got, a, b, c = r.stdout.split()[-4:]
+        got, a, b, c, d, twins = r.stdout.split()[-6:]
         if layer == "omp" and got == "workqueue":
             pytest.fail("OpenMP does not load here (libgomp missing?)")
         assert got == layer
         assert a == b, f"{layer}: two runs of the same sample differ"
         assert a == c, f"{layer}: a run split in two calls differs"
+        assert a == d, f"{layer}: one thread differs from two"
+        # a one-thread run takes the twins without parallel regions, but under OpenMP
+        assert twins == str(layer != "omp"), (layer, twins)
         digests[layer] = a
     assert len(set(digests.values())) == 1, f"the layers disagree: {digests}"
 
@@ -300,6 +308,19 @@ def test_default_threads_leave_out_busy_cores(monkeypatch):
     assert parallel.default_threads(10**5, 2000) == 1
     monkeypatch.setattr(load, "others", lambda: 1.0)
     assert parallel.default_threads(10**5, 2000) == max(1, min(full, cores - 1))
+
+
+def test_default_threads_under_workqueue_need_a_bigger_sample(monkeypatch):
+    """Under workqueue a parallel region costs ~0.1 ms to launch: a 10 000-disk run stays on
+    one thread there, a 10^5-disk one takes the cores (and OpenMP's threshold is kept)."""
+    load = parallel._state["load"]
+    monkeypatch.setattr(load, "others", lambda: 0.0)
+    full = min(numba.config.NUMBA_NUM_THREADS, parallel.available_cpus())
+    monkeypatch.setitem(parallel._state, "layer", "workqueue")
+    assert parallel.default_threads(10_000, 2000) == 1
+    assert parallel.default_threads(10**5, 2000) == full
+    monkeypatch.setitem(parallel._state, "layer", "omp")
+    assert parallel.default_threads(10_000, 2000) == full
 
 
 def test_a_cpu_hog_is_seen():

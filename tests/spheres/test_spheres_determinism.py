@@ -93,33 +93,50 @@ def test_verlet_list_is_the_brute_force_one():
 
 
 LAYER_RUN = """
-import hashlib, os, sys
+import os, sys
 sys.path.insert(0, {here!r})
 import numba
-from sphere_cases import pile, state
-sim = pile(threads=min(2, numba.config.NUMBA_NUM_THREADS), n=(8, 8, 5))
-sim.run(800)
-print(numba.threading_layer(), hashlib.sha256(state(sim).tobytes()).hexdigest())
+from test_spheres_determinism import layer_case
+from bondem.spheres.step import run_steps_serial
+out = [numba.threading_layer()]
+for threads in (2, 1):
+    out.append(layer_case(min(threads, numba.config.NUMBA_NUM_THREADS)))
+out.append(str(bool(run_steps_serial.signatures)))  # the serial twins ran
+print(*out)
 sys.stdout.flush()
 os._exit(0)
 """
 
 
-def test_threading_layers_give_the_same_trajectory():
-    """Under OpenMP and numba's workqueue (the layers bondem chooses from, each in a
-    process of its own, 2 threads) the pile's trajectory is the single-thread one."""
+def layer_case(threads: int) -> str:
+    """The digest of a settling pile and of a bonded block (breaks, dashpots) on
+    ``threads``."""
     import hashlib
 
-    ref = pile(threads=1, n=(8, 8, 5))
-    ref.run(800)
-    want = hashlib.sha256(state(ref).tobytes()).hexdigest()
+    from test_bonds3d_runs import block, fingerprint
+
+    sim = pile(threads=threads, n=(8, 8, 5))
+    sim.run(800)
+    bonded = block(threads)
+    bonded.run(200)
+    return hashlib.sha256(state(sim).tobytes() + fingerprint(bonded)).hexdigest()
+
+
+def test_threading_layers_give_the_same_trajectory():
+    """Under OpenMP and numba's workqueue (the layers bondem chooses from, each in a
+    process of its own, 2 threads and 1) the pile's trajectory and a bonded block's are
+    the single-thread ones of this process; on one thread under workqueue the step
+    kernels' serial twins run (no parallel region a step), under OpenMP they do not."""
+    want = layer_case(1)
     for layer in ("omp", "workqueue"):
         env = {k: v for k, v in os.environ.items() if "THREADING_LAYER" not in k}
         env["BONDEM_THREADING_LAYER"] = layer
         r = subprocess.run([sys.executable, "-c", LAYER_RUN.format(here=str(HERE))], env=env,
                            capture_output=True, text=True, timeout=600)
         assert r.returncode == 0, r.stderr[-2000:]
-        got, digest = r.stdout.split()[-2:]
+        got, two, one, twins = r.stdout.split()[-4:]
         if got != layer:
             pytest.skip(f"layer {layer} does not load here (got {got})")
-        assert digest == want, layer
+        assert two == want, (layer, "2 threads")
+        assert one == want, (layer, "1 thread")
+        assert twins == str(layer != "omp"), (layer, twins)

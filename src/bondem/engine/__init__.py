@@ -79,11 +79,15 @@ from .walls import (
 # one set of kernels per contact law, compiled on first use
 KERNELS = {law: kernels(law) for law in (LINEAR, HERTZ, LUDING)}
 PERIODIC_KERNELS = {law: kernels(law, True) for law in (LINEAR, HERTZ, LUDING)}
+# their one-thread twins, without parallel regions (``kernels``; ``parallel.serial_kernels``)
+SERIAL_KERNELS = {law: kernels(law, False, True) for law in (LINEAR, HERTZ, LUDING)}
+PERIODIC_SERIAL_KERNELS = {law: kernels(law, True, True) for law in (LINEAR, HERTZ, LUDING)}
 
 __all__ = ["BLOCK", "BLOWUP", "DONE", "EB_DMAX", "EB_NEXT_EXT", "EB_NEXT_LOCAL", "E_DAMP",
            "E_HYST", "E_LOCAL", "E_ROLL", "E_SLIP", "FIX_ROT", "FIX_X", "FIX_Y", "I_NBUILD",
            "I_NEEDED", "I_NPAIR", "I_NSTRIP", "I_NX", "I_NY", "KERNELS", "LOG_FULL",
            "MAX_CULL_WALLS", "NEBLOCK", "NENERGY", "NINFO", "OVERFLOW", "PERIODIC_KERNELS",
+           "PERIODIC_SERIAL_KERNELS", "SERIAL_KERNELS",
            "WCHUNK", "WC_NCONTACT", "WC_REACH", "WC_XMAX", "WC_XMIN", "WC_YMAX", "WC_YMIN",
            "W_CELL", "W_EXT", "W_GRAV",
            "chunk_bounds", "chunk_shape", "first_half", "is_plain", "kernels", "rebuild",

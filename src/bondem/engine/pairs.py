@@ -15,11 +15,13 @@ from ..kernel_cache import keyed
 from ..periodic_cell.cell import CV_AFFINE, CV_L
 
 
-def make_pair_forces(LAW: int, PERIODIC: bool = False):
+def make_pair_forces(LAW: int, PERIODIC: bool = False, SERIAL: bool = False):
     """``pair_forces`` of the contact law ``LAW`` (and of the periodic cell if
-    ``PERIODIC``), constants of the closure: the walled kernel has no image code."""
+    ``PERIODIC``), constants of the closure: the walled kernel has no image code.
+    ``SERIAL``: its one-thread twin, compiled without ``parallel`` (the same bits:
+    ``kernel_cache.serial_twin``)."""
 
-    @njit(cache=True, parallel=True)
+    @njit(cache=True, parallel=not SERIAL)
     def pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist, strips,
                     nstrip, coef, dt, estrip, pshift, img, cellv, bslot, boff):
         """Add the pair contact forces into ``force``/``torque`` (strip scheme, see module doc).
@@ -150,4 +152,4 @@ def make_pair_forces(LAW: int, PERIODIC: bool = False):
                     estrip[s, 6] = wyx
                     estrip[s, 7] = wyy
 
-    return keyed(pair_forces, LAW, PERIODIC)
+    return keyed(pair_forces, LAW, PERIODIC, SERIAL)

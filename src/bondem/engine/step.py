@@ -10,7 +10,7 @@ from types import SimpleNamespace
 from numba import njit, prange
 
 from ..bonds.kernel import bond_pass
-from ..kernel_cache import keyed
+from ..kernel_cache import keyed, serial_twin
 from ..periodic_cell.cell import CV_L, CV_VIRB, CV_VIRC, CV_VIRP, advance_cell, cell_images
 from ..periodic_cell.cell import half_skin2 as affine_half_skin2
 from .layout import (
@@ -101,11 +101,11 @@ def _cell_work(cellv, estrip, nstrip, energy, dt):
     energy[W_CELL] += dt * work
 
 
-def make_second_half(LAW: int, PERIODIC: bool = False):
+def make_second_half(LAW: int, PERIODIC: bool = False, SERIAL: bool = False):
     """``second_half`` of the contact law ``LAW`` (of the periodic cell if ``PERIODIC``),
-    constants of the closure."""
+    constants of the closure; ``SERIAL``: its one-thread twin (``kernels``)."""
 
-    @njit(cache=True, parallel=True)
+    @njit(cache=True, parallel=not SERIAL)
     def second_half(x, v, theta, omega, force, torque, radius, mass, inertia, mat, dof, fext,
                     text, xbuild, wall_p, wall_geo, wall_v, wall_mat, wall_hist, coef, gravity,
                     alpha, dt, kick, drift, plain, cull, eblock, wblock, wchunk, wtouch, cellv):
@@ -188,15 +188,24 @@ def make_second_half(LAW: int, PERIODIC: bool = False):
             eblock[b, 5] = e_roll
             eblock[b, 6] = e_hyst
 
-    return keyed(second_half, LAW, PERIODIC)
+    return keyed(second_half, LAW, PERIODIC, SERIAL)
 
 
-def kernels(LAW: int, PERIODIC: bool = False) -> SimpleNamespace:
+def kernels(LAW: int, PERIODIC: bool = False, SERIAL: bool = False) -> SimpleNamespace:
     """The step kernels of one contact law: ``LAW`` is a constant of the closures, so each law
     is compiled on its own, without the other laws' branches (and cached separately); so is
-    ``PERIODIC``, the periodic cell's variant (images, affine field, boundary work)."""
-    pair_forces = make_pair_forces(LAW, PERIODIC)
-    second_half = make_second_half(LAW, PERIODIC)
+    ``PERIODIC``, the periodic cell's variant (images, affine field, boundary work).
+
+    ``SERIAL``: the set for a one-thread run under a layer whose parallel regions cost more
+    than the work (numba's workqueue: ``kernel_cache.serial_twin``): every kernel of the
+    step compiled without ``parallel``, so a step launches no parallel region; the same
+    operations in the same order, so the same trajectory, bitwise."""
+    pair_forces = make_pair_forces(LAW, PERIODIC, SERIAL)
+    second_half = make_second_half(LAW, PERIODIC, SERIAL)
+    parallel = (first_half, first_half_periodic, wall_touch, chunk_bounds, bond_pass)
+    if SERIAL:
+        parallel = tuple(serial_twin(k) for k in parallel)
+    first_half_, first_half_periodic_, wall_touch_, chunk_bounds_, bond_pass_ = parallel
 
     @njit(cache=True)
     def run_steps(nsteps, mid_step, dt, x, v, theta, omega, force, torque, radius, mass, inertia,
@@ -229,19 +238,19 @@ def kernels(LAW: int, PERIODIC: bool = False) -> SimpleNamespace:
         plain = is_plain(dof, fext, text)
         cull = nw <= MAX_CULL_WALLS
         if cull:
-            wall_touch(wall_hist, wtouch)
-            chunk_bounds(xbuild, radius, wtouch, nw, skin, wchunk)
+            wall_touch_(wall_hist, wtouch)
+            chunk_bounds_(xbuild, radius, wtouch, nw, skin, wchunk)
         for k in range(nsteps):
             if not (mid_step and k == 0):
                 if fused:
                     dmax2 = eblock[:nb, EB_DMAX].max()
                 elif PERIODIC:
                     advance_cell(cellv, dt)
-                    dmax2 = first_half_periodic(x, v, theta, omega, force, torque, mass,
-                                                inertia, xbuild, cellv, alpha, dt, eblock)
+                    dmax2 = first_half_periodic_(x, v, theta, omega, force, torque, mass,
+                                                 inertia, xbuild, cellv, alpha, dt, eblock)
                 else:
-                    dmax2 = first_half(x, v, theta, omega, force, torque, mass, inertia, dof,
-                                       fext, text, xbuild, alpha, dt, eblock)
+                    dmax2 = first_half_(x, v, theta, omega, force, torque, mass, inertia, dof,
+                                        fext, text, xbuild, alpha, dt, eblock)
                 for w in range(nw):
                     wall_p[w, 0] += dt * wall_vt[k, w, 0]
                     wall_p[w, 1] += dt * wall_vt[k, w, 1]
@@ -265,12 +274,12 @@ def kernels(LAW: int, PERIODIC: bool = False) -> SimpleNamespace:
                                pshift2, img):
                     return k, OVERFLOW
                 if cull:
-                    chunk_bounds(xbuild, radius, wtouch, nw, skin, wchunk)
+                    chunk_bounds_(xbuild, radius, wtouch, nw, skin, wchunk)
             if PERIODIC:
                 cell_images(cellv, img)
-            bond_pass(x, v, theta, omega, force, torque, radius, brec, bij, bint, bst, hist, dt,
-                      step0 + k + 1, blog, blog_info, benergy, cs, k == nsteps - 1, LAW, coef,
-                      mat, True, cellv, img, bslot, boff, bacc, bev, bperm)
+            bond_pass_(x, v, theta, omega, force, torque, radius, brec, bij, bint, bst, hist, dt,
+                       step0 + k + 1, blog, blog_info, benergy, cs, k == nsteps - 1, LAW, coef,
+                       mat, True, cellv, img, bslot, boff, bacc, bev, bperm)
             pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist,
                         strips, info[I_NSTRIP], coef, dt, estrip, pshift, img, cellv, bslot,
                         boff)
@@ -306,9 +315,9 @@ def kernels(LAW: int, PERIODIC: bool = False) -> SimpleNamespace:
             torque[i] = 0.0
         if PERIODIC:
             cell_images(cellv, img)
-        bond_pass(x, v, theta, omega, force, torque, radius, brec, bij, bint, bst, hist, 0.0,
-                  step, blog, blog_info, benergy, cs, True, LAW, coef, mat, failure, cellv, img,
-                  bslot, boff, bacc, bev, bperm)
+        bond_pass_(x, v, theta, omega, force, torque, radius, brec, bij, bint, bst, hist, 0.0,
+                   step, blog, blog_info, benergy, cs, True, LAW, coef, mat, failure, cellv, img,
+                   bslot, boff, bacc, bev, bperm)
         pair_forces(x, v, omega, force, torque, radius, mass, mat, start, partner, hist, strips,
                     info[I_NSTRIP], coef, 0.0, estrip, pshift, img, cellv, bslot, boff)
         if PERIODIC:
@@ -331,7 +340,7 @@ def kernels(LAW: int, PERIODIC: bool = False) -> SimpleNamespace:
             wall_force[w, 0] = fxw
             wall_force[w, 1] = fyw
 
-    keyed(run_steps, LAW, PERIODIC)
-    keyed(probe_forces, LAW, PERIODIC)
+    keyed(run_steps, LAW, PERIODIC, SERIAL)
+    keyed(probe_forces, LAW, PERIODIC, SERIAL)
     return SimpleNamespace(pair_forces=pair_forces, second_half=second_half,
                            run_steps=run_steps, probe_forces=probe_forces)

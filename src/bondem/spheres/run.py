@@ -12,11 +12,12 @@ import math
 import numba
 import numpy as np
 
+from .. import parallel
 from ..state import digest
 from . import layout as L
 from .neighbors import cell_capacity3
 from .pair import hist3_flip, nhist3
-from .step import run_steps
+from .step import run_steps, run_steps_serial
 
 MAX_CHUNK = 20_000  # steps per compiled call when no callback is due (bounds wall tables)
 PAIRS_PER_PARTICLE = 5.0  # initial list capacity; the list grows on overflow (a settled
@@ -199,7 +200,8 @@ class RunContext3:
 
     def _steps(self, k: int, mode: int, dt: float, wall_vt: np.ndarray, done: int = 0):
         p = self.particles
-        return run_steps(
+        steps = run_steps_serial if parallel.serial_kernels() else run_steps
+        return steps(
             numba.get_num_threads() == 1, self.contact.law, k, mode, dt, p.x, p.v, p.q,
             p.omega, p.force, p.torque, p.ext_force, p.ext_torque, p.radius, p.mass,
             p.inertia, p.material, p.id, p.dof,

@@ -9,7 +9,7 @@ import math
 
 from numba import njit
 
-from ..kernel_cache import keyed
+from ..kernel_cache import keyed, serial_twin
 from .bonds.kernel import bond_pass, refresh_bonds
 from .forces import pair_forces
 from .kick import finish_step, start_step
@@ -143,3 +143,12 @@ def run_steps(serial, law, nsteps, mode, dt, x, v, q, omega, force, torque, fext
             return 0, DONE
         reduce_step(energy, eblock, nb, wblock, wall_force, wall_vt[k], dt)
     return nsteps, DONE
+
+
+# the one-thread twin of ``run_steps`` (``kernel_cache.serial_twin``): its passes compiled
+# without ``parallel``, so that a step launches no parallel region where a launch costs more
+# than the work (numba's workqueue: ~0.1 ms a region; ``parallel.serial_kernels``). Called
+# with ``serial`` true: the parallel pair pass it also compiles is never taken.
+run_steps_serial = serial_twin(run_steps, calls={
+    "start_step": serial_twin(start_step), "bond_pass": serial_twin(bond_pass),
+    "serial_forces": serial_twin(serial_forces)})
