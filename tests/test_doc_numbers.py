@@ -418,11 +418,11 @@ def test_the_defaults_and_bounds_the_pages_quote():
     assert Hertz(young=1e9, poisson=0.3).overlap_ratio == 0.05
     quotes("reference/api-overview.md", r"safety=0\.2")
     assert integrator.DEFAULT_SAFETY == 0.2
-    quotes("guide/threads.md", r"one thread below 2000 disks", r"`GOMP_SPINCOUNT=300`",
+    quotes("guide/threads.md", r"one thread below 2000 disks", r"`GOMP_SPINCOUNT=1000`",
            r"below 50 000 under workqueue")
     assert run_context.PARALLEL_MIN_PARTICLES == 2000
     assert parallel.WORKQUEUE_MIN_PARTICLES == 50_000
-    assert parallel.OMP_SETTINGS["GOMP_SPINCOUNT"] == "300"
+    assert parallel.OMP_SETTINGS["GOMP_SPINCOUNT"] == "1000"
     quotes("theory/bonds.md", r"60 % of κ's positive part")
     assert criteria.MIXED_SHARE == 0.6
     quotes("contributing/design.md", r"fixed group of 256 bonds")

@@ -7,7 +7,7 @@ as a run goes on and leaks memory, and the process can spin in ``tbb::finalize``
 (numba issue #10556). ``configure`` (called by ``import bondem``) therefore chooses, from the
 measurements of ``benchmarks/soak.py``:
 
-* ``omp`` (GNU OpenMP) with a short spin (``GOMP_SPINCOUNT=300``, see ``OMP_SETTINGS``): a
+* ``omp`` (GNU OpenMP) with a short spin (``GOMP_SPINCOUNT=1000``, see ``OMP_SETTINGS``): a
   thread that finished its share spins briefly for the next parallel region, then sleeps.
   libgomp's default spin (300 000 iterations) is what makes OpenMP fast on a quiet machine
   and what makes it collapse when another process shares the cores; passive waiting (no
@@ -55,10 +55,15 @@ PREFERRED = ("omp", "workqueue")  # bondem's order: never tbb by itself
 # is in the environment). A thread that finished its share of a parallel region spins this
 # many iterations (a few microseconds: the gaps between the regions of a step) before it
 # sleeps on a futex; libgomp's default is 300 000 (milliseconds), OMP_WAIT_POLICY=passive 0.
-# Measured (benchmarks/soak.py, demo sample, 2 cores): on a quiet machine 300 and 1000 are
-# within 3 % of the default spin and passive 15-20 % slower; a 2-thread run beside a CPU hog
-# keeps 0.8 of the 1-thread speed at 300, 0.5 at 1000, 0.2-0.35 at the default
-OMP_SETTINGS = {"GOMP_SPINCOUNT": "300"}
+# Measured (benchmarks/soak.py --phases speed, demo sample, and benchmarks/alternate.py
+# bonded2d, 2-core VM): on 2026-12-25 a 2-thread run on a quiet machine was 0.71-0.89x its
+# 1-thread speed at 300 (its threads fell asleep between the regions and paid a wake-up
+# each), 1.35x at 1000, 1.41-1.49x at 3000, 1.07-1.13x at the default; bonded2d 0.85-1.52x
+# at 300 (median 1.26 of 9 runs), 1.12-1.88x at 1000 (median 1.66 of 12). Beside a CPU hog a
+# 2-thread run kept 0.6 of the 1-thread speed at 300, 0.5 at 1000, 0.35 at 3000, 0.5 at the
+# default (an earlier day: 0.8 at 300, 0.5 at 1000), and with ``threads`` unset bondem runs
+# one thread there (``default_threads``)
+OMP_SETTINGS = {"GOMP_SPINCOUNT": "1000"}
 OMP_ENV = ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT")
 # the busy cores of other processes are measured over at least this interval [s]; a run
 # called sooner keeps the previous decision
