@@ -1,15 +1,23 @@
-"""profile2d: where the time of a bonded2d step goes, kernel by kernel, sampled by Linux
-``perf`` on the compiled code.
+"""kernel_profile: where the time of a benchmark's step goes, kernel by kernel, sampled by
+Linux ``perf`` on the compiled code.
 
 perf cannot name numba's JIT code by itself. This script compiles the kernels afresh (an
 empty ``NUMBA_CACHE_DIR``: kernels loaded from numba's cache keep no module to read names
-from), runs ``--steps`` steps of ``bonded2d.py``'s case under ``perf record -p`` (this
-process only, the timed steps only), then writes ``/tmp/perf-PID.map`` (every function of
+from), runs ``--steps`` steps of a benchmark's case under ``perf record -p`` (this process
+only, the timed steps only), then writes ``/tmp/perf-PID.map`` (every function of
 every compiled kernel's module, by address, named "module.kernel:function"; the bodies of
-``prange`` loops are "prange-body") and prints perf's report by symbol. Needs ``perf`` on
+``prange`` loops are "prange-body") and prints perf's report by symbol. numba gives no
+function sizes, so a function runs to the next named address: a sample in code that no
+kernel's module names (a helper compiled apart) is charged to the named function below it,
+which shows as an unlikely name (an ``NRT_incref``, say). Needs ``perf`` on
 the PATH and ``kernel.perf_event_paranoid`` ≤ 2 (as root, any).
 
-Usage: python benchmarks/profile2d.py [--steps 6000] [--threads 1] [--top 15]
+Cases: ``bonded2d`` (``bonded2d.py``'s 10 000 bonded disks, from its start), ``settle3d``
+(``settle3d.py``'s settled pile of 40 960 spheres, after its warm-up) and ``bonded3d``
+(``bonded3d.py``'s bonded crop of ~10 300 spheres, from its start).
+
+Usage: python benchmarks/kernel_profile.py [bonded2d|settle3d|bonded3d] [--steps 2000]
+       [--threads 1] [--top 15]
 """
 
 from __future__ import annotations
@@ -67,18 +75,43 @@ def write_map() -> int:
     return len(addrs)
 
 
+def build(case: str, threads: int):
+    """The case's simulation, compiled and warmed up outside the sampled window."""
+    import numpy as np
+
+    if case == "bonded2d":
+        import bonded2d
+
+        sim = bonded2d.build(threads)[0]
+        sim.run(10)
+    elif case == "settle3d":
+        import settle3d
+
+        stem, width = settle3d.packing("settled")
+        sim = settle3d.build_bondem(np.loadtxt(stem.with_suffix(".txt")), width,
+                                    settle3d.params(), threads, settle3d.SKIN)
+        sim.run(settle3d.NWARM)
+    else:
+        import bonded3d
+
+        xyzr = np.loadtxt(bonded3d.packing(10300).with_suffix(".txt"))
+        sim = bonded3d.build_bondem(xyzr, bonded3d.bonded_pairs(xyzr),
+                                    bonded3d.time_step(xyzr[:, 3]), threads, False)[0]
+        sim.run(10)
+    return sim
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=6000)
+    ap.add_argument("case", nargs="?", default="bonded2d",
+                    choices=("bonded2d", "settle3d", "bonded3d"))
+    ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--top", type=int, default=15)
     a = ap.parse_args(argv)
     cache = tempfile.mkdtemp(prefix="bondem-profile-")
     os.environ["NUMBA_CACHE_DIR"] = cache  # before numba is imported: compile afresh
-    import bonded2d
-
-    sim = bonded2d.build(a.threads)[0]
-    sim.run(10)
+    sim = build(a.case, a.threads)
     data = Path(cache) / "perf.data"
     perf = subprocess.Popen(["perf", "record", "-F", "4000", "-p", str(os.getpid()), "-o",
                              str(data)], stderr=subprocess.DEVNULL)
@@ -89,7 +122,7 @@ def main(argv=None) -> int:
     perf.send_signal(2)
     perf.wait()
     n = write_map()
-    print(f"{a.steps} steps on {a.threads} thread(s): {1e3 * wall / a.steps:.3f} ms/step "
+    print(f"{a.case}: {a.steps} steps on {a.threads} thread(s): {1e3 * wall / a.steps:.3f} ms/step "
           f"({n} compiled functions named)")
     report = subprocess.run(["perf", "report", "-i", str(data), "--no-children", "--sort",
                              "sym", "--stdio"], capture_output=True, text=True).stdout
