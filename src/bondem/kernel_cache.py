@@ -221,8 +221,7 @@ def keyed(dispatcher, law: int | None = None, periodic: bool = False, serial: bo
 _TWINS: dict[int, object] = {}
 
 
-def serial_twin(dispatcher, law: int | None = None, periodic: bool = False,
-                calls: dict | None = None):
+def serial_twin(dispatcher, calls: dict | None = None):
     """The one-thread twin of the parallel kernel ``dispatcher``: the same Python function
     compiled without ``parallel`` (each ``prange`` a plain loop, so the same operations in
     the same order: the same bits), cached under a key of its own; one twin per kernel.
@@ -232,8 +231,9 @@ def serial_twin(dispatcher, law: int | None = None, periodic: bool = False,
     Why: numba's workqueue layer hands every parallel region to its pool's threads and waits
     for them, twice (it first sets each thread's count), whatever the thread count: ~0.1 ms
     a region on a 2-core VM against ~1 µs under OpenMP, which made a 500-disk run on one
-    thread 13× slower (measured, ``docs/guide/threads.md``). A one-thread run under any
-    layer but OpenMP takes the twins (``parallel.serial_kernels``) and launches nothing."""
+    thread 30× slower (305 against 10 µs a step, ``docs/guide/threads.md``). A one-thread
+    run under any layer but OpenMP takes the twins (``parallel.serial_kernels``) and
+    launches nothing."""
     import types
 
     from numba import njit
@@ -247,7 +247,7 @@ def serial_twin(dispatcher, law: int | None = None, periodic: bool = False,
         g.__kwdefaults__ = f.__kwdefaults__
         options = {k: v for k, v in dispatcher.targetoptions.items()
                    if k not in ("parallel", "nopython")}  # (njit sets nopython itself)
-        twin = keyed(njit(**options)(g), law, periodic, serial=True)
+        twin = keyed(njit(**options)(g), serial=True)
         _TWINS[id(dispatcher)] = twin
         twin._parallel_original = dispatcher  # (keeps id(dispatcher) from being reused)
     return twin

@@ -316,6 +316,8 @@ def test_default_threads_under_workqueue_need_a_bigger_sample(monkeypatch):
     load = parallel._state["load"]
     monkeypatch.setattr(load, "others", lambda: 0.0)
     full = min(numba.config.NUMBA_NUM_THREADS, parallel.available_cpus())
+    if full < 2:  # one CPU: every count is 1, and the test could not fail
+        pytest.skip("needs 2 CPUs")
     monkeypatch.setitem(parallel._state, "layer", "workqueue")
     assert parallel.default_threads(10_000, 2000) == 1
     assert parallel.default_threads(10**5, 2000) == full
