@@ -92,6 +92,31 @@ def test_verlet_list_is_the_brute_force_one():
     assert got == brute_force_pairs3(sim.particles.x, sim.particles.radius, sim.skin)
 
 
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_list_overflow_mid_run_keeps_the_trajectory(threads):
+    """The rebuild writes the new list over the old one, keeping only the old rows that
+    hold history (``spheres.rebuild``). A list one pair too small at a rebuild mid-run (a
+    converging cloud lists more pairs at each rebuild; frictional, rolling and twisting
+    contacts carry history across it) puts those rows back, grows, retries the step, and
+    gives the trajectory of a list that never overflowed, bitwise. Capacity cut to the
+    pairs listed (the next rebuild that lists more must overflow): checked by the growth."""
+    from sphere_cases import cloud
+
+    ref = cloud(threads=threads, n=(6, 6, 6))
+    ref.run(1100)
+    sim = cloud(threads=threads, n=(6, 6, 6))
+    sim.run(750)  # 515 pairs listed, 17 contacts; ~530 and ~40 at the next rebuild
+    npair = sim.n_pairs_listed
+    assert len(sim.contacts()["i"]) > 10  # history to carry across the overflow
+    for name in ("_partner", "_rpair", "_hist", "_fpair", "_tpi", "_tpj"):
+        setattr(sim, name, getattr(sim, name)[:npair].copy())
+    sim.run(350)
+    assert sim._partner.shape[0] > npair  # it overflowed and grew
+    assert sim.n_pairs_listed > npair
+    assert np.array_equal(state(sim), state(ref))
+    assert sim.energy() == ref.energy()
+
 LAYER_RUN = """
 import os, sys
 sys.path.insert(0, {here!r})

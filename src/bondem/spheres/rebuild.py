@@ -1,9 +1,20 @@
 """The neighbour-list rebuild of spheres: every per-particle array (and the wall history)
-permuted into cell order, the half list rebuilt, the contact history carried over by the
-stable ids (``bondem.neighbors.remap_history``, shared with 2D), the index of the pairs by
-partner remade."""
+permuted into cell order in place, the half list rebuilt in place, the contact history
+carried over by the stable ids (``bondem.neighbors.remap_history``, shared with 2D), the
+index of the pairs by partner remade.
+
+Lean on memory (issue 32): the old list's history is first compacted to its rows that hold
+any (``_touched_rows``: the contacts and bonds, ~2 a sphere in a settled pile, against ~5
+listed pairs), and the new list is written over the old one. A second list of the full
+capacity (the double buffer this replaced: 72 B per listed pair, ~410 B a sphere) is never
+held; the compacted rows live only during the rebuild (~160 B a sphere). The permutations
+follow the cycles of the order with one row in hand, instead of copying each array (the
+wall history alone was a 320 B-a-sphere copy with five walls). The trajectory is bitwise
+that of the double-buffered rebuild: an old row of zeros carries nothing either way."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numba import njit
@@ -15,60 +26,125 @@ from .neighbors import build_pairs3, reverse_index, spatial_order3
 
 
 @njit(cache=True)
-def _permute_1(a, order):
-    """a[:] = a[order] (1-D; element loops: no shape checks to compile)."""
-    tmp = a.copy()
-    for k in range(order.shape[0]):
-        a[k] = tmp[order[k]]
+def _permute_1(a, order, seen):
+    """a[:] = a[order] in place (1-D), cycle by cycle; ``seen``: n booleans of scratch."""
+    seen[:] = False
+    for s in range(order.shape[0]):
+        if seen[s]:
+            continue
+        t = a[s]
+        k = s
+        while True:
+            seen[k] = True
+            j = order[k]
+            if j == s:
+                a[k] = t
+                break
+            a[k] = a[j]
+            k = j
 
 
 @njit(cache=True)
-def _permute_blocks(a, order, width):
-    """Rows of a 2-D ``a`` in blocks of ``width`` rows: block k <- block order[k]."""
-    tmp = a.copy()
+def _permute_blocks(a, order, width, seen):
+    """Rows of a 2-D ``a`` in blocks of ``width`` rows, in place: block k <- block
+    order[k], cycle by cycle with one block in hand; ``seen``: n booleans of scratch."""
     m = a.shape[1]
-    for k in range(order.shape[0]):
+    t = np.empty((width, m), a.dtype)
+    seen[:] = False
+    for s in range(order.shape[0]):
+        if seen[s]:
+            continue
         for r in range(width):
             for c in range(m):
-                a[k * width + r, c] = tmp[order[k] * width + r, c]
+                t[r, c] = a[s * width + r, c]
+        k = s
+        while True:
+            seen[k] = True
+            j = order[k]
+            if j == s:
+                for r in range(width):
+                    for c in range(m):
+                        a[k * width + r, c] = t[r, c]
+                break
+            for r in range(width):
+                for c in range(m):
+                    a[k * width + r, c] = a[j * width + r, c]
+            k = j
+
+
+@njit(cache=True, inline="always")
+def _holds_history(hist, k):
+    """Whether row k has any bit set (a -0.0 counts: the row is kept exactly)."""
+    for c in range(hist.shape[1]):
+        h = hist[k, c]
+        if h != 0.0 or math.copysign(1.0, h) < 0.0:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _touched_rows(start, partner, hist):
+    """The list ``start``, ``partner``, ``hist`` restricted to its rows that hold history:
+    (start, partner, hist) of that smaller list, over the same owners."""
+    n = start.shape[0] - 1
+    m = 0
+    for a in range(n):
+        for k in range(start[a], start[a + 1]):
+            if _holds_history(hist, k):
+                m += 1
+    cstart = np.empty(n + 1, np.int64)
+    cpartner = np.empty(m, np.int64)
+    chist = np.empty((m, hist.shape[1]))
+    m = 0
+    for a in range(n):
+        cstart[a] = m
+        for k in range(start[a], start[a + 1]):
+            if _holds_history(hist, k):
+                cpartner[m] = partner[k]
+                for c in range(hist.shape[1]):
+                    chist[m, c] = hist[k, c]
+                m += 1
+    cstart[n] = m
+    return cstart, cpartner, chist
 
 
 @keyed
 @njit(cache=True)
 def rebuild(x, v, q, omega, force, torque, fext, text, radius, mass, inertia, mat, dof, pid,
-            xbuild, wall_hist, nw, skin, start, partner, hist, start2, partner2, hist2,
-            pos_of_id, hist_flip, cell_start, rstart, rpair, info):
+            xbuild, wall_hist, nw, skin, start, partner, hist, pos_of_id, hist_flip,
+            cell_start, rstart, rpair, info):
     """Sort the particles into cell order, rebuild the list and carry the history over.
 
     ``pos_of_id[id]``: the row of the current list of particle ``id`` (-1: none). Returns
-    False on overflow (info[I_NEEDED]: the capacity needed); the current list and
-    ``pos_of_id`` are left as they were (the particles may be sorted already: the sort is
-    canonical, so the retry finds the same order)."""
+    False on overflow (info[I_NEEDED]: the capacity needed); the current list is then the
+    old one less its rows without history, which no step reads: the caller grows the list
+    and rebuilds (the particles may be sorted already: the sort is canonical, so the retry
+    finds the same order)."""
     order, nx, ny, nz = spatial_order3(x, radius, pid, skin, cell_start)
+    seen = np.empty(order.shape[0], np.bool_)
     for a in (x, v, omega, force, torque, fext, text, q):
-        _permute_blocks(a, order, 1)
+        _permute_blocks(a, order, 1, seen)
     for b in (radius, mass, inertia):
-        _permute_1(b, order)
+        _permute_1(b, order, seen)
     for c in (mat, dof, pid):
-        _permute_1(c, order)
+        _permute_1(c, order, seen)
     if nw > 0:
-        _permute_blocks(wall_hist, order, nw)
-    npair = build_pairs3(x, radius, skin, cell_start, nx, ny, nz, start2, partner2)
-    if npair < 0:
+        _permute_blocks(wall_hist, order, nw, seen)
+    cstart, cpartner, chist = _touched_rows(start, partner, hist)
+    npair = build_pairs3(x, radius, skin, cell_start, nx, ny, nz, start, partner)
+    if npair < 0:  # the old rows with history back in place: the list the retry reads
         info[I_NEEDED] = -npair
+        m = cpartner.shape[0]
+        start[:] = cstart
+        partner[:m] = cpartner
+        hist[:m] = chist
         return False
     n = x.shape[0]
     n_old = pos_of_id.shape[0]
     old_of_new = np.empty(n, np.int64)
     for a in range(n):
         old_of_new[a] = pos_of_id[pid[a]] if pid[a] < n_old else -1
-    remap_history(old_of_new, start, partner, hist, hist_flip, start2, partner2, hist2)
-    for a in range(n + 1):
-        start[a] = start2[a]
-    for k in range(npair):
-        partner[k] = partner2[k]
-        for c in range(hist.shape[1]):
-            hist[k, c] = hist2[k, c]
+    remap_history(old_of_new, cstart, cpartner, chist, hist_flip, start, partner, hist)
     reverse_index(start, partner, npair, rstart, rpair)
     for a in range(n):
         pos_of_id[pid[a]] = a

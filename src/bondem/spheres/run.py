@@ -22,14 +22,15 @@ from .step import run_steps, run_steps_serial
 MAX_CHUNK = 20_000  # steps per compiled call when no callback is due (bounds wall tables)
 PAIRS_PER_PARTICLE = 5.0  # initial list capacity; the list grows on overflow (a settled
 # pile of spheres, radii ±20 %, skin 0.2 d: 4.3 listed pairs a sphere)
-HEADROOM = 1.15  # capacity / pairs needed after an overflow (each pair costs 224 B)
+HEADROOM = 1.15  # capacity / pairs needed after an overflow (each pair costs 152 B: partner,
+# rpair, 8 history columns, its loads fpair, tpi, tpj)
 PARALLEL_MIN_PARTICLES = 2000  # below: one thread unless ``threads`` is given (as 2D)
 SCRATCH = ("_eblock", "_wblock", "_wall_p", "_wall_geo", "_wall_mat", "_wall_force",
            "_inside", "_bij", "_bload", "_bacc", "_bev", "_gev", "_pstart", "_pent")
 # (remade at each run entry, not saved; the bonds' scratch by ``Bonding3._refresh_bonds``)
-# buffers whose content no step reads before writing it (the rebuild's second list, the
-# pairs' loads): not saved, remade empty on load
-BUFFERS = ("_start2", "_partner2", "_hist2", "_fpair", "_tpi", "_tpj")
+# buffers whose content no step reads before writing it (the pairs' loads): not saved,
+# remade empty on load
+BUFFERS = ("_fpair", "_tpi", "_tpj")
 
 
 class RunContext3:
@@ -49,13 +50,10 @@ class RunContext3:
         self._hist_flip = np.array(hist3_flip(self.contact))
         n = self.particles.n
         self._start = np.zeros(n + 1, np.int64)
-        self._start2 = np.zeros(n + 1, np.int64)
         self._rstart = np.zeros(n + 1, np.int64)
         self._partner = np.zeros(cap, np.int64)
-        self._partner2 = np.zeros(cap, np.int64)
         self._rpair = np.zeros(cap, np.int64)
         self._hist = np.zeros((cap, nh))
-        self._hist2 = np.zeros((cap, nh))
         self._fpair = np.zeros((cap, 3))
         self._tpi = np.zeros((cap, 3))
         self._tpj = np.zeros((cap, 3))
@@ -67,10 +65,9 @@ class RunContext3:
         self._internal_pid = np.arange(n)
         self._list_valid = False
 
-    def _grow(self, needed: int) -> None:
-        cap = max(64, math.ceil(HEADROOM * needed), self._partner.shape[0])
-        for name in ("_partner", "_partner2", "_rpair", "_hist", "_hist2", "_fpair", "_tpi",
-                     "_tpj"):
+    def _grow(self, needed: int, headroom: float = HEADROOM) -> None:
+        cap = max(64, math.ceil(headroom * needed), self._partner.shape[0])
+        for name in ("_partner", "_rpair", "_hist", "_fpair", "_tpi", "_tpj"):
             old = getattr(self, name)
             a = np.zeros((cap, *old.shape[1:]), old.dtype)
             a[: old.shape[0]] = old
@@ -83,11 +80,10 @@ class RunContext3:
         need = nhist3(self.contact)
         if need != self._nhist:  # another model: its own history columns
             cap = self._partner.shape[0]
-            for name in ("_hist", "_hist2"):
-                a = np.zeros((cap, need))
-                m = min(need, self._nhist)
-                a[:, :m] = getattr(self, name)[:, :m]
-                setattr(self, name, a)
+            a = np.zeros((cap, need))
+            m = min(need, self._nhist)
+            a[:, :m] = self._hist[:, :m]
+            self._hist = a
             wh = np.zeros((self._wall_hist.shape[0], need))
             wh[:, : min(need, self._nhist)] = self._wall_hist[:, : min(need, self._nhist)]
             self._wall_hist = wh
@@ -100,7 +96,7 @@ class RunContext3:
             pos = np.full(n, -1, np.int64)
             pos[:n_old] = self._pos_of_id
             self._pos_of_id = pos
-            for name in ("_start", "_start2", "_rstart"):
+            for name in ("_start", "_rstart"):
                 a = np.zeros(n + 1, np.int64)
                 old = getattr(self, name)
                 a[: min(n + 1, old.shape[0])] = old[: n + 1]
@@ -117,8 +113,8 @@ class RunContext3:
             ip[:n_old] = self._internal_pid[:n_old]
             self._internal_pid = ip
             self._list_valid = False
-            if self._partner.shape[0] < PAIRS_PER_PARTICLE * n:
-                self._grow(int(PAIRS_PER_PARTICLE * n))
+            if self._partner.shape[0] < PAIRS_PER_PARTICLE * n:  # (no head-room on top)
+                self._grow(int(PAIRS_PER_PARTICLE * n), headroom=1.0)
 
     # ------------------------------------------------------------------ order changes
     def _fingerprint_now(self) -> int:
@@ -189,9 +185,8 @@ class RunContext3:
         while not rebuild(p.x, p.v, p.q, p.omega, p.force, p.torque, p.ext_force,
                           p.ext_torque, p.radius, p.mass, p.inertia, p.material, p.dof, p.id,
                           self._xbuild, self._wall_hist, len(self.walls), self.skin,
-                          self._start, self._partner, self._hist, self._start2,
-                          self._partner2, self._hist2, self._pos_of_id, self._hist_flip,
-                          self._cell_start, self._rstart, self._rpair, self._info):
+                          self._start, self._partner, self._hist, self._pos_of_id,
+                          self._hist_flip, self._cell_start, self._rstart, self._rpair, self._info):
             self._grow(int(self._info[L.I_NEEDED]))
         self._refresh_bonds()
 
@@ -206,7 +201,7 @@ class RunContext3:
             p.omega, p.force, p.torque, p.ext_force, p.ext_torque, p.radius, p.mass,
             p.inertia, p.material, p.id, p.dof,
             self._xbuild, self._wall_hist, self.skin, self._start, self._partner, self._hist,
-            self._start2, self._partner2, self._hist2, self._pos_of_id, self._hist_flip,
+            self._pos_of_id, self._hist_flip,
             self._cell_start, self._rstart, self._rpair, self._info, self._fpair, self._tpi,
             self._tpj, self._coefficients(), self._wall_p, self._wall_geo,
             np.ascontiguousarray(wall_vt), self._wall_mat, self._wall_force, self.gravity,

@@ -278,9 +278,6 @@ class Simulation(StateChecks3, RunContext3, Bonding3):
         self._coef_key = None
         self._coef = np.zeros((0, 0, 0))
         cap = self._partner.shape[0]
-        self._start2 = np.zeros_like(self._start)
-        self._partner2 = np.zeros(cap, np.int64)
-        self._hist2 = np.zeros_like(self._hist)
         for name in ("_fpair", "_tpi", "_tpj"):
             setattr(self, name, np.zeros((cap, 3)))
 

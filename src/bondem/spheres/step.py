@@ -62,7 +62,7 @@ def reduce_step(energy, eblock, nb, wblock, wall_force, wall_v, dt):
 @njit(cache=True)
 def run_steps(serial, law, nsteps, mode, dt, x, v, q, omega, force, torque, fext, text, radius,
               mass, inertia, mat, pid, dof, xbuild, wall_hist, skin, start, partner, hist,
-              start2, partner2, hist2, pos_of_id, hist_flip, cell_start, rstart, rpair, info,
+              pos_of_id, hist_flip, cell_start, rstart, rpair, info,
               fpair, tpi, tpj, coef, wall_p, wall_geo, wall_vt, wall_mat, wall_force,
               gravity, alpha, energy, eblock, wblock, step0, bint, brec, bst, bij, bload, bacc,
               bev, gev, pstart, pent, blog, binfo, benergy):
@@ -110,8 +110,7 @@ def run_steps(serial, law, nsteps, mode, dt, x, v, q, omega, force, torque, fext
         if need:
             if not rebuild(x, v, q, omega, force, torque, fext, text, radius, mass, inertia,
                            mat, dof, pid, xbuild, wall_hist, nw, skin, start, partner, hist,
-                           start2, partner2, hist2, pos_of_id, hist_flip, cell_start, rstart,
-                           rpair, info):
+                           pos_of_id, hist_flip, cell_start, rstart, rpair, info):
                 return k, OVERFLOW
             if nbond:
                 refresh_bonds(bint, brec, radius, pos_of_id, start, partner, hist, bij,
