@@ -326,9 +326,14 @@ def test_older_checkpoints_are_read_with_their_history_columns_moved(tmp_path, r
     saved = checkpoint.save(tmp_path / "ck.npz", sim)
     with np.load(saved) as z:
         arrays = {k: z[k] for k in z.files}
-    for k in ("sim/_hist_flip", "sim/_hist", "sim/_hist2", "sim/_wall_hist"):
+    for k in ("sim/_hist_flip", "sim/_hist", "sim/_wall_hist"):
         arrays[k] = np.ascontiguousarray(arrays[k][..., OLD_COLUMNS[version]])
     doc = json.loads(arrays["manifest"].tobytes())
+    # those versions also saved the rebuild's second list (``run_state.OLD_BUFFERS``)
+    for name, like in (("_hist2", "_hist"), ("_partner2", "_partner"), ("_start2", "_start")):
+        arrays["sim/" + name] = arrays["sim/" + like].copy()
+        node = dict(doc["simulation"]["state"][like], key="sim/" + name)
+        doc["simulation"]["state"][name] = node
     doc["version"] = version
     doc["simulation"]["state"]["_nhist"] = 4
     wall_hist = sim._wall_hist  # the old bondem fingerprinted the state in its own layout
@@ -353,8 +358,9 @@ def test_older_checkpoints_are_read_with_their_history_columns_moved(tmp_path, r
     a, b = checkpoint.load(saved)[0], checkpoint.load(old)[0]
     assert all(np.abs(a._hist[:, c]).max() > 0 for c in (0, 2, 3, 4))
     kept = [0, 1, 3, 4]
-    for name in ("_hist", "_hist2", "_wall_hist", "_hist_flip"):
+    for name in ("_hist", "_wall_hist", "_hist_flip"):
         assert np.array_equal(getattr(a, name)[..., kept], getattr(b, name)[..., kept]), name
+    assert not {"_hist2", "_partner2", "_start2"} & set(vars(b))  # dropped on load
     assert (b._hist[:, 2] == 0).all() and b._hist_flip[2] == 1.0 and b._nhist == a._nhist
     a.run(30)
     b.run(30)

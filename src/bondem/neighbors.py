@@ -229,6 +229,55 @@ def remap_history(old_of_new, start_old, partner_old, hist_old, hist_flip, start
 
 
 @njit(cache=True, inline="always")
+def _holds_history(hist, k):
+    """Whether row k of ``hist`` has any bit set (a -0.0 counts: the row is kept exactly)."""
+    for c in range(hist.shape[1]):
+        h = hist[k, c]
+        if h != 0.0 or math.copysign(1.0, h) < 0.0:
+            return True
+    return False
+
+
+@njit(cache=True)
+def touched_rows(start, partner, hist):
+    """The list ``start``, ``partner``, ``hist`` restricted to its rows that hold history
+    (the contacts and bonds): (start, partner, hist) of that smaller list over the same
+    owners, which ``remap_history`` reads as it reads the whole list, to the same bits (a
+    row of zeros carries nothing). A rebuild compacts the old list so, then writes the new
+    one over it: no second list of the full capacity is kept (memory, issue 32)."""
+    n = start.shape[0] - 1
+    m = 0
+    for a in range(n):
+        for k in range(start[a], start[a + 1]):
+            if _holds_history(hist, k):
+                m += 1
+    cstart = np.empty(n + 1, np.int64)
+    cpartner = np.empty(m, np.int64)
+    chist = np.empty((m, hist.shape[1]))
+    m = 0
+    for a in range(n):
+        cstart[a] = m
+        for k in range(start[a], start[a + 1]):
+            if _holds_history(hist, k):
+                cpartner[m] = partner[k]
+                for c in range(hist.shape[1]):
+                    chist[m, c] = hist[k, c]
+                m += 1
+    cstart[n] = m
+    return cstart, cpartner, chist
+
+
+@njit(cache=True)
+def restore_rows(cstart, cpartner, chist, start, partner, hist):
+    """The compacted list of ``touched_rows`` written back as the list (after an overflow
+    of the new one: the retry's rebuild reads it; no step does)."""
+    m = cpartner.shape[0]
+    start[: cstart.shape[0]] = cstart
+    partner[:m] = cpartner
+    hist[:m] = chist
+
+
+@njit(cache=True, inline="always")
 def _find(start, partner, a, b):
     """Row of the list holding partner b of owner a, -1 if none."""
     for q in range(start[a], start[a + 1]):

@@ -96,13 +96,9 @@ class RunContext:
     def _init_neighbours(self, n: int, cap: int) -> None:
         nh = self._nhist
         self._start = np.zeros(n + 1, np.int64)
-        self._start2 = np.zeros(n + 1, np.int64)
         self._partner = np.zeros(cap, np.int64)
-        self._partner2 = np.zeros(cap, np.int64)
         self._pshift = np.zeros(cap, np.int8)  # image codes of the pairs (periodic cell)
-        self._pshift2 = np.zeros(cap, np.int8)
         self._hist = np.zeros((cap, nh))
-        self._hist2 = np.zeros((cap, nh))
         self._pos_of_id = np.full(n, -1, np.int64)
         self._cell_start = np.zeros(cell_capacity(n), np.int64)
         self._strips = np.zeros(64, np.int64)
@@ -114,16 +110,14 @@ class RunContext:
 
     def _grow(self, needed: int) -> None:
         cap = max(suggested_capacity(self.particles.n, needed), self._partner.shape[0])
-        for name in ("_partner", "_partner2", "_pshift", "_pshift2"):
+        for name in ("_partner", "_pshift"):
             old = getattr(self, name)
             a = np.zeros(cap, old.dtype)
             a[: old.shape[0]] = old
             setattr(self, name, a)
-        for name in ("_hist", "_hist2"):
-            a = np.zeros((cap, self._nhist))
-            old = getattr(self, name)
-            a[: old.shape[0]] = old
-            setattr(self, name, a)
+        a = np.zeros((cap, self._nhist))
+        a[: self._hist.shape[0]] = self._hist
+        self._hist = a
 
     def _match_history_columns(self) -> None:
         """A contact model needing more history columns (rolling resistance, Luding's δmax)
@@ -131,7 +125,7 @@ class RunContext:
         need = self.contact.nhist
         if self._nhist >= need:
             return
-        for name in ("_hist", "_hist2", "_wall_hist"):
+        for name in ("_hist", "_wall_hist"):
             a = getattr(self, name)
             b = np.zeros((*a.shape[:-1], need))
             b[..., : a.shape[-1]] = a
@@ -151,7 +145,6 @@ class RunContext:
             start = np.zeros(max(n + 1, self._start.shape[0]), np.int64)
             start[: self._start.shape[0]] = self._start
             self._start = start  # rows beyond the old n are never read (pos_of_id = -1)
-            self._start2 = np.zeros_like(start)
             self._cell_start = np.zeros(cell_capacity(n), np.int64)
             xb = np.zeros((n, 2))
             xb[:n_old] = self._xbuild[:n_old]
@@ -282,11 +275,9 @@ class RunContext:
                 p.x, p.v, p.theta, p.omega, p.force, p.torque, p.radius, p.mass, p.inertia,
                 p.material, p.id, p.dof, p.ext_force, p.ext_torque, self._xbuild,
                 self._wall_hist, wtouch, False, False, self.skin, self._start, self._partner,
-                self._hist,
-                self._start2, self._partner2, self._hist2, self._pos_of_id, self._hist_flip,
-                self._cell_start, self._strips, self._info, self.bonds.int, self.bonds.rec,
-                self._bij, self._boff, self._bperm, self._bslot, self._cellv, self._pshift,
-                self._pshift2, self._img):
+                self._hist, self._pos_of_id, self._hist_flip, self._cell_start, self._strips,
+                self._info, self.bonds.int, self.bonds.rec, self._bij, self._boff,
+                self._bperm, self._bslot, self._cellv, self._pshift, self._img):
             self._grow_or_refuse()
         wv = self._wall_velocities(self.time, 0.0, 1)[0]
         self._prepare_cell_step()
@@ -404,13 +395,13 @@ class RunContext:
                 k - done, mid, dt, p.x, p.v, p.theta, p.omega, p.force, p.torque, p.radius,
                 p.mass, p.inertia, p.material, p.id, p.dof, p.ext_force, p.ext_torque,
                 self._xbuild, self._wall_hist, self.skin, self._start, self._partner,
-                self._hist, self._start2, self._partner2, self._hist2, self._pos_of_id,
-                self._hist_flip, self._cell_start, self._strips, self._info,
+                self._hist, self._pos_of_id, self._hist_flip, self._cell_start, self._strips,
+                self._info,
                 self._coefficients(), self._wall_p, self._wall_geo,
                 wall_vt[done:], self._wall_mat, self._wall_force, self.gravity,
                 self.local_damping, self._energy, estrip, eblock, wblock, *self._bond_args(),
                 self.step + done, self._cos_sin, wchunk, wtouch, self._cellv, self._img,
-                self._pshift, self._pshift2)
+                self._pshift)
             done += n_done
             if status == engine.BLOWUP:
                 k = done

@@ -1,6 +1,6 @@
 """The neighbour-list rebuild: particles sorted into cell order (every per-particle array
 permuted, the wall history only where it is not zero), the pair list rebuilt, the contact
-history carried over to the new list, bonds marked in it."""
+history carried over to the new list (written over the old one), bonds marked in it."""
 
 from __future__ import annotations
 
@@ -11,7 +11,14 @@ from numba import njit
 
 from ..bonds.table import mark_bonds
 from ..kernel_cache import keyed
-from ..neighbors import build_pairs, make_strips, remap_history, spatial_order
+from ..neighbors import (
+    build_pairs,
+    make_strips,
+    remap_history,
+    restore_rows,
+    spatial_order,
+    touched_rows,
+)
 from ..periodic_cell.cell import cell_images, remap_and_wrap
 from ..periodic_cell.neighbors import build_pairs_periodic, periodic_order
 from .layout import I_NBUILD, I_NEEDED, I_NPAIR, I_NSTRIP, I_NX, I_NY
@@ -91,8 +98,8 @@ def _permute_touched(wall_hist, wtouch, order):
 @njit(cache=True)
 def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, dof, fext,
             text, xbuild, wall_hist, wtouch, sparse, in_list_order, skin, start, partner, hist,
-            start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips, info, bint, brec,
-            bij, boff, bperm, bslot, cellv, pshift, pshift2, img):
+            pos_of_id, hist_flip, cell_start, strips, info, bint, brec, bij, boff, bperm,
+            bslot, cellv, pshift, img):
     """Sort particles into cell order, rebuild the list and carry the history over.
 
     In a periodic cell (``cellv`` not empty) the cell is first remapped if sheared beyond
@@ -106,8 +113,12 @@ def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, 
     list is particle i (inside a run; not after a reorder to ids, nor on the retry after an
     overflow, which comes after the particles were sorted).
 
+    The old list is compacted to its rows that hold history (``neighbors.touched_rows``)
+    and the new one written over it: no second list of the full capacity is kept.
+
     Returns False on overflow (``info[I_NEEDED]`` then says the capacity to allocate); the
-    current list and ``pos_of_id`` are left untouched so the history is not lost.
+    current list is then the old one less its rows without history (no step reads it: the
+    retry's rebuild does) and ``pos_of_id`` is untouched, so the history is not lost.
     """
     periodic = cellv.shape[0] > 0
     if periodic:
@@ -135,15 +146,17 @@ def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, 
         _permute_touched(wall_hist, wtouch, order)
     else:
         _permute2(wall_hist, order)
+    n_old = start.shape[0] - 1
+    cstart, cpartner, chist = touched_rows(start, partner, hist)
     if periodic:
-        npair = build_pairs_periodic(x, radius, skin, cell_start, nx, ny, start2, partner2,
-                                     pshift2, img)
+        npair = build_pairs_periodic(x, radius, skin, cell_start, nx, ny, start, partner,
+                                     pshift, img)
     else:
-        npair = build_pairs(x, radius, skin, cell_start, nx, ny, start2, partner2)
+        npair = build_pairs(x, radius, skin, cell_start, nx, ny, start, partner)
     if npair < 0:
         info[I_NEEDED] = -npair
+        restore_rows(cstart, cpartner, chist, start, partner, hist)
         return False
-    n_old = start.shape[0] - 1
     old_of_new = np.empty(n, np.int64)  # the old list's row of each particle
     if in_list_order:
         old_of_new[:] = order
@@ -151,12 +164,7 @@ def rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid, 
         for a in range(n):
             o = pos_of_id[pid[a]]
             old_of_new[a] = o if o < n_old else -1
-    remap_history(old_of_new, start, partner, hist, hist_flip, start2, partner2, hist2)
-    start[: n + 1] = start2[: n + 1]
-    partner[:npair] = partner2[:npair]
-    hist[:npair] = hist2[:npair]
-    if periodic:
-        pshift[:npair] = pshift2[:npair]
+    remap_history(old_of_new, cstart, cpartner, chist, hist_flip, start, partner, hist)
     for a in range(n):
         pos_of_id[pid[a]] = a
     mark_bonds(bint, brec, radius, pos_of_id, start, partner, hist, bij, x, cellv, boff, bperm,

@@ -210,11 +210,10 @@ def kernels(LAW: int, PERIODIC: bool = False, SERIAL: bool = False) -> SimpleNam
     @njit(cache=True)
     def run_steps(nsteps, mid_step, dt, x, v, theta, omega, force, torque, radius, mass, inertia,
                   mat, pid, dof, fext, text, xbuild, wall_hist, skin, start, partner, hist,
-                  start2, partner2, hist2, pos_of_id, hist_flip, cell_start, strips, info,
+                  pos_of_id, hist_flip, cell_start, strips, info,
                   coef, wall_p, wall_geo, wall_vt, wall_mat, wall_force, gravity, alpha,
                   energy, estrip, eblock, wblock, bint, brec, bst, blog, blog_info, benergy, bij,
-                  bslot, boff, bacc, bev, bperm, step0, cs, wchunk, wtouch, cellv, img, pshift,
-                  pshift2):
+                  bslot, boff, bacc, bev, bperm, step0, cs, wchunk, wtouch, cellv, img, pshift):
         """Advance ``nsteps`` velocity-Verlet steps; ``wall_vt[k]``: wall velocities of step k.
 
         PERIODIC: the cell advances with each drift (``cell.advance_cell``), the list's skin
@@ -267,11 +266,9 @@ def kernels(LAW: int, PERIODIC: bool = False, SERIAL: bool = False) -> SimpleNam
                 in_list_order = not mid_step or k > 0
                 if not rebuild(x, v, theta, omega, force, torque, radius, mass, inertia, mat, pid,
                                dof, fext, text, xbuild, wall_hist, wtouch, cull, in_list_order,
-                               skin, start,
-                               partner, hist, start2, partner2, hist2, pos_of_id, hist_flip,
-                               cell_start, strips, info, bint, brec, bij, boff, bperm, bslot,
-                               cellv, pshift,
-                               pshift2, img):
+                               skin, start, partner, hist, pos_of_id, hist_flip, cell_start,
+                               strips, info, bint, brec, bij, boff, bperm, bslot, cellv,
+                               pshift, img):
                     return k, OVERFLOW
                 if cull:
                     chunk_bounds_(xbuild, radius, wtouch, nw, skin, wchunk)

@@ -4,7 +4,7 @@ carried over by the stable ids (``bondem.neighbors.remap_history``, shared with 
 index of the pairs by partner remade.
 
 Lean on memory (issue 32): the old list's history is first compacted to its rows that hold
-any (``_touched_rows``: the contacts and bonds, ~2 a sphere in a settled pile, against ~5
+any (``neighbors.touched_rows``: the contacts and bonds, ~2 a sphere in a settled pile, against ~5
 listed pairs), and the new list is written over the old one. A second list of the full
 capacity (the double buffer this replaced: 72 B per listed pair, ~410 B a sphere) is never
 held; the compacted rows live only during the rebuild (~160 B a sphere). The permutations
@@ -14,13 +14,11 @@ that of the double-buffered rebuild: an old row of zeros carries nothing either 
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
 from ..kernel_cache import keyed
-from ..neighbors import remap_history
+from ..neighbors import remap_history, restore_rows, touched_rows
 from .layout import I_NBUILD, I_NEEDED, I_NPAIR
 from .neighbors import build_pairs3, reverse_index, spatial_order3
 
@@ -72,42 +70,6 @@ def _permute_blocks(a, order, width, seen):
             k = j
 
 
-@njit(cache=True, inline="always")
-def _holds_history(hist, k):
-    """Whether row k has any bit set (a -0.0 counts: the row is kept exactly)."""
-    for c in range(hist.shape[1]):
-        h = hist[k, c]
-        if h != 0.0 or math.copysign(1.0, h) < 0.0:
-            return True
-    return False
-
-
-@njit(cache=True)
-def _touched_rows(start, partner, hist):
-    """The list ``start``, ``partner``, ``hist`` restricted to its rows that hold history:
-    (start, partner, hist) of that smaller list, over the same owners."""
-    n = start.shape[0] - 1
-    m = 0
-    for a in range(n):
-        for k in range(start[a], start[a + 1]):
-            if _holds_history(hist, k):
-                m += 1
-    cstart = np.empty(n + 1, np.int64)
-    cpartner = np.empty(m, np.int64)
-    chist = np.empty((m, hist.shape[1]))
-    m = 0
-    for a in range(n):
-        cstart[a] = m
-        for k in range(start[a], start[a + 1]):
-            if _holds_history(hist, k):
-                cpartner[m] = partner[k]
-                for c in range(hist.shape[1]):
-                    chist[m, c] = hist[k, c]
-                m += 1
-    cstart[n] = m
-    return cstart, cpartner, chist
-
-
 @keyed
 @njit(cache=True)
 def rebuild(x, v, q, omega, force, torque, fext, text, radius, mass, inertia, mat, dof, pid,
@@ -130,14 +92,11 @@ def rebuild(x, v, q, omega, force, torque, fext, text, radius, mass, inertia, ma
         _permute_1(c, order, seen)
     if nw > 0:
         _permute_blocks(wall_hist, order, nw, seen)
-    cstart, cpartner, chist = _touched_rows(start, partner, hist)
+    cstart, cpartner, chist = touched_rows(start, partner, hist)
     npair = build_pairs3(x, radius, skin, cell_start, nx, ny, nz, start, partner)
     if npair < 0:  # the old rows with history back in place: the list the retry reads
         info[I_NEEDED] = -npair
-        m = cpartner.shape[0]
-        start[:] = cstart
-        partner[:m] = cpartner
-        hist[:m] = chist
+        restore_rows(cstart, cpartner, chist, start, partner, hist)
         return False
     n = x.shape[0]
     n_old = pos_of_id.shape[0]

@@ -48,7 +48,7 @@ TO_FILE = {"Simulation": sim_to_file}  # by registered class name: the state as 
 def history_columns_from_version_1(sim: Simulation) -> None:
     """Version 1 kept (tangential force, rolling moment, bond flag[, δmax]) per contact;
     version 2 keeps (tangential force, bond flag, rolling moment[, δmax])."""
-    for name in ("_hist", "_hist2", "_wall_hist", "_hist_flip"):
+    for name in ("_hist", "_wall_hist", "_hist_flip"):
         a = getattr(sim, name, None)
         if isinstance(a, np.ndarray) and a.shape[-1] >= 3:
             cols = [0, 2, 1, *range(3, a.shape[-1])]
@@ -60,7 +60,7 @@ def history_columns_from_version_2(sim: Simulation) -> None:
     version 3 adds the last dashpot force H_FD as the third column, 0 here (the first step
     after the resume books its dashpot with the end-of-step force alone; the trajectory
     does not depend on it)."""
-    for name in ("_hist", "_hist2", "_wall_hist", "_hist_flip"):
+    for name in ("_hist", "_wall_hist", "_hist_flip"):
         a = getattr(sim, name, None)
         if isinstance(a, np.ndarray) and a.shape[-1] >= 2:
             fill = 1.0 if name == "_hist_flip" else 0.0  # f_d is the same seen from j
@@ -68,6 +68,17 @@ def history_columns_from_version_2(sim: Simulation) -> None:
             setattr(sim, name, np.ascontiguousarray(b))
     if isinstance(getattr(sim, "_nhist", None), int):
         sim._nhist += 1
+
+
+# the rebuild's second list, which checkpoints written before 2026-12-25 saved: the
+# rebuild now writes the new list over the old one (``engine.rebuild``); no step read them
+OLD_BUFFERS = ("_start2", "_partner2", "_hist2", "_pshift2")
+
+
+def drop_old_buffers(sim: Simulation) -> None:
+    """The second list of an older checkpoint dropped (``OLD_BUFFERS``)."""
+    for name in OLD_BUFFERS:
+        sim.__dict__.pop(name, None)
 
 
 def upgrade_state(sim: Simulation) -> None:
@@ -80,7 +91,6 @@ def upgrade_state(sim: Simulation) -> None:
         sim._cell_control = None
         cap = sim._partner.shape[0]
         sim._pshift = np.zeros(cap, np.int8)
-        sim._pshift2 = np.zeros(cap, np.int8)
     e = sim._energy
     if e.shape[0] < engine.NENERGY:
         sim._energy = np.concatenate([e, np.zeros(engine.NENERGY - e.shape[0])])
@@ -93,6 +103,7 @@ def finish(path: Path, sim: Simulation, doc: dict) -> None:
     import numba
 
     sim_from_file(sim)
+    drop_old_buffers(sim)
     if doc.get("version") in (1, 2):
         # a state saved as the last run left it stays so (its fingerprint is renewed in the
         # new layout): the next run reuses its neighbour list and continues bitwise
