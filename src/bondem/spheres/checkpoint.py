@@ -3,9 +3,11 @@
 arrays and a JSON manifest, no pickle, nothing imported on load), with the manifest entry
 ``"dimension": 3``. A resumed run continues bitwise as if never stopped: the state saved is
 the simulation's ``__getstate__`` (particles in id order, the Verlet list with its contact
-history in the list's order, the wall history, the energy accumulators, walls, time and
-step, and the fingerprint that lets the next run reuse the list), all arrays stored with
-their exact bits.
+history in the list's order, the walls' list with its history, the energy accumulators,
+walls, time and step, and the fingerprint that lets the next run reuse the list), all
+arrays stored with their exact bits. A checkpoint written before the walls' list (a dense
+sphere × wall history) loads as a list of every wall for every sphere
+(``Simulation.__setstate__``).
 
 The classes a 3D checkpoint may hold are registered under stable names:
 ``spheres.Simulation`` (registered by ``spheres.simulation``, with its ``ENTRIES`` and

@@ -22,6 +22,7 @@ from . import layout as L
 from .bonds import layout as BL
 from .forces import wall_gap
 from .pair import H3_BOND, H3_FT, H3_MR, H3_MTW, H3_N, contact_energy
+from .wall_list import wall_row
 
 if TYPE_CHECKING:
     from .simulation import Simulation
@@ -65,18 +66,26 @@ def _pair_rows(law, x, radius, mat, ipid, start, partner, hist, coef, out):
 
 @keyed
 @njit(cache=True)
-def _wall_energy(law, x, radius, mat, ipid, wall_p, wall_geo, wall_mat, wall_hist, coef):
-    """Elastic energy (normal, tangential, rolling, twisting) [J] of the wall contacts."""
+def _wall_energy(law, x, radius, mat, ipid, wall_p, wall_geo, wall_mat, wstart, wlist,
+                 wall_hist, coef):
+    """Elastic energy (normal, tangential, rolling, twisting) [J] of the wall contacts (every
+    sphere and wall that touch; the history of the walls' list, none if not listed)."""
     nw = wall_p.shape[0]
     out = np.zeros(4)
+    h = np.zeros((1, wall_hist.shape[1]))
     for a in range(ipid.shape[0]):
         i = ipid[a]
         for w in range(nw):
             nx, ny, nz, ov, li, lj, r_eff = wall_gap(x, radius, wall_p, wall_geo, i, w)
             if ov <= 0.0:
                 continue
+            k = wall_row(wstart, wlist, a, w) if a < wstart.shape[0] - 1 else -1
+            if k >= 0:
+                h[0, :] = wall_hist[k, :]
+            else:
+                h[0, :] = 0.0
             wm = wall_mat[w] if wall_mat[w] >= 0 else mat[i]
-            e = contact_energy(law, coef[mat[i], wm], wall_hist, a * nw + w, ov, r_eff)
+            e = contact_energy(law, coef[mat[i], wm], h, 0, ov, r_eff)
             for c in range(4):
                 out[c] += e[c]
     return out
@@ -125,13 +134,14 @@ def energy_terms(sim: Simulation) -> dict[str, float]:
     if sim._list_valid:
         el += _listed(sim)[3][:, 1:].sum(axis=0)
         nw = len(sim.walls)
-        if nw and sim._wall_hist.shape[0] == p.n * nw:
+        if nw:
             wp = np.array([w.point for w in sim.walls], float).reshape(nw, 3)
             wg = np.array([w.geometry() for w in sim.walls]).reshape(nw, L.NGEO)
             wm = np.array([-1 if w.material is None else sim.materials.index(w.material)
                            for w in sim.walls], np.int64)
             el += _wall_energy(sim.contact.law, p.x, p.radius, p.material, sim._internal_pid,
-                               wp, wg, wm, sim._wall_hist, sim._coefficients())
+                               wp, wg, wm, sim._wstart, sim._wlist, sim._wall_hist,
+                               sim._coefficients())
     e = sim._energy
     b = sim.bonds
     bond_el = float(np.sum(b.st[BL.S_EEL, b.intact])) if len(b) else 0.0

@@ -230,22 +230,22 @@ def wall_reach(wall_v, dt, step_disp):
 
 @njit(cache=True, inline="always")
 def wall_contacts(law, i, b, x, v, omega, radius, mass, mat, wall_p, wall_geo, wall_v,
-                  wall_mat, wall_hist, coef, dt, reach, wblock, eblock, fx, fy, fz, tx,
-                  ty, tz):
-    """Add the walls' forces and torques on particle i (walls in order) to (fx ... tz);
-    the reactions into wblock[b, w], the walls' dissipation into eblock[b, EB_WALL:]. The
-    history of particle i with wall w is row i nw + w of ``wall_hist``. ``reach``
+                  wall_mat, wstart, wlist, wall_hist, coef, dt, reach, wblock, eblock, fx, fy,
+                  fz, tx, ty, tz):
+    """Add the walls' forces and torques on particle i (its listed walls, in order:
+    ``spheres.wall_list``) to (fx ... tz); the reactions into wblock[b, w], the walls'
+    dissipation into eblock[b, EB_WALL:]. The history of particle i with wall
+    w = wlist[k] is row k of ``wall_hist``. ``reach``
     (``wall_reach``): a particle whose gap to wall w exceeds reach[w] (>= 0) was apart at
     the last evaluation too and its row is clear already: not read (as ``pair_forces``);
     the margin 1e-15 |x| covers the rounding of the gap of a particle far from the origin."""
-    nw = wall_p.shape[0]
     slack = -1.0
     xi = x[i, 0]
     yi = x[i, 1]
     zi = x[i, 2]
     ri = radius[i]
-    for w in range(nw):
-        row = i * nw + w
+    for row in range(wstart[i], wstart[i + 1]):
+        w = wlist[row]
         if wall_geo[w, G_KIND] == PLANE:  # ``wall_gap``'s plane, on the particle's locals
             ax = wall_geo[w, G_A]
             ay = wall_geo[w, G_A + 1]

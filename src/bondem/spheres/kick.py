@@ -137,8 +137,8 @@ def particle_tail(i, v, omega, force, torque, mass, inertia, dof, fext, text, gr
 @njit(cache=True, parallel=True)
 def finish_step(law, x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext,
                 text, start, rstart, rpair, fpair, tpi, tpj, wall_p, wall_geo, wall_v,
-                wall_mat, wall_hist, coef, gravity, alpha, dt, step_disp, kick, eblock,
-                wblock, pstart, pent, bload):
+                wall_mat, wstart, wlist, wall_hist, coef, gravity, alpha, dt, step_disp,
+                kick, eblock, wblock, pstart, pent, bload):
     """The second half of a step (module doc): the net force and torque of each particle
     (its bonds, in bond order: ``spheres.bonds.kernel.bond_loads``; the pairs where it is
     the partner, then those it owns, each in the list's order; walls, gravity, loads) into
@@ -186,8 +186,8 @@ def finish_step(law, x, v, omega, force, torque, radius, mass, inertia, mat, dof
             if nw:
                 fx, fy, fz, tx, ty, tz = wall_contacts(
                     law, i, b, x, v, omega, radius, mass, mat, wall_p, wall_geo, wall_v,
-                    wall_mat, wall_hist, coef, dt, reach, wblock, eblock, fx, fy, fz, tx, ty,
-                    tz)
+                    wall_mat, wstart, wlist, wall_hist, coef, dt, reach, wblock, eblock, fx,
+                    fy, fz, tx, ty, tz)
             el, we, g = particle_tail(i, v, omega, force, torque, mass, inertia, dof, fext,
                                       text, gravity, alpha, dt, kick, fx, fy, fz, tx, ty, tz)
             eloc += el

@@ -43,11 +43,16 @@ EB_WALL = 10  # the walls' five contact terms (as CONTACT_TERMS), apart from the
 NEBLOCK = 15
 
 # integer status words ``info`` (I_NPAIR, I_NBUILD, I_NEEDED) and the return codes of
-# run_steps (DONE, OVERFLOW, BLOWUP): those of 2D (``engine.layout``)
+# run_steps (DONE, OVERFLOW, BLOWUP): those of 2D (``engine.layout``); then the walls' list
+# (``spheres.wall_list``) in the two words 3D does not use (2D's cell counts I_NX, I_NY)
+I_WNEEDED = 4  # > 0: the walls' list overflowed and needs this capacity
+I_NWALL = 5  # entries of the walls' list
+OVERFLOW_WALLS = 4  # run_steps: the walls' list overflowed in a step without a pair rebuild
 
 # modes of run_steps
 STEPS = 0
 MID_STEP = 1  # the first step drifted already (the retry after an overflow)
+MID_STEP_WALLS = 3  # the same, after an overflow of the walls' list alone: no pair rebuild
 PROBE = 2  # forces of the current state, nothing advanced
 
 # wall shapes (column G_KIND of a wall's geometry row)

@@ -45,6 +45,7 @@ from .measure_volume import (
 from .pair import H3_BOND
 from .pair import sphere_contact_call as contact
 from .state import FIX_X, FIX_Y, FIX_Z
+from .wall_list import wall_row
 
 if TYPE_CHECKING:
     from .simulation import Simulation
@@ -59,7 +60,7 @@ __all__ = ["coordination_number", "cylinder_porosity", "inertial_number", "poros
 @keyed  # compiles in other files' code and constants (kernel_cache.py)
 @njit(cache=True)
 def _interaction_kernel(law, x, v, omega, radius, mass, mat, ipid, start, partner, hist, coef,
-                        wall_p, wall_geo, wall_v, wall_mat, wall_hist):
+                        wall_p, wall_geo, wall_v, wall_mat, wstart, wlist, wall_hist):
     """Every interaction of the current state (particles in id order, the list in its
     internal order: row a of the list is particle ``ipid[a]``). Returns ``sig`` (3, 3):
     Σ_p Σ_c (x_c - x_p) ⊗ f [N m]; ``force`` (n, 3) [N]: the interactions' share of each
@@ -116,7 +117,11 @@ def _interaction_kernel(law, x, v, omega, radius, mass, mat, ipid, start, partne
             nx, ny, nz, ov, li, lj, r_eff = wall_gap(x, radius, wall_p, wall_geo, i, w)
             if ov <= 0.0:
                 continue
-            h[0, :] = wall_hist[a * nw + w, :]
+            kw = wall_row(wstart, wlist, a, w) if a < wstart.shape[0] - 1 else -1
+            if kw >= 0:  # (a sphere not listed with the wall has no history with it)
+                h[0, :] = wall_hist[kw, :]
+            else:
+                h[0, :] = 0.0
             wm = wall_mat[w] if wall_mat[w] >= 0 else mat[i]
             r = contact(law, coef[mat[i], wm], h, 0, ov, nx, ny, nz, li, lj, v[i, 0],
                         v[i, 1], v[i, 2], wall_v[w, 0], wall_v[w, 1], wall_v[w, 2],
@@ -186,7 +191,7 @@ def _interactions(sim: Simulation) -> dict:
     sig, force, z, pairs, counts, fmag = _interaction_kernel(
         sim.contact.law, p.x, p.v, p.omega, p.radius, p.mass, p.material, sim._internal_pid,
         sim._start, sim._partner, sim._hist, sim._coefficients(), wp, wg, wv, wm,
-        sim._wall_hist)
+        sim._wstart, sim._wlist, sim._wall_hist)
     b = sim.bonds
     bpairs, bmag = _bond_kernel(p.x, p.q, b.int, b.rec, b.st, sig, force, z)
     return {"sig": sig, "force": force, "z": z, "pairs": np.concatenate([pairs, bpairs]),

@@ -1,9 +1,10 @@
 """The run context of a 3D ``Simulation``: the Verlet list and its contact history (in the
-list's internal order), the wall history, the internal particle order, the fingerprint
-that tells whether the state changed since the last run, and the steps of a run: enter
-(validate, reorder, rebuild and probe unless nothing changed), advance in compiled chunks,
-leave (back to id order). A mixin: the attributes live in the simulation's ``__dict__``,
-which a checkpoint saves (``spheres.checkpoint``)."""
+list's internal order), the walls' list and its history (``spheres.wall_list``), the
+internal particle order, the fingerprint that tells whether the state changed since the
+last run, and the steps of a run: enter (validate, reorder, rebuild and probe unless
+nothing changed), advance in compiled chunks, leave (back to id order). A mixin: the
+attributes live in the simulation's ``__dict__``, which a checkpoint saves
+(``spheres.checkpoint``)."""
 
 from __future__ import annotations
 
@@ -61,7 +62,10 @@ class RunContext3:
         self._cell_start = np.zeros(cell_capacity3(n), np.int64)
         self._info = np.zeros(L.NINFO, np.int64)
         self._xbuild = np.zeros((n, 3))
-        self._wall_hist = np.zeros((n * len(self.walls), nh))
+        self._wstart = np.zeros(n + 1, np.int64)
+        self._wlist = np.zeros(64, np.int64)
+        self._wall_hist = np.zeros((64, nh))
+        self._wtravel = np.zeros(1 + len(self.walls))
         self._internal_pid = np.arange(n)
         self._list_valid = False
 
@@ -72,6 +76,21 @@ class RunContext3:
             a = np.zeros((cap, *old.shape[1:]), old.dtype)
             a[: old.shape[0]] = old
             setattr(self, name, a)
+
+    def _grow_walls(self, needed: int) -> None:
+        cap = max(64, math.ceil(HEADROOM * needed), self._wlist.shape[0])
+        for name in ("_wlist", "_wall_hist"):
+            old = getattr(self, name)
+            a = np.zeros((cap, *old.shape[1:]), old.dtype)
+            a[: old.shape[0]] = old
+            setattr(self, name, a)
+
+    def _grow_lists(self) -> None:
+        """After an overflow: the pairs' list or the walls' to the capacity ``info`` asks."""
+        if self._info[L.I_NEEDED] > 0:
+            self._grow(int(self._info[L.I_NEEDED]))
+        if self._info[L.I_WNEEDED] > 0:
+            self._grow_walls(int(self._info[L.I_WNEEDED]))
 
     def _resize_particle_side(self) -> None:
         """Particles or walls were added (or the model needs more history columns):
@@ -91,12 +110,12 @@ class RunContext3:
             self._hist_flip = np.array(hist3_flip(self.contact))
             self._list_valid = False
         n_old = self._pos_of_id.shape[0]
-        nw_old = self._wall_hist.shape[0] // n_old if n_old else nw
+        nw_old = self._wtravel.shape[0] - 1
         if n_old != n or nw_old != nw:
             pos = np.full(n, -1, np.int64)
             pos[:n_old] = self._pos_of_id
             self._pos_of_id = pos
-            for name in ("_start", "_rstart"):
+            for name in ("_start", "_rstart", "_wstart"):
                 a = np.zeros(n + 1, np.int64)
                 old = getattr(self, name)
                 a[: min(n + 1, old.shape[0])] = old[: n + 1]
@@ -105,10 +124,11 @@ class RunContext3:
             xb = np.zeros((n, 3))
             xb[:n_old] = self._xbuild[:n_old]
             self._xbuild = xb
-            wh = np.zeros((n, nw, self._nhist))
-            if n_old:
-                wh[:n_old, :nw_old] = self._wall_hist.reshape(n_old, nw_old, self._nhist)
-            self._wall_hist = wh.reshape(n * nw, self._nhist)
+            # the walls' list keeps its entries (walls are only appended: their indices
+            # stay); the rebuild at the next run lists the new spheres and walls
+            wt = np.zeros(1 + nw)
+            wt[: min(nw_old, nw) + 1] = self._wtravel[: min(nw_old, nw) + 1]
+            self._wtravel = wt
             ip = np.arange(n)
             ip[:n_old] = self._internal_pid[:n_old]
             self._internal_pid = ip
@@ -184,10 +204,11 @@ class RunContext3:
         p = self.particles
         while not rebuild(p.x, p.v, p.q, p.omega, p.force, p.torque, p.ext_force,
                           p.ext_torque, p.radius, p.mass, p.inertia, p.material, p.dof, p.id,
-                          self._xbuild, self._wall_hist, len(self.walls), self.skin,
+                          self._xbuild, self._wall_p, self._wall_geo, self._wstart,
+                          self._wlist, self._wall_hist, self._wtravel, self.skin,
                           self._start, self._partner, self._hist, self._pos_of_id,
                           self._hist_flip, self._cell_start, self._rstart, self._rpair, self._info):
-            self._grow(int(self._info[L.I_NEEDED]))
+            self._grow_lists()
         self._refresh_bonds()
 
     def _probe(self) -> None:
@@ -200,7 +221,8 @@ class RunContext3:
             numba.get_num_threads() == 1, self.contact.law, k, mode, dt, p.x, p.v, p.q,
             p.omega, p.force, p.torque, p.ext_force, p.ext_torque, p.radius, p.mass,
             p.inertia, p.material, p.id, p.dof,
-            self._xbuild, self._wall_hist, self.skin, self._start, self._partner, self._hist,
+            self._xbuild, self._wstart, self._wlist, self._wall_hist, self._wtravel, self.skin,
+            self._start, self._partner, self._hist,
             self._pos_of_id, self._hist_flip,
             self._cell_start, self._rstart, self._rpair, self._info, self._fpair, self._tpi,
             self._tpj, self._coefficients(), self._wall_p, self._wall_geo,
@@ -221,18 +243,21 @@ class RunContext3:
         wall_vt = np.ascontiguousarray(self._wall_velocities(self.time, dt, k))
         if dt != self._dt_last:  # time from a fixed origin: split runs stay bitwise equal
             self._t_base, self._s_base, self._dt_last = self.time, self.step, dt
-        done, mid, ok = 0, False, True
+        done, mode, ok = 0, L.STEPS, True
         while done < k:
-            n_done, status = self._steps(k - done, L.MID_STEP if mid else L.STEPS, dt,
-                                         wall_vt[done:], done)
+            n_done, status = self._steps(k - done, mode, dt, wall_vt[done:], done)
             done += n_done
             self._flush_breaks(self._t_base, self._s_base, dt)
             if status == L.BLOWUP:
                 ok = False
                 break
-            mid = status == L.OVERFLOW
-            if mid:
-                self._grow(int(self._info[L.I_NEEDED]))
+            # after an overflow the step is retried as it was: with a pair rebuild, or with
+            # the walls' list alone (a pair rebuild there would reorder the spheres: other
+            # bits than a run that never overflowed)
+            mode = {L.OVERFLOW: L.MID_STEP, L.OVERFLOW_WALLS: L.MID_STEP_WALLS}.get(
+                status, L.STEPS)
+            if mode != L.STEPS:
+                self._grow_lists()
         self.step += done
         self.time = self._t_base + (self.step - self._s_base) * dt
         return ok

@@ -34,8 +34,8 @@ from .layout import BLOCK, EB_EXT, EB_GRAV, EB_LOCAL, EB_WALL
 @njit(cache=True, parallel=True)
 def serial_forces(law, x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext,
                   text, start, partner, hist, coef, wall_p, wall_geo, wall_v, wall_mat,
-                  wall_hist, gravity, alpha, dt, step_disp, kick, eblock, wblock, pstart,
-                  pent, bload, fpair):
+                  wstart, wlist, wall_hist, gravity, alpha, dt, step_disp, kick, eblock,
+                  wblock, pstart, pent, bload, fpair):
     """The net force and torque of every particle into ``force``/``torque`` and, with
     ``kick``, the second half kick; the block partials and the walls' reactions as
     ``forces.pair_forces`` and ``kick.finish_step`` set them (their arguments' meanings;
@@ -116,8 +116,8 @@ def serial_forces(law, x, v, omega, force, torque, radius, mass, inertia, mat, d
             if nw:
                 fx, fy, fz, tx, ty, tz = wall_contacts(
                     law, i, b, x, v, omega, radius, mass, mat, wall_p, wall_geo, wall_v,
-                    wall_mat, wall_hist, coef, dt, wreach, wblock, eblock, fx, fy, fz, tx, ty,
-                    tz)
+                    wall_mat, wstart, wlist, wall_hist, coef, dt, wreach, wblock, eblock, fx,
+                    fy, fz, tx, ty, tz)
             el, we, g = particle_tail(i, v, omega, force, torque, mass, inertia, dof, fext,
                                       text, gravity, alpha, dt, kick, fx, fy, fz, tx, ty, tz)
             eloc += el

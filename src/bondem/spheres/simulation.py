@@ -32,6 +32,7 @@ from .bonds.store import critical_time_step as bond_critical_time_step
 from .checks import StateChecks3
 from .run import BUFFERS, MAX_CHUNK, SCRATCH, RunContext3
 from .state import DOF_NAMES, FIX_BITS, Spheres, sphere_masses
+from .wall_list import dense_wall_list
 from .walls import Wall3
 
 
@@ -275,6 +276,11 @@ class Simulation(StateChecks3, RunContext3, Bonding3):
         if "bonds" not in state:  # a checkpoint written before 3D bonds existed
             self._init_bonds()
         self.__dict__.update(state)
+        if "_wstart" not in state:  # written before the walls' list: dense wall history
+            nw = len(self.walls)
+            n = self._wall_hist.shape[0] // nw if nw else self._start.shape[0] - 1
+            self._wstart, self._wlist = dense_wall_list(n, nw)  # lists all: valid as is
+            self._wtravel = np.zeros(1 + nw)
         self._coef_key = None
         self._coef = np.zeros((0, 0, 0))
         cap = self._partner.shape[0]

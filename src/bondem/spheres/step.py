@@ -23,7 +23,9 @@ from .layout import (
     EB_LOCAL,
     EB_WALL,
     MID_STEP,
+    MID_STEP_WALLS,
     OVERFLOW,
+    OVERFLOW_WALLS,
     PROBE,
     W_EXT,
     W_GRAV,
@@ -31,6 +33,7 @@ from .layout import (
 )
 from .rebuild import rebuild
 from .serial import serial_forces
+from .wall_list import largest_displacement, refresh_wall_list, wall_list_stale
 
 
 @keyed
@@ -61,7 +64,8 @@ def reduce_step(energy, eblock, nb, wblock, wall_force, wall_v, dt):
 @keyed
 @njit(cache=True)
 def run_steps(serial, law, nsteps, mode, dt, x, v, q, omega, force, torque, fext, text, radius,
-              mass, inertia, mat, pid, dof, xbuild, wall_hist, skin, start, partner, hist,
+              mass, inertia, mat, pid, dof, xbuild, wstart, wlist, wall_hist, wtravel, skin,
+              start, partner, hist,
               pos_of_id, hist_flip, cell_start, rstart, rpair, info,
               fpair, tpi, tpj, coef, wall_p, wall_geo, wall_vt, wall_mat, wall_force,
               gravity, alpha, energy, eblock, wblock, step0, bint, brec, bst, bij, bload, bacc,
@@ -70,7 +74,12 @@ def run_steps(serial, law, nsteps, mode, dt, x, v, q, omega, force, torque, fext
     step k (at its mid-time). ``mode``: STEPS; MID_STEP: the first step has drifted already
     (a retry after an overflow): it rebuilds, then goes on; PROBE: the forces and torques
     of the current state, the walls' forces into ``wall_force``, nothing advanced (one
-    call site of each pass for both uses: each compiles once).
+    call site of each pass for both uses: each compiles once); MID_STEP_WALLS: the first
+    step has drifted and the walls' list alone overflowed: it is refreshed, then goes on.
+
+    The walls' list (``spheres.wall_list``: ``wstart``, ``wlist``, ``wall_hist``,
+    ``wtravel``) is rebuilt with the pairs' and refreshed alone when a moving wall could
+    reach a sphere it does not list.
 
     The bonds (``spheres.bonds``: ``bint`` .. ``benergy``, none when empty) act before the
     pairs of each step (``bond_pass``); their list flags and particle rows are refreshed
@@ -80,7 +89,8 @@ def run_steps(serial, law, nsteps, mode, dt, x, v, q, omega, force, torque, fext
     parallel one, faster on one thread).
 
     Returns (steps completed, status): on OVERFLOW the current step has drifted but has no
-    forces yet: grow the list and call again with MID_STEP; on BLOWUP a displacement was
+    forces yet: grow the list and call again with MID_STEP (MID_STEP_WALLS after
+    OVERFLOW_WALLS: the walls' list of a step without a pair rebuild); on BLOWUP a displacement was
     NaN or beyond two radii in a step."""
     probe = mode == PROBE
     half_skin2 = 0.25 * skin * skin
@@ -94,9 +104,13 @@ def run_steps(serial, law, nsteps, mode, dt, x, v, q, omega, force, torque, fext
     step_dt = 0.0 if probe else dt
     for k in range(1 if probe else nsteps):
         need = False
+        walls = False  # the walls' list alone is refreshed
         step_disp = -1.0  # unknown (a probe, a retried step): every history row is checked
         if mode == MID_STEP and k == 0:
             need = True
+        elif mode == MID_STEP_WALLS and k == 0:
+            walls = True
+            dmax = largest_displacement(x, xbuild)
         elif not probe:
             dmax2, step2 = start_step(x, v, q, omega, force, torque, mass, inertia, dof,
                                       fext, text, xbuild, alpha, dt, eblock)
@@ -107,14 +121,21 @@ def run_steps(serial, law, nsteps, mode, dt, x, v, q, omega, force, torque, fext
                 return k, BLOWUP
             need = dmax2 > half_skin2
             step_disp = math.sqrt(step2)
+            dmax = math.sqrt(dmax2)
+            walls = nw > 0 and wall_list_stale(wall_vt[k], dt, wtravel, dmax, skin)
         if need:
             if not rebuild(x, v, q, omega, force, torque, fext, text, radius, mass, inertia,
-                           mat, dof, pid, xbuild, wall_hist, nw, skin, start, partner, hist,
-                           pos_of_id, hist_flip, cell_start, rstart, rpair, info):
+                           mat, dof, pid, xbuild, wall_p, wall_geo, wstart, wlist, wall_hist,
+                           wtravel, skin, start, partner, hist, pos_of_id, hist_flip,
+                           cell_start, rstart, rpair, info):
                 return k, OVERFLOW
             if nbond:
                 refresh_bonds(bint, brec, radius, pos_of_id, start, partner, hist, bij,
                               pstart, pent)
+        elif walls:  # (no reorder: the trajectory does not depend on when this runs)
+            if not refresh_wall_list(x, radius, wall_p, wall_geo, skin, wstart, wlist,
+                                     wall_hist, wtravel, dmax, info):
+                return k, OVERFLOW_WALLS
         if nbond:
             bond_pass(x, v, q, omega, radius, brec, bij, bint, bst, step_dt,
                       probe or k == nsteps - 1, not probe, law, coef, mat, start, partner,
@@ -123,14 +144,15 @@ def run_steps(serial, law, nsteps, mode, dt, x, v, q, omega, force, torque, fext
         if serial:  # the same bits as the parallel pass, faster on one thread
             serial_forces(law, x, v, omega, force, torque, radius, mass, inertia, mat, dof,
                           fext, text, start, partner, hist, coef, wall_p, wall_geo,
-                          wall_vt[k], wall_mat, wall_hist, gravity, alpha, step_dt,
-                          step_disp, not probe, eblock, wblock, pstart, pent, bload, fpair)
+                          wall_vt[k], wall_mat, wstart, wlist, wall_hist, gravity, alpha,
+                          step_dt, step_disp, not probe, eblock, wblock, pstart, pent, bload, fpair)
         else:
             pair_forces(law, x, v, omega, radius, mass, mat, start, partner, hist, coef,
                         step_dt, step_disp, fpair, tpi, tpj, eblock)
             finish_step(law, x, v, omega, force, torque, radius, mass, inertia, mat, dof,
                         fext, text, start, rstart, rpair, fpair, tpi, tpj, wall_p, wall_geo,
-                        wall_vt[k], wall_mat, wall_hist, coef, gravity, alpha, step_dt,
+                        wall_vt[k], wall_mat, wstart, wlist, wall_hist, coef, gravity, alpha,
+                        step_dt,
                         step_disp, not probe, eblock, wblock, pstart, pent, bload)
         if probe:
             for w in range(nw):
