@@ -418,3 +418,39 @@ def test_in_a_plane_it_is_the_2d_law(model):
         np.testing.assert_allclose(out[10:15], [ed, es, er, 0.0, eh], rtol=1e-9,
                                    atol=1e-12 * fmax * 1e-4)
     assert abs(ft2) > 0.0 and model.table([bondem.Material()])[0, 0, C_KN] > 0.0
+
+
+@pytest.mark.parametrize("top", ["rough", "smooth"])
+def test_two_materials_slide_at_the_smaller_friction(top):
+    """A sphere pressed (F_n) onto a fixed one and pushed sideways (F_t = 0.5 F_n), held from
+    rolling, each sphere of its own material (μ 0.2 and 0.8, either on top): the pair's
+    friction is the smaller μ (``ContactModel.table``: min), so it slides with
+    |f_t| = 0.2 N; the materials' rows as the engine reads them (coefficient table rows
+    (mat_i, mat_j), either order). A smooth sphere pushed on a rough wall slides the same
+    way (the wall's row). Tolerance 3 %: the normal dashpot's share while the top sphere
+    slides over the curved surface (its normal tilts by ~0.05 rad over the run)."""
+    from bondem import Material
+    from bondem.spheres import PlaneWall, Simulation
+
+    fn, r = 1e-2, 1e-3
+    smooth, rough = Material(density=2500.0, friction=0.2), Material(density=2500.0,
+                                                                     friction=0.8)
+    sim = Simulation(Linear(kn=1e4, damping_ratio=0.7), dt=2e-6)
+    low, high = (smooth, rough) if top == "rough" else (rough, smooth)
+    sim.add_particles([[0.0, 0.0, 4 * r]], r, material=low)  # 3 r above the wall
+    sim.add_particles([[0.0, 0.0, 6 * r]], r, material=high)
+    sim.add_particles([[10 * r, 0.0, r]], r, material=smooth)  # on the wall
+    sim.add_wall(PlaneWall((0, 0, 0), (0, 0, 1), material=rough))
+    sim.fix([0])
+    sim.prescribe([1, 2], omega=(0.0, 0.0, 0.0))
+    sim.particles.ext_force[1] = (0.5 * fn, 0.0, -fn)
+    sim.particles.ext_force[2] = (0.5 * fn, 0.0, -fn)
+    sim.run(400)  # 0.8 ms, 4 normal periods: the normal dashpot has settled (ζ 0.7); the
+    # top sphere has slid ~0.1 r (at (F_t - μ F_n)/m ≈ 290 m/s²)
+    c = sim.contacts()
+    assert len(c["i"]) == 1
+    ft = np.linalg.norm(c["ft"][0])
+    assert abs(ft / (1e4 * c["overlap"][0]) - 0.2) < 0.03 * 0.2
+    assert sim.particles.v[1, 0] > 0.0  # sliding, not stuck (0.8 would hold 0.5 F_n)
+    w = sim.walls[0].force
+    assert abs(abs(w[0]) / abs(w[2]) - 0.2) < 0.03 * 0.2 and sim.particles.v[2, 0] > 0.0

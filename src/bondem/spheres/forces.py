@@ -37,7 +37,7 @@ from numba import njit, prange
 from ..kernel_cache import keyed
 from .layout import BLOCK, EB_WALL, G_A, G_KIND, G_R, PLANE, SPHERE
 from .pair import H3_BOND, forget_history
-from .pair import sphere_contact_call as contact  # the law compiled once, called (below)
+from .pair import sphere_contact_of as contact  # the law compiled once, called (below)
 
 
 @njit(cache=True, inline="always")
@@ -112,9 +112,10 @@ def wall_overlaps(x, radius, wall_p, wall_geo):
 
 
 @njit(cache=True, inline="always")
-def pair_row(law, k, i, j, xi, yi, zi, ri, mi, c, x, v, omega, radius, mass, hist, dt, skip,
-             reach):
-    """The loads of listed pair k = (i, j) (i's position, radius and mass given), or
+def pair_row(law, k, i, j, xi, yi, zi, ri, mi, coef, ci, cj, x, v, omega, radius, mass, hist,
+             dt, skip, reach):
+    """The loads of listed pair k = (i, j) (i's position, radius and mass given; ``ci``,
+    ``cj`` their rows of the coefficient table ``coef``: no view taken here), or
     touching = False for a pair apart (its history then cleared, unless ``skip`` shows it
     was apart at the last evaluation too: ``pair_forces``' doc) or bonded. Returns
     (touching, force on i (3), torque on i (3), torque on j (3), dissipated by the dashpot,
@@ -144,7 +145,7 @@ def pair_row(law, k, i, j, xi, yi, zi, ri, mi, c, x, v, omega, radius, mass, his
     mj = mass[j]
     (fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, fn, ed, es, er, et, eh
      ) = contact(
-        law, c, hist, k, ov, dx * inv, dy * inv, dz * inv, ri - half, rj - half,
+        law, coef, ci, cj, hist, k, ov, dx * inv, dy * inv, dz * inv, ri - half, rj - half,
         v[i, 0], v[i, 1], v[i, 2], v[j, 0], v[j, 1], v[j, 2],
         omega[i, 0], omega[i, 1], omega[i, 2], omega[j, 0], omega[j, 1],
         omega[j, 2], mi * mj / (mi + mj), ri * rj / rs, dt)
@@ -172,7 +173,6 @@ def pair_forces(law, x, v, omega, radius, mass, mat, start, partner, hist, coef,
     skip = step_disp >= 0.0
     reach = 2.0 * step_disp
     for b in prange(nb):
-        c00 = coef[0, 0]  # one material: the row taken once (a view per contact costs)
         e_damp = 0.0
         e_slip = 0.0
         e_roll = 0.0
@@ -189,7 +189,7 @@ def pair_forces(law, x, v, omega, radius, mass, mat, start, partner, hist, coef,
                 j = partner[k]
                 (touch, fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, ed, es, er, et, eh
                  ) = pair_row(law, k, i, j, xi, yi, zi, ri, mi,
-                              c00 if single else coef[mati, mat[j]], x, v, omega, radius,
+                              coef, mati, 0 if single else mat[j], x, v, omega, radius,
                               mass, hist, dt, skip, reach)
                 fpair[k, 0] = fx
                 fpair[k, 1] = fy
@@ -266,7 +266,7 @@ def wall_contacts(law, i, b, x, v, omega, radius, mass, mat, wall_p, wall_geo, w
         wm = wall_mat[w] if wall_mat[w] >= 0 else mat[i]
         (cfx, cfy, cfz, tix, tiy, tiz, tjx, tjy, tjz, fn, ed, es, er, et, eh
          ) = contact(
-            law, coef[mat[i], wm], wall_hist, row, ov, nx, ny, nz, li, lj,
+            law, coef, mat[i], wm, wall_hist, row, ov, nx, ny, nz, li, lj,
             v[i, 0], v[i, 1], v[i, 2], wall_v[w, 0], wall_v[w, 1], wall_v[w, 2],
             omega[i, 0], omega[i, 1], omega[i, 2], 0.0, 0.0, 0.0, mass[i], r_eff, dt)
         fx += cfx

@@ -66,7 +66,7 @@ from ..kernel_cache import keyed
 __all__ = ["H3_BASE", "H3_BOND", "H3_DMAX", "H3_FD", "H3_FT", "H3_MR", "H3_MTW", "H3_N",
            "HIST3_FLIP", "NCOEF3", "NHIST3", "contact_energy", "forget_history", "hist3_flip",
            "nhist3", "pair_energy", "pair_loads", "radial_return", "sphere_contact",
-           "sphere_contact_call", "transport"]
+           "sphere_contact_call", "sphere_contact_of", "transport"]
 
 H3_FT = 0  # tangential force on i, x, y, z: columns 0, 1, 2 [N]
 H3_BOND = 3  # BONDED (-1) under an intact bond, else the reference overlap [m] (2D H_BOND)
@@ -307,6 +307,20 @@ def sphere_contact_call(law, c, h, k, ov, nx, ny, nz, li, lj, vix, viy, viz, vjx
     the engine's loops and ``pair_loads`` share this one compilation of the law."""
     return sphere_contact(law, c, h, k, ov, nx, ny, nz, li, lj, vix, viy, viz, vjx, vjy,
                           vjz, wix, wiy, wiz, wjx, wjy, wjz, m_eff, r_eff, dt)
+
+
+@keyed  # compiles in other files' code and constants (kernel_cache.py)
+@njit(cache=True, _nrt=False)  # no reference counts (as ``sphere_contact_call``)
+def sphere_contact_of(law, coef, ci, cj, h, k, ov, nx, ny, nz, li, lj, vix, viy, viz, vjx,
+                      vjy, vjz, wix, wiy, wiz, wjx, wjy, wjz, m_eff, r_eff, dt):
+    """``sphere_contact`` of materials ``ci`` and ``cj`` of the coefficient table ``coef``
+    (``ContactModel.table``): the engine's loops call this, so that they take no view of
+    the table themselves. A view made in a loop of a function compiled with reference
+    counts costs an atomic increment and decrement each time (numba's NRT), ~4 per listed
+    pair in the 3D sweep (~17 % of a settle3d step in ``benchmarks/kernel_profile.py``);
+    here the view costs nothing."""
+    return sphere_contact(law, coef[ci, cj], h, k, ov, nx, ny, nz, li, lj, vix, viy, viz,
+                          vjx, vjy, vjz, wix, wiy, wiz, wjx, wjy, wjz, m_eff, r_eff, dt)
 
 
 @keyed  # compiles in other files' code and constants (kernel_cache.py)

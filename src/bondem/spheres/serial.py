@@ -58,7 +58,6 @@ def serial_forces(law, x, v, omega, force, torque, radius, mass, inertia, mat, d
         torque[i, 0] = tx
         torque[i, 1] = ty
         torque[i, 2] = tz
-    c00 = coef[0, 0]
     for b in range(nb):
         for w in range(nw):
             for c in range(3):
@@ -90,7 +89,7 @@ def serial_forces(law, x, v, omega, force, torque, radius, mass, inertia, mat, d
                 j = partner[k]
                 (touch, cfx, cfy, cfz, tix, tiy, tiz, tjx, tjy, tjz, ed, es, er, et, eh
                  ) = pair_row(law, k, i, j, xi, yi, zi, ri, mi,
-                              c00 if single else coef[mati, mat[j]], x, v, omega, radius,
+                              coef, mati, 0 if single else mat[j], x, v, omega, radius,
                               mass, hist, dt, skip, reach)
                 if touch:
                     fpair[k, 0] = cfx
