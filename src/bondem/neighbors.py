@@ -217,11 +217,11 @@ def remap_history(old_of_new, start_old, partner_old, hist_old, hist_flip, start
             # the pair sits in the row of the lower old index, or (across a periodic
             # boundary) of the higher: a pair stored the other way round is flipped
             lo, hi = (oa, ob) if oa < ob else (ob, oa)
-            q = _find(start_old, partner_old, lo, hi)
+            q = find_row(start_old, partner_old, lo, hi)
             if q >= 0:
                 flip = lo != oa
             else:
-                q = _find(start_old, partner_old, hi, lo)
+                q = find_row(start_old, partner_old, hi, lo)
                 flip = hi != oa
             if q >= 0:
                 for h in range(nh):
@@ -278,8 +278,9 @@ def restore_rows(cstart, cpartner, chist, start, partner, hist):
 
 
 @njit(cache=True, inline="always")
-def _find(start, partner, a, b):
-    """Row of the list holding partner b of owner a, -1 if none."""
+def find_row(start, partner, a, b):
+    """Row of the list holding partner b of owner a, -1 if none (of the pairs' list, or of
+    the 3D walls' list, whose partners are walls: ``spheres.wall_list``)."""
     for q in range(start[a], start[a + 1]):
         if partner[q] == b:
             return q

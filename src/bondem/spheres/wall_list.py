@@ -39,7 +39,7 @@ import numpy as np
 from numba import njit
 
 from ..kernel_cache import keyed
-from ..neighbors import touched_rows
+from ..neighbors import find_row, touched_rows
 from .forces import wall_gap
 from .layout import I_NEEDED, I_NWALL, I_WNEEDED
 
@@ -76,12 +76,7 @@ def fill_wall_list(x, radius, wall_p, wall_geo, skin, old_of_new, wstart, wlist,
             if wall_gap(x, radius, wall_p, wall_geo, a, w)[3] <= -skin:
                 continue
             wlist[m] = w
-            q = -1
-            if 0 <= oa < n_old:
-                for r in range(cstart[oa], cstart[oa + 1]):
-                    if cwall[r] == w:
-                        q = r
-                        break
+            q = find_row(cstart, cwall, oa, w) if 0 <= oa < n_old else -1
             for c in range(nh):
                 wall_hist[m, c] = chist[q, c] if q >= 0 else 0.0
             m += 1
@@ -136,13 +131,8 @@ def wall_list_stale(wall_vt, dt, wtravel, dmax, skin):
     return stale
 
 
-@njit(cache=True, inline="always")
-def wall_row(wstart, wlist, a, w):
-    """The entry of sphere row a and wall w, -1 if not listed."""
-    for k in range(wstart[a], wstart[a + 1]):
-        if wlist[k] == w:
-            return k
-    return -1
+wall_row = find_row  # wall_row(wstart, wlist, a, w): the entry of sphere row a and wall w,
+# -1 if not listed
 
 
 def dense_wall_list(n: int, nw: int) -> tuple[np.ndarray, np.ndarray]:
