@@ -69,28 +69,25 @@ class RunContext3:
         self._internal_pid = np.arange(n)
         self._list_valid = False
 
-    def _grow(self, needed: int, headroom: float = HEADROOM) -> None:
-        cap = max(64, math.ceil(headroom * needed), self._partner.shape[0])
-        for name in ("_partner", "_rpair", "_hist", "_fpair", "_tpi", "_tpj"):
+    def _grow_rows(self, names: tuple, needed: int, headroom: float = HEADROOM) -> None:
+        """The arrays ``names`` (one row per list entry) to ``headroom`` × ``needed`` rows."""
+        cap = max(64, math.ceil(headroom * needed), getattr(self, names[0]).shape[0])
+        for name in names:
             old = getattr(self, name)
             a = np.zeros((cap, *old.shape[1:]), old.dtype)
             a[: old.shape[0]] = old
             setattr(self, name, a)
 
-    def _grow_walls(self, needed: int) -> None:
-        cap = max(64, math.ceil(HEADROOM * needed), self._wlist.shape[0])
-        for name in ("_wlist", "_wall_hist"):
-            old = getattr(self, name)
-            a = np.zeros((cap, *old.shape[1:]), old.dtype)
-            a[: old.shape[0]] = old
-            setattr(self, name, a)
+    def _grow(self, needed: int, headroom: float = HEADROOM) -> None:
+        self._grow_rows(("_partner", "_rpair", "_hist", "_fpair", "_tpi", "_tpj"), needed,
+                        headroom)
 
     def _grow_lists(self) -> None:
         """After an overflow: the pairs' list or the walls' to the capacity ``info`` asks."""
         if self._info[L.I_NEEDED] > 0:
             self._grow(int(self._info[L.I_NEEDED]))
         if self._info[L.I_WNEEDED] > 0:
-            self._grow_walls(int(self._info[L.I_WNEEDED]))
+            self._grow_rows(("_wlist", "_wall_hist"), int(self._info[L.I_WNEEDED]))
 
     def _resize_particle_side(self) -> None:
         """Particles or walls were added (or the model needs more history columns):
