@@ -242,9 +242,11 @@ def _holds_history(hist, k):
 def touched_rows(start, partner, hist):
     """The list ``start``, ``partner``, ``hist`` restricted to its rows that hold history
     (the contacts and bonds): (start, partner, hist) of that smaller list over the same
-    owners, which ``remap_history`` reads as it reads the whole list, to the same bits (a
-    row of zeros carries nothing). A rebuild compacts the old list so, then writes the new
-    one over it: no second list of the full capacity is kept (memory, issue 32)."""
+    owners, which ``remap_history`` reads as it reads the whole list, to the same
+    trajectory (a row of zeros carries nothing; only the sign of the zeros of a pair apart
+    whose labels swapped may differ: +0.0 where the whole list gave -0.0). A rebuild
+    compacts the old list so, then writes the new one over it: no second list of the full
+    capacity is kept (memory, issue 32)."""
     n = start.shape[0] - 1
     m = 0
     for a in range(n):
