@@ -170,7 +170,8 @@ def run_yade(stem: Path, dt: float, warm: int, steps: int, sample: int, verlet: 
 
 # ---------------------------------------------------------------------------- bondem
 def build_bondem(xyzr: np.ndarray, pairs: np.ndarray, dt: float, threads: int,
-                 constant: bool):
+                 constant: bool, criterion=None):
+    """bondem's case; ``criterion``: the bonds' (None: unbreakable, as YADE's)."""
     import bondem
     from bondem.bonds import BondModel, LinearElastic, Unbreakable
     from bondem.spheres import PlaneWall, Simulation
@@ -193,7 +194,8 @@ def build_bondem(xyzr: np.ndarray, pairs: np.ndarray, dt: float, threads: int,
     sim.add_wall(PlaneWall((0.0, 0.0, zbot), (0.0, 0.0, 1.0), material=smooth))
     sim.add_wall(PlaneWall((0.0, 0.0, ztop), (0.0, 0.0, -1.0), velocity=(0.0, 0.0, -VEL),
                            material=smooth))
-    sim.bond(pairs, BondModel(LinearElastic(kn, kt, kb, ktw), Unbreakable()))
+    sim.bond(pairs, BondModel(LinearElastic(kn, kt, kb, ktw),
+                              Unbreakable() if criterion is None else criterion))
     if not constant:  # YADE's per-pair stiffnesses, bond by bond
         par = sim.bonds.par
         for col, k in zip((BL.P_KN, BL.P_KT, BL.P_KB, BL.P_KTW), k_pair, strict=True):
@@ -202,6 +204,40 @@ def build_bondem(xyzr: np.ndarray, pairs: np.ndarray, dt: float, threads: int,
             raise RuntimeError("sim.bonds.par is not writable in place: per-bond stiffness "
                                "not set (use --constant)")
     return sim, ztop - zbot
+
+
+def run_failure(stem: Path, pairs: np.ndarray, dt: float, threads: int, warm: int,
+                steps: int) -> dict:
+    """Throughput after failure (issue 33: >= 90 % of before). Two copies of the case are
+    loaded for ``warm + steps`` steps with bonds breakable in principle (per-DOF thresholds
+    of 1e30 N, N m: never reached, the criterion code of ``Unbreakable``). Then one copy's
+    strengths drop to 1e-9 N and 1e-12 N m and it runs 10 steps: every loaded bond breaks,
+    the compressed ones hand over to contacts that carry their load (the contact law from
+    where the bond stood). Both copies are then timed for ``steps`` steps: the intact
+    sample and the failed one at the same stage of the same test."""
+    from bondem.bonds import Thresholds
+
+    xyzr = np.loadtxt(stem.with_suffix(".txt"))
+    big = Thresholds(fn_c=1e30, fc_c=1e30, ft_c=1e30, m_c=1e30, mt_c=1e30)
+    sims = [build_bondem(xyzr, pairs, dt, threads, False, big)[0] for _ in range(2)]
+    for sim in sims:
+        sim.run(warm + steps)
+    failed = sims[1]
+    failed.bonds.strength[:, :3] = 1e-9
+    failed.bonds.strength[:, 3:] = 1e-12
+    failed.run(10)
+    row = dict(code="bondem-failure", threads=threads, n_spheres=failed.particles.n,
+               n_interactions=len(pairs), steps=steps, preload_steps=warm + steps,
+               intact_after_failure=int(np.sum(failed.bonds.intact)),
+               contacts_intact=len(sims[0].contacts()["i"]),
+               contacts_failed=len(failed.contacts()["i"]))
+    for key, sim in (("intact", sims[0]), ("failed", failed)):
+        t0 = time.perf_counter()
+        sim.run(steps)
+        row[f"ps_per_s_{key}"] = sim.particles.n * steps / (time.perf_counter() - t0)
+    row["failed_over_intact"] = row["ps_per_s_failed"] / row["ps_per_s_intact"]
+    row["seconds"] = row["n_spheres"] * steps / row["ps_per_s_failed"]
+    return row
 
 
 def run_bondem(stem: Path, pairs: np.ndarray, dt: float, threads: int, warm: int,
@@ -276,6 +312,9 @@ def main(argv=None) -> int:
                     help="YADE's InsertionSortCollider.targetInterv (YADE's default: 100)")
     ap.add_argument("--constant", action="store_true",
                     help="bondem: the mean pair's stiffnesses for every bond")
+    ap.add_argument("--failure", action="store_true",
+                    help="also bondem's throughput after failure: the loaded sample with its "
+                         "bonds broken against the intact one at the same stage")
     ap.add_argument("--no-yade", action="store_true")
     ap.add_argument("--no-bondem", action="store_true")
     ap.add_argument("--json", type=Path, default=None, help="also write the rows as JSON")
@@ -299,6 +338,9 @@ def main(argv=None) -> int:
             rows += [(("bondem", t), run_bondem(stem, pairs, dt, t, a.warm, a.steps,
                                                 a.sample, a.constant))
                      for t in a.threads]
+        if a.failure and not a.no_bondem:
+            rows += [(("bondem-failure", t), run_failure(stem, pairs, dt, t, a.warm, a.steps))
+                     for t in a.threads]
         for key, row in rows:
             if row is None:
                 continue
@@ -313,6 +355,8 @@ def main(argv=None) -> int:
           "(YADE) / bond-step (bondem) | YADE / bondem | vs 1 thread | cpu_frac | load |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for key, r in best.items():
+        if key[0] == "bondem-failure":
+            continue
         vs_y = f"{yad['ns_per_step_unit'] / r['ns_per_step_unit']:.2f}" if yad else "-"
         vs_1 = (f"{b1['seconds'] / b1['steps'] / (r['seconds'] / r['steps']):.2f}"
                 if key[0] == "bondem" and b1 else "-")
@@ -325,6 +369,18 @@ def main(argv=None) -> int:
               f"{yad['n_real_interactions']:.0f} real, cpu_frac {yad['cpu_frac']:.2f})")
     if yad and b1:
         physics_table(yad, b1)
+    fail = [r for key, r in best.items() if key[0] == "bondem-failure"]
+    if fail:
+        print("\nthroughput after failure: the sample loaded for the run's steps, its bonds "
+              "then broken (the compressed ones now contacts), against the intact sample at "
+              "the same stage (particle-steps/s of the next timed steps)")
+        print("| threads | bonds intact after failure | contacts intact / failed | ps/s intact "
+              "| ps/s failed | failed / intact |")
+        print("|---|---|---|---|---|---|")
+        for r in fail:
+            print(f"| {r['threads']} | {r['intact_after_failure']} of {r['n_interactions']} | "
+                  f"{r['contacts_intact']} / {r['contacts_failed']} | {r['ps_per_s_intact']:.3g} "
+                  f"| {r['ps_per_s_failed']:.3g} | {r['failed_over_intact']:.2f} |")
     print(f"# done {time.strftime('%H:%M:%S UTC', time.gmtime())}, load {load1():.2f}")
     if a.json:
         a.json.write_text(json.dumps(list(best.values()), indent=1))
