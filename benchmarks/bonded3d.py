@@ -194,7 +194,9 @@ def build_bondem(xyzr: np.ndarray, pairs: np.ndarray, dt: float, threads: int,
     sim.add_wall(PlaneWall((0.0, 0.0, zbot), (0.0, 0.0, 1.0), material=smooth))
     sim.add_wall(PlaneWall((0.0, 0.0, ztop), (0.0, 0.0, -1.0), velocity=(0.0, 0.0, -VEL),
                            material=smooth))
-    sim.bond(pairs, BondModel(LinearElastic(kn, kt, kb, ktw),
+    # no bond dashpots (YADE's CohFrictPhys has none; the 4th positional argument of
+    # LinearElastic is the damping ratio, which this call once received ktw as)
+    sim.bond(pairs, BondModel(LinearElastic(kn, kt, kb, damping_ratio=0.0, ktw=ktw),
                               Unbreakable() if criterion is None else criterion))
     if not constant:  # YADE's per-pair stiffnesses, bond by bond
         par = sim.bonds.par
