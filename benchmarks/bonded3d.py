@@ -4,7 +4,8 @@ plates; bondem's 3D bond beside YADE's CohFrictMat, side by side in one run, sam
 The case (issue 33, "Speed"): the settled pile of ``settle3d.py`` (``peers3d/gen_packing3d.py``,
 radii U[0.8, 1.2] mm, 2500 kg/m³) cropped to the ``--n`` ≈ 10 300 target (10 238 spheres,
 ``gen_packing3d.tile``), every pair with d < ``DETECT`` (R1 + R2) bonded (about 20 470
-bonds: the overlapping pairs of the pile and those within 1e-6 of touching), unbreakable; a
+bonds: the overlapping pairs of the pile and those within 1e-6 of touching), unbreakable,
+without dashpots (YADE's have none); a
 frictionless plane under the lowest sphere (z = min(z - r)), fixed, and one on the highest
 (z = max(z + r)), moving down at ``VEL`` = 0.01 m/s; free sides, no gravity, Cundall local
 damping 0.2, dt = 0.5 × YADE's PWaveTimeStep = 0.5 R_min / sqrt(E/ρ) = 2.0 µs in both codes.
@@ -62,9 +63,13 @@ and verletDist = 0.1 R_min (YADE's default 0.5 R_min lists 115 000 potential pai
 of 50 000 for the InteractionLoop to visit): the collider runs twice in a run of 400 steps
 (the bonding step included). ``--yade-verlet -0.5 --yade-target-interv 100`` gives YADE's defaults.
 
+``--failure`` adds the throughput after failure (issue 33: >= 90 % of before): the loaded
+sample with its bonds broken against the intact one at the same stage (``run_failure``).
+
 Usage: python benchmarks/bonded3d.py [--n 10300] [--steps 1000] [--yade-steps 300]
-       [--warm 100] [--sample 100] [--threads 1 2] [--repeats 2] [--constant] [--no-yade]
-       [--no-bondem] [--yade-verlet -0.1] [--yade-target-interv -1] [--json rows.json]
+       [--warm 100] [--sample 100] [--threads 1 2] [--repeats 2] [--constant] [--failure]
+       [--no-yade] [--no-bondem] [--yade-verlet -0.1] [--yade-target-interv -1]
+       [--json rows.json]
 """
 
 from __future__ import annotations
