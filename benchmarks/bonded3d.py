@@ -220,8 +220,8 @@ def run_failure(stem: Path, pairs: np.ndarray, dt: float, threads: int, warm: in
     of 1e30 N, N m: never reached, the criterion code of ``Unbreakable``). Then one copy's
     strengths drop to 1e-9 N and 1e-12 N m and it runs 10 steps: every loaded bond breaks,
     the compressed ones hand over to contacts that carry their load (the contact law from
-    where the bond stood). Both copies are then timed for ``steps`` steps: the intact
-    sample and the failed one at the same stage of the same test."""
+    where the bond stood). Both copies are then timed for ``steps`` steps, in turn by
+    quarters: the intact sample and the failed one at the same stage of the same test."""
     from bondem.bonds import Thresholds
 
     xyzr = np.loadtxt(stem.with_suffix(".txt"))
@@ -238,10 +238,14 @@ def run_failure(stem: Path, pairs: np.ndarray, dt: float, threads: int, warm: in
                intact_after_failure=int(np.sum(failed.bonds.intact)),
                contacts_intact=len(sims[0].contacts()["i"]),
                contacts_failed=len(failed.contacts()["i"]))
-    for key, sim in (("intact", sims[0]), ("failed", failed)):
-        t0 = time.perf_counter()
-        sim.run(steps)
-        row[f"ps_per_s_{key}"] = sim.particles.n * steps / (time.perf_counter() - t0)
+    wall = {"intact": 0.0, "failed": 0.0}
+    for _ in range(4):  # in turn, a quarter of the steps each time: the machine's drift
+        for key, sim in (("intact", sims[0]), ("failed", failed)):
+            t0 = time.perf_counter()
+            sim.run(steps // 4)
+            wall[key] += time.perf_counter() - t0
+    for key, w in wall.items():
+        row[f"ps_per_s_{key}"] = failed.particles.n * 4 * (steps // 4) / w
     row["failed_over_intact"] = row["ps_per_s_failed"] / row["ps_per_s_intact"]
     row["seconds"] = row["n_spheres"] * steps / row["ps_per_s_failed"]
     return row
