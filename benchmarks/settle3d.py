@@ -25,7 +25,8 @@ The machine's speed drifts (shared virtual cores): the codes run in turn ``--rep
 times and each row keeps its fastest run; the load average is printed with every run.
 
 Usage: python benchmarks/settle3d.py [--steps 2000] [--yade-steps 300] [--repeats 2]
-       [--threads 1 2] [--check] [--scaling [--sizes 10000 100000 1000000]]
+       [--threads 1 2] [--check] [--scaling [--sizes 10000 100000 1000000]
+       [--scaling-rounds 1]]
        [--no-lammps] [--no-yade] [--json rows.json]
 """
 
@@ -235,16 +236,21 @@ def scaling_child(n: int, P: dict, steps: int, chunks: int, threads: int) -> Non
                           load1=load1())))
 
 
-def scaling(sizes, steps: int, chunks: int, threads: int) -> list[dict]:
-    rows = []
-    for n in sizes:
-        out = subprocess.run([sys.executable, __file__, "--child", str(n), "--steps",
-                              str(steps), "--chunks", str(chunks), "--threads", str(threads)],
-                             capture_output=True, text=True, check=True)
-        row = json.loads(out.stdout.strip().splitlines()[-1])
-        print(json.dumps(row), flush=True)
-        rows.append(row)
-    return rows
+def scaling(sizes, steps: int, chunks: int, threads: int, rounds: int = 1) -> list[dict]:
+    """Each size in its own process, the sizes in turn ``rounds`` times; each size keeps
+    its fastest round (the machine's speed drifts between the minutes the sizes take, so
+    one pass can put a slow phase on one size only)."""
+    best: dict[int, dict] = {}
+    for _ in range(rounds):
+        for n in sizes:
+            out = subprocess.run([sys.executable, __file__, "--child", str(n), "--steps",
+                                  str(steps), "--chunks", str(chunks), "--threads",
+                                  str(threads)], capture_output=True, text=True, check=True)
+            row = json.loads(out.stdout.strip().splitlines()[-1])
+            print(json.dumps(row), flush=True)
+            if n not in best or row["ns_per_particle_step"] < best[n]["ns_per_particle_step"]:
+                best[n] = row
+    return [best[n] for n in sizes]
 
 
 # ---------------------------------------------------------------------------- main
@@ -281,6 +287,8 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", type=int, nargs="+", default=[10_000, 100_000, 1_000_000])
     ap.add_argument("--scaling-steps", type=int, default=200)
     ap.add_argument("--chunks", type=int, default=2)
+    ap.add_argument("--scaling-rounds", type=int, default=1,
+                    help="the sizes in turn this many times, each keeping its fastest")
     ap.add_argument("--json", type=Path, default=None, help="also write the rows as JSON")
     ap.add_argument("--child", type=int, default=None, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
@@ -322,7 +330,7 @@ def main(argv=None) -> int:
               f"{r['rebuilds']} | {r['load1']:.2f} |")
     out["rows"] = list(best.values())
     if a.scaling:
-        sc = scaling(a.sizes, a.scaling_steps, a.chunks, 1)
+        sc = scaling(a.sizes, a.scaling_steps, a.chunks, 1, a.scaling_rounds)
         ref = sc[0]["ns_per_particle_step"]
         print("\n| spheres | ns per particle-step | relative | bytes per sphere | "
               "listed pairs per sphere | contacts per sphere |")
