@@ -431,3 +431,50 @@ def test_the_pass_applies_the_conjugate_and_dashpot_loads_of_the_geometry():
     np.testing.assert_allclose(t[0], t1 + s1, rtol=0, atol=1e-12 * scale * R)
     np.testing.assert_allclose(t[1], t2 + s2, rtol=0, atol=1e-12 * scale * R)
     assert np.abs(g1).max() > 1e-3 * np.abs(f1).max()  # the dashpots act in this state
+
+
+def test_the_vector_stages_of_the_pass_are_the_scalar_geometry_bit_for_bit():
+    """The pass computes its bonds in SIMD stages (``spheres.bonds.batch``); its measures are
+    the operations of ``geometry.kinematics`` and must be its bits, for bonds whose rotation
+    takes the series of the log (θ < 2e-3) and for those beyond it (the exact log), in
+    several groups: 150 separate bonded pairs (3 groups of 64), every third rotated by
+    ~0.3 rad after bonding, the others by ~1e-4 rad, all stretched and sheared at random.
+    Their loads are the separately tested ``geometry.loads`` to round-off (1e-12 of the
+    largest: the fused loads sum in another order), and no bond is left unloaded."""
+    from bondem.spheres.bonds import geometry as G
+    from bondem.spheres.bonds import layout as BL
+
+    rng = np.random.default_rng(3)
+    n = 150
+    x1 = np.stack([np.arange(n) * 5 * R, np.zeros(n), np.zeros(n)], 1)
+    x2 = x1 + [2 * R, 0.0, 0.0] + rng.uniform(-0.05 * R, 0.05 * R, (n, 3))
+    q = [quat(rng.uniform(-1, 1, 3)) for _ in range(2 * n)]
+    sim = Simulation(bondem.contact.Linear(kn=1e4, friction=0.5), dt=DT)
+    sim.add_particles(np.vstack([x1, x2]), R * rng.uniform(0.8, 1.0, 2 * n), density=RHO,
+                      q=q)
+    sim.bond(np.stack([np.arange(n), np.arange(n) + n], 1), BondModel(law(), Unbreakable()))
+    sim.prescribe(np.arange(2 * n), velocity=(0.0, 0.0, 0.0), omega=(0.0, 0.0, 0.0))
+    p = sim.particles
+    ref = sim.bonds.ref.copy()
+    angle = np.where(np.arange(n) % 3 == 0, 0.3, 1e-4)
+    for k in range(n):
+        p.x[n + k] += rng.uniform(-2e-3, 2e-3, 3) * R
+        axis = rng.normal(size=3)
+        p.q[n + k] = compose(Rotation.from_quat(p.q[n + k][[1, 2, 3, 0]]).as_rotvec(),
+                             angle[k] * axis / np.linalg.norm(axis))
+    sim.compute_forces()
+    b = sim.bonds
+    k_law = (KN, KT, KB, KTW)
+    scale = np.abs(p.force).max()
+    assert scale > 0.0
+    for k in range(n):
+        # the compiled scalar kinematics on the raw state (``measures`` renormalises q)
+        m = G._kin(p.x[k], p.x[n + k], p.q[k], p.q[n + k], G._row(ref[k]))
+        assert b.dn[k] == m[3] - ref[k, BL.R_D0]
+        assert np.array_equal(b.dt[k], m[10:13]) and np.array_equal(b.phi[k], m[14:17])
+        f1, t1, t2 = G.loads(p.x[k], p.x[n + k], p.q[k], p.q[n + k], ref[k], k_law)
+        np.testing.assert_allclose(p.force[k], f1, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(p.torque[k], t1, rtol=0, atol=1e-12 * scale * R)
+        np.testing.assert_allclose(p.torque[n + k], t2, rtol=0, atol=1e-12 * scale * R)
+    theta = np.linalg.norm(b.phi, axis=1)
+    assert (theta > 0.2).sum() == 50 and (theta < 2e-3).sum() == 100  # both branches taken

@@ -43,8 +43,9 @@ motion, from the dissipation function D = ½c_n ρ_n² + ½c_t|ρ_t|² + ½c_b|P
 along y_n = c_n ρ_n, y_t = c_t ρ_t, y_φ = c_b P ρ_φ + c_tw (u·ρ_φ) u, dissipate -2D <= 0,
 and, D vanishing on rigid motions, exert no net force nor net moment.
 
-The compiled kernels use the scalar functions (``kinematics``, ``conjugate_loads``,
-``objective_rates``, ``dashpot_particle_loads``); the array functions below them
+The compiled kernels use the scalar functions (``kinematics``, ``relative_rotation``,
+``objective_rates``; the bond pass runs their operations and those of ``conjugate_loads`` and
+``dashpot_particle_loads`` in the vector stages of ``batch``); the array functions below them
 (``reference``, ``measures``, ``energy``, ``loads``, ``rates``, ``dashpot_loads``) are for
 users and tests.
 """
@@ -237,40 +238,6 @@ def dashpot_particle_loads(yn, ytx, yty, ytz, yfx, yfy, yfz, ux, uy, uz, d, r1x,
     kx, ky, kz = yfx + cc * bx, yfy + cc * by, yfz + cc * bz
     return (fx, fy, fz, c1x + hx - kx, c1y + hy - ky, c1z + hz - kz,
             hx - c2x + kx, hy - c2y + ky, hz - c2z + kz)
-
-
-@keyed
-@njit(cache=True)  # (numba's inliner refuses a call of this many arguments; LLVM inlines it)
-def bond_particle_loads(N, tx, ty, tz, bx, by, bz, mt, yn, ytx, yty, ytz, yfx, yfy, yfz, ux,
-                        uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz,
-                        cc):
-    """``conjugate_loads`` of (N, T, M_b, M_t) plus ``dashpot_particle_loads`` of (y_n, y_t,
-    y_φ) in one pass (the kernel's: the shared cross products once): (F1 (3) [N], τ1 (3),
-    τ2 (3) [N m]); F2 = -F1. With A = g + y_φ + c φ×(φ×(g + y_φ)), B = ½ φ × g,
-    T' = T + P y_t: τ1 = r1 × T' + ½ δt × y_t - A - B, τ2 = -r2 × T' + ½ δt × y_t + A - B."""
-    pt = px * ux + py * uy + pz * uz
-    pbx, pby, pbz = px - pt * ux, py - pt * uy, pz - pt * uz
-    yu = ytx * ux + yty * uy + ytz * uz
-    Tx, Ty, Tz = tx + ytx - yu * ux, ty + yty - yu * uy, tz + ytz - yu * uz  # T + P y_t
-    a = 1.0 - s / d
-    inv_d = 1.0 / d
-    e = yu * inv_d
-    fx = (N + yn) * ux + a * Tx - e * dtx + (mt * pbx - pt * bx) * inv_d
-    fy = (N + yn) * uy + a * Ty - e * dty + (mt * pby - pt * by) * inv_d
-    fz = (N + yn) * uz + a * Tz - e * dtz + (mt * pbz - pt * bz) * inv_d
-    gx, gy, gz = bx + mt * ux, by + mt * uy, bz + mt * uz
-    hx, hy, hz = gx + yfx, gy + yfy, gz + yfz
-    ax, ay, az = _cross(px, py, pz, hx, hy, hz)
-    ax, ay, az = _cross(px, py, pz, ax, ay, az)
-    Ax, Ay, Az = hx + cc * ax, hy + cc * ay, hz + cc * az
-    Bx, By, Bz = _cross(px, py, pz, gx, gy, gz)
-    Bx, By, Bz = 0.5 * Bx, 0.5 * By, 0.5 * Bz
-    sx, sy, sz = _cross(dtx, dty, dtz, ytx, yty, ytz)
-    sx, sy, sz = 0.5 * sx - Bx, 0.5 * sy - By, 0.5 * sz - Bz
-    c1x, c1y, c1z = _cross(r1x, r1y, r1z, Tx, Ty, Tz)
-    c2x, c2y, c2z = _cross(r2x, r2y, r2z, Tx, Ty, Tz)
-    return (fx, fy, fz, c1x + sx - Ax, c1y + sy - Ay, c1z + sz - Az,
-            sx - c2x + Ax, sy - c2y + Ay, sz - c2z + Az)
 
 
 @keyed

@@ -7,8 +7,13 @@ Bonds are evaluated before the pair contacts of the same step: a bond that break
 pair's row of the contact list (``H3_BOND``) so that the contact law acts on it in the very
 same step, from where the bond stood (``broken_offset``).
 
+A group of GROUP bonds runs in four loops (``batch``): its particles' state gathered into a
+scratch block, the measures and the linear law in SIMD lanes, this module's law loop
+(criterion, damage, plasticity, failure, dashpots, records; one bond at a time), then the
+particle loads in SIMD lanes again; the same operations as one scalar loop, so the same bits.
+
 Parallel and bitwise reproducible, as the sphere pairs (``spheres.forces``): compute, then
-reduce. The bonds run in groups of GROUP (``prange``); each writes its loads into its own
+reduce. The groups run in tasks of TASK (``prange``); each bond writes its loads into its own
 row of ``bload`` (force on particle 1, torques on 1 and 2), its energy terms into its
 columns of ``bacc``, its events into ``bev``; the particle pass (``spheres.kick``) adds
 each particle's bond rows in increasing bond index before any pair load (``bond_loads``).
@@ -38,16 +43,13 @@ from ...contact.pair import C_KN
 from ...kernel_cache import keyed
 from ..pair import H3_BOND
 from ..quaternion import qrotate
+from . import batch as B
 from . import layout as L
-from .geometry import (
-    bond_particle_loads,
-    kinematics,
-    objective_rates,
-    set_reference,
-)
+from .batch import GROUP, elastic_stage, gather, loads_stage, redo_rotation
+from .geometry import objective_rates, set_reference
 from .plasticity import A_EI, mid_frame, plastic_flow
 
-GROUP = 64  # bonds per group of the parallel pass (fixed: not per thread)
+TASK = 4  # groups of a task of the parallel pass: one scratch block each (``batch``)
 BONDED = -1.0  # ``H3_BOND`` of a pair under an intact bond (the contact law skips it)
 # ``bij`` columns (nb, NBIJ) int64: the particles' rows in the internal order, the law code
 J_P1 = 0
@@ -88,17 +90,23 @@ def handover_energy(law, c, r1, r2, d0, d):
 @keyed
 @njit(cache=True)
 def _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, law, coef,
-           mat, bload, bacc, bev):
-    """The bonds of group g (module doc); returns (dashpot dissipation [J], events)."""
+           mat, bload, bacc, bev, w):
+    """The bonds of group g (module doc; the stages of ``batch``, w their scratch block);
+    returns (dashpot dissipation [J], events)."""
     nb = bint.shape[0]
     e_group = 0.0
     events = 0
-    for b in range(g * GROUP, min(nb, (g + 1) * GROUP)):
+    lo = g * GROUP
+    m = min(nb, lo + GROUP) - lo
+    G = GROUP
+    gather(lo, m, bij, x, q, rec, w)
+    elastic_stage(m, w)
+    for k in range(m):
+        b = lo + k
         i = bij[b, J_P1]
         j = bij[b, J_P2]
         code = bij[b, J_CODE]
-        for c in range(L.NLOAD):
-            bload[b, c] = 0.0
+        w[B.ACT * G + k] = 0.0
         if code < 0:  # broken
             if bint[b, L.I_REBOND] == 1 and commit:
                 dx = x[i, 0] - x[j, 0]
@@ -112,12 +120,16 @@ def _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, l
                     bev[b] = EV_REBOND
                     events |= EV_REBOND
             continue
-        (ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz, theta,
-         cc) = kinematics(x[i, 0], x[i, 1], x[i, 2], x[j, 0], x[j, 1], x[j, 2], q[i, 0], q[i, 1],
-                        q[i, 2], q[i, 3], q[j, 0], q[j, 1], q[j, 2], q[j, 3], rec, b)
-        dn = d - rec[b, L.REF + L.R_D0]
-        pt = px * ux + py * uy + pz * uz  # twist φ_t, bending φ_b
-        pbx, pby, pbz = px - pt * ux, py - pt * uy, pz - pt * uz
+        if w[B.SN * G + k] >= B.SERIES_SN:  # a rotation beyond the series: its exact log
+            redo_rotation(w, k, q, i, j, rec, b)
+        ux, uy, uz = w[B.U * G + k], w[(B.U + 1) * G + k], w[(B.U + 2) * G + k]
+        d = w[B.D * G + k]
+        dtx, dty, dtz = w[B.DT * G + k], w[(B.DT + 1) * G + k], w[(B.DT + 2) * G + k]
+        px, py, pz = w[B.PHI * G + k], w[(B.PHI + 1) * G + k], w[(B.PHI + 2) * G + k]
+        theta = w[B.TH * G + k]
+        dn = w[B.DN * G + k]
+        pt = w[B.PT * G + k]
+        pbx, pby, pbz = w[B.PB * G + k], w[(B.PB + 1) * G + k], w[(B.PB + 2) * G + k]
         kn = rec[b, L.PAR + L.P_KN]
         kt = rec[b, L.PAR + L.P_KT]
         kb = rec[b, L.PAR + L.P_KB]
@@ -125,8 +137,11 @@ def _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, l
         kind = code & 15
         inel = code >> 4
         ev = 0
-        e0 = 0.5 * (kn * dn * dn + kt * (dtx * dtx + dty * dty + dtz * dtz)
-                    + kb * (pbx * pbx + pby * pby + pbz * pbz) + ktw * pt * pt)
+        e0 = w[B.E0 * G + k]
+        N = w[B.N * G + k]
+        tx, ty, tz = w[B.T * G + k], w[(B.T + 1) * G + k], w[(B.T + 2) * G + k]
+        bx, by, bz = w[B.MB * G + k], w[(B.MB + 1) * G + k], w[(B.MB + 2) * G + k]
+        W = w[B.MT * G + k]
         if inel == PLASTIC:
             ew, ex, ey, ez = mid_frame(q, i, j, rec, b, px, py, pz)
             (N, tx, ty, tz, bx, by, bz, W, kap, tn, tt, tb, tw, broken, flowed, wtx, wty, wtz,
@@ -140,16 +155,9 @@ def _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, l
                                + ((bx * bx + by * by + bz * bz) / kb if kb > 0.0 else 0.0)
                                + (W * W / ktw if ktw > 0.0 else 0.0))
         else:
-            wtx = wty = wtz = wbx = wby = wbz = 0.0
-            N = kn * dn
-            tx, ty, tz = kt * dtx, kt * dty, kt * dtz
-            bx, by, bz = kb * pbx, kb * pby, kb * pbz
-            W = ktw * pt
-            Tm = math.sqrt(tx * tx + ty * ty + tz * tz)
-            Bm = math.sqrt(bx * bx + by * by + bz * bz)
             kap, tn, tt, tb, tw = kappa_terms4_inv(
-                kind, N, Tm, Bm, W, rec[b, L.Q_FN], rec[b, L.Q_FC], rec[b, L.Q_FT],
-                rec[b, L.Q_MB], rec[b, L.Q_MT], rec[b, L.PAR + L.P_TANPHI])
+                kind, N, w[B.TM * G + k], w[B.BM * G + k], W, rec[b, L.Q_FN], rec[b, L.Q_FC],
+                rec[b, L.Q_FT], rec[b, L.Q_MB], rec[b, L.Q_MT], rec[b, L.PAR + L.P_TANPHI])
             if inel == BRITTLE:
                 broken = kap >= 0.0
                 e_release = e0
@@ -217,10 +225,13 @@ def _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, l
         ctw = rec[b, L.PAR + L.P_CTW]
         yn = ytx = yty = ytz = yfx = yfy = yfz = 0.0
         if cn != 0.0 or ct != 0.0 or cb != 0.0 or ctw != 0.0:
+            r1x, r1y, r1z = w[B.R1 * G + k], w[(B.R1 + 1) * G + k], w[(B.R1 + 2) * G + k]
+            r2x, r2y, r2z = w[B.R2 * G + k], w[(B.R2 + 1) * G + k], w[(B.R2 + 2) * G + k]
             rn, rtx, rty, rtz, rfx, rfy, rfz = objective_rates(
                 v[i, 0], v[i, 1], v[i, 2], v[j, 0], v[j, 1], v[j, 2], omega[i, 0],
                 omega[i, 1], omega[i, 2], omega[j, 0], omega[j, 1], omega[j, 2], ux, uy, uz,
-                d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz, cc)
+                d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, w[B.S * G + k], px, py, pz,
+                w[B.CC * G + k])
             ru = rfx * ux + rfy * uy + rfz * uz
             yn = cn * rn
             ytx, yty, ytz = ct * rtx, ct * rty, ct * rtz
@@ -238,6 +249,9 @@ def _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, l
                 bst[o, b] = yn
                 bst[o + 1, b], bst[o + 2, b], bst[o + 3, b] = ytx, yty, ytz
                 bst[o + 4, b], bst[o + 5, b], bst[o + 6, b] = yfx, yfy, yfz
+            w[B.Y * G + k] = yn
+            w[(B.Y + 1) * G + k], w[(B.Y + 2) * G + k], w[(B.Y + 3) * G + k] = ytx, yty, ytz
+            w[(B.Y + 4) * G + k], w[(B.Y + 5) * G + k], w[(B.Y + 6) * G + k] = yfx, yfy, yfz
         if keep:  # the user's loads: elastic plus dashpot, ⟂ u parts for T and M_b
             yu = ytx * ux + yty * uy + ytz * uz
             fu = yfx * ux + yfy * uy + yfz * uz
@@ -249,29 +263,25 @@ def _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, l
             bst[L.S_MB + 1, b] = by + yfy - fu * uy
             bst[L.S_MB + 2, b] = bz + yfz - fu * uz
             bst[L.S_MT, b] = W + fu
-        (f1x, f1y, f1z, a1x, a1y, a1z, a2x, a2y, a2z) = bond_particle_loads(
-            N, tx, ty, tz, bx, by, bz, W, yn, ytx, yty, ytz, yfx, yfy, yfz, ux, uy, uz, d,
-            r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz, cc)
+        w[B.ACT * G + k] = 1.0
+        if inel != BRITTLE:  # the law loop's loads for the loads stage
+            w[B.N * G + k] = N
+            w[B.T * G + k], w[(B.T + 1) * G + k], w[(B.T + 2) * G + k] = tx, ty, tz
+            w[B.MB * G + k], w[(B.MB + 1) * G + k], w[(B.MB + 2) * G + k] = bx, by, bz
+            w[B.MT * G + k] = W
         if inel == PLASTIC:
             # the plastic vectors turn with the pair (their components are fixed in the mid
             # frame): the power of T on d(δt - w_t) has the term ω_m·(w_t × T), i.e. the
             # torque ½ w_t × T on each particle (and ½ w_b × M_b): with it the loads have no
             # net moment (T ∥ δt - w_t), as the elastic ones (w = 0)
-            hx = 0.5 * (wty * tz - wtz * ty + wby * bz - wbz * by)
-            hy = 0.5 * (wtz * tx - wtx * tz + wbz * bx - wbx * bz)
-            hz = 0.5 * (wtx * ty - wty * tx + wbx * by - wby * bx)
-            a1x += hx
-            a1y += hy
-            a1z += hz
-            a2x += hx
-            a2y += hy
-            a2z += hz
-        bload[b, 0], bload[b, 1], bload[b, 2] = f1x, f1y, f1z
-        bload[b, 3], bload[b, 4], bload[b, 5] = a1x, a1y, a1z
-        bload[b, 6], bload[b, 7], bload[b, 8] = a2x, a2y, a2z
+            w[B.H * G + k] = 0.5 * (wty * tz - wtz * ty + wby * bz - wbz * by)
+            w[(B.H + 1) * G + k] = 0.5 * (wtz * tx - wtx * tz + wbz * bx - wbx * bz)
+            w[(B.H + 2) * G + k] = 0.5 * (wtx * ty - wty * tx + wbx * by - wby * bx)
+            w[B.ACT * G + k] = 2.0
         if ev != 0:
             bev[b] = ev
         events |= ev
+    loads_stage(lo, m, w, bload)
     return e_group, events
 
 
@@ -374,11 +384,13 @@ def bond_pass(x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, l
         return
     ng = gev.shape[0]
     egroup = np.zeros(ng)
-    for g in prange(ng):
-        e, ev = _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit,
-                       law, coef, mat, bload, bacc, bev)
-        egroup[g] = e
-        gev[g] = ev
+    for t in prange((ng + TASK - 1) // TASK):  # (any split gives the same bits)
+        w = np.empty(B.NROW * GROUP)  # the task's scratch block (``batch``)
+        for g in range(t * TASK, min(ng, (t + 1) * TASK)):
+            e, ev = _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record,
+                           commit, law, coef, mat, bload, bacc, bev, w)
+            egroup[g] = e
+            gev[g] = ev
     for g in range(ng):
         benergy[L.B_DAMP] += egroup[g]
     shared_part(x, q, radius, rec, bij, bint, bst, start, partner, hist, step, log, info,
