@@ -33,9 +33,14 @@ import math
 from numba import njit
 
 from ...kernel_cache import keyed
-from ..quaternion import qmul, qrotate
 from . import layout as L
-from .geometry import _cross, c_series, relative_rotation
+from .geometry import (
+    _cross,
+    lever_geometry,
+    log_series,
+    relative_quaternion,
+    relative_rotation,
+)
 
 GROUP = 64  # bonds per group of the parallel pass (fixed: not per thread)
 SERIES_SN = 1e-3  # |v| of the relative quaternion below which its log is the series
@@ -163,48 +168,28 @@ def gather(lo, m, bij, x, q, rec, w):
 @keyed
 @njit(cache=True, error_model="numpy")
 def elastic_stage(m, w):
-    """The measures and the linear law of the m gathered bonds (module doc): the operations of
-    ``geometry.kinematics`` with the series branch of ``relative_rotation`` (SN tells the law
-    loop where it does not hold), then ``elastic_terms``."""
+    """The measures and the linear law of the m gathered bonds (module doc): those of
+    ``geometry.kinematics`` (its ``lever_geometry`` and, for the rotation, the series
+    ``log_series`` of ``relative_rotation``: SN tells the law loop where it does not hold),
+    then ``elastic_terms``."""
     g = GROUP
     for k in range(m):
-        dx = w[X2 * g + k] - w[X1 * g + k]
-        dy = w[(X2 + 1) * g + k] - w[(X1 + 1) * g + k]
-        dz = w[(X2 + 2) * g + k] - w[(X1 + 2) * g + k]
-        d = math.sqrt(dx * dx + dy * dy + dz * dz)
-        inv = 1.0 / d
-        ux, uy, uz = dx * inv, dy * inv, dz * inv
-        q1w, q1x = w[Q1 * g + k], w[(Q1 + 1) * g + k]
-        q1y, q1z = w[(Q1 + 2) * g + k], w[(Q1 + 3) * g + k]
-        q2w, q2x = w[Q2 * g + k], w[(Q2 + 1) * g + k]
-        q2y, q2z = w[(Q2 + 2) * g + k], w[(Q2 + 3) * g + k]
-        l1 = w[(RF + L.R_L1) * g + k]
-        l2 = w[(RF + L.R_L2) * g + k]
-        r1x, r1y, r1z = qrotate(q1w, q1x, q1y, q1z, w[(RF + L.R_B1) * g + k],
-                                w[(RF + L.R_B1 + 1) * g + k], w[(RF + L.R_B1 + 2) * g + k])
-        r2x, r2y, r2z = qrotate(q2w, q2x, q2y, q2z, w[(RF + L.R_B2) * g + k],
-                                w[(RF + L.R_B2 + 1) * g + k], w[(RF + L.R_B2 + 2) * g + k])
-        r1x, r1y, r1z = l1 * r1x, l1 * r1y, l1 * r1z
-        r2x, r2y, r2z = l2 * r2x, l2 * r2y, l2 * r2z
-        ex = dx + r2x - r1x  # I2 - I1
-        ey = dy + r2y - r1y
-        ez = dz + r2z - r1z
-        s = ex * ux + ey * uy + ez * uz
-        # φ = log(q1 ⊗ c ⊗ q2*) by relative_rotation's series (w >= 0)
-        aw, ax, ay, az = qmul(q1w, q1x, q1y, q1z, w[(RF + L.R_C) * g + k],
-                              w[(RF + L.R_C + 1) * g + k], w[(RF + L.R_C + 2) * g + k],
-                              w[(RF + L.R_C + 3) * g + k])
-        rw, rx, ry, rz = qmul(aw, ax, ay, az, q2w, -q2x, -q2y, -q2z)
-        if rw < 0.0:
-            rw, rx, ry, rz = -rw, -rx, -ry, -rz
+        (ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s) = lever_geometry(
+            w[X1 * g + k], w[(X1 + 1) * g + k], w[(X1 + 2) * g + k], w[X2 * g + k],
+            w[(X2 + 1) * g + k], w[(X2 + 2) * g + k], w[Q1 * g + k], w[(Q1 + 1) * g + k],
+            w[(Q1 + 2) * g + k], w[(Q1 + 3) * g + k], w[Q2 * g + k], w[(Q2 + 1) * g + k],
+            w[(Q2 + 2) * g + k], w[(Q2 + 3) * g + k], w[(RF + L.R_L1) * g + k],
+            w[(RF + L.R_L2) * g + k], w[(RF + L.R_B1) * g + k], w[(RF + L.R_B1 + 1) * g + k],
+            w[(RF + L.R_B1 + 2) * g + k], w[(RF + L.R_B2) * g + k],
+            w[(RF + L.R_B2 + 1) * g + k], w[(RF + L.R_B2 + 2) * g + k])
+        rw, rx, ry, rz = relative_quaternion(
+            w[Q1 * g + k], w[(Q1 + 1) * g + k], w[(Q1 + 2) * g + k], w[(Q1 + 3) * g + k],
+            w[Q2 * g + k], w[(Q2 + 1) * g + k], w[(Q2 + 2) * g + k], w[(Q2 + 3) * g + k],
+            w[(RF + L.R_C) * g + k], w[(RF + L.R_C + 1) * g + k], w[(RF + L.R_C + 2) * g + k],
+            w[(RF + L.R_C + 3) * g + k])
         sn2 = rx * rx + ry * ry + rz * rz
-        iw = 1.0 / rw
-        t2 = sn2 * iw * iw
-        kk = 2.0 * iw * (1.0 - t2 * (1.0 / 3.0 - t2 * (0.2 - t2 / 7.0)))
         sn = math.sqrt(sn2)
-        theta = kk * sn
-        px, py, pz = kk * rx, kk * ry, kk * rz
-        dtx, dty, dtz = ex - s * ux, ey - s * uy, ez - s * uz
+        px, py, pz, theta, cc = log_series(rw, rx, ry, rz, sn2, sn)
         dn = d - w[(RF + L.R_D0) * g + k]
         w[U * g + k] = ux
         w[(U + 1) * g + k] = uy
@@ -224,7 +209,7 @@ def elastic_stage(m, w):
         w[(PHI + 1) * g + k] = py
         w[(PHI + 2) * g + k] = pz
         w[TH * g + k] = theta
-        w[CC * g + k] = c_series(theta * theta)
+        w[CC * g + k] = cc
         w[SN * g + k] = sn
         w[DN * g + k] = dn
         put_elastic(w, k, dn, dtx, dty, dtz, px, py, pz, ux, uy, uz, w[KS * g + k],

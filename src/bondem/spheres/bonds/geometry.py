@@ -97,27 +97,43 @@ def inverse_jacobian(px, py, pz, cc, gx, gy, gz, side):
     return gx + h * ax + cc * bx, gy + h * ay + cc * by, gz + h * az + cc * bz
 
 
+@njit(cache=True, inline="always")
+def relative_quaternion(q1w, q1x, q1y, q1z, q2w, q2x, q2y, q2z, cw, cx, cy, cz):
+    """q1 ⊗ c ⊗ q2* with w >= 0 (the relative rotation of ``relative_rotation``)."""
+    aw, ax, ay, az = qmul(q1w, q1x, q1y, q1z, cw, cx, cy, cz)
+    rw, rx, ry, rz = qmul(aw, ax, ay, az, q2w, -q2x, -q2y, -q2z)
+    if rw < 0.0:
+        return -rw, -rx, -ry, -rz
+    return rw, rx, ry, rz
+
+
+@njit(cache=True, inline="always")
+def log_series(rw, rx, ry, rz, sn2, sn):
+    """(φ, θ, c(θ)) of the relative quaternion (rw >= 0, |v|² = sn2, |v| = sn) by the series
+    that ``relative_rotation`` takes below |v| = 1e-3 (θ < 2e-3, a bond's usual rotation):
+    θ/|v| = 2 atan(t)/|v| = (2/w)(1 - t²/3 + t⁴/5 - t⁶/7), t = |v|/w (next term t⁸/9 <
+    2e-25), c(θ) its series; no atan2 and no cancellation, and no branch (``batch`` runs it in
+    SIMD lanes)."""
+    inv = 1.0 / rw
+    t2 = sn2 * inv * inv
+    k = 2.0 * inv * (1.0 - t2 * (1.0 / 3.0 - t2 * (0.2 - t2 / 7.0)))
+    theta = k * sn
+    return k * rx, k * ry, k * rz, theta, c_series(theta * theta)
+
+
 @keyed
 @njit(cache=True, inline="always")
 def relative_rotation(q1w, q1x, q1y, q1z, q2w, q2x, q2y, q2z, cw, cx, cy, cz):
     """φ = log(q1 ⊗ c ⊗ q2*) [rad] (3), θ = |φ| and c(θ) of the Jacobians, taken with w >= 0
     (|φ| <= π). c(θ) from the quaternion itself: (1 + cos θ)/sin θ = cot(θ/2) = w/|v|, so
     c = 1/θ² - w/(2 θ |v|) with no trigonometric call (``jacobian_coefficient`` is the same
-    function of θ)."""
-    aw, ax, ay, az = qmul(q1w, q1x, q1y, q1z, cw, cx, cy, cz)
-    rw, rx, ry, rz = qmul(aw, ax, ay, az, q2w, -q2x, -q2y, -q2z)
-    if rw < 0.0:
-        rw, rx, ry, rz = -rw, -rx, -ry, -rz
+    function of θ); below |v| = 1e-3 the series ``log_series``."""
+    rw, rx, ry, rz = relative_quaternion(q1w, q1x, q1y, q1z, q2w, q2x, q2y, q2z, cw, cx, cy,
+                                         cz)
     sn2 = rx * rx + ry * ry + rz * rz
     sn = math.sqrt(sn2)
-    if sn < 1e-3:  # θ < 2e-3, a bond's usual rotation: series, no atan2 and no cancellation
-        # θ/sn = 2 atan(t)/sn = (2/w)(1 - t²/3 + t⁴/5 - t⁶/7), t = sn/w (next term t⁸/9 <
-        # 2e-25); c(θ) its series
-        inv = 1.0 / rw
-        t2 = sn2 * inv * inv
-        k = 2.0 * inv * (1.0 - t2 * (1.0 / 3.0 - t2 * (0.2 - t2 / 7.0)))
-        theta = k * sn
-        return k * rx, k * ry, k * rz, theta, c_series(theta * theta)
+    if sn < 1e-3:
+        return log_series(rw, rx, ry, rz, sn2, sn)
     theta = 2.0 * math.atan2(sn, rw)
     k = theta / sn
     if theta < SERIES_BELOW:
@@ -125,6 +141,29 @@ def relative_rotation(q1w, q1x, q1y, q1z, q2w, q2x, q2y, q2z, cw, cx, cy, cz):
     else:
         cc = 1.0 / (theta * theta) - rw / (2.0 * theta * sn)
     return k * rx, k * ry, k * rz, theta, cc
+
+
+@njit(cache=True, inline="always")
+def lever_geometry(x1x, x1y, x1z, x2x, x2y, x2z, q1w, q1x, q1y, q1z, q2w, q2x, q2y, q2z, l1,
+                   l2, b1x, b1y, b1z, b2x, b2y, b2z):
+    """(u (3), d [m], r1 (3), r2 (3) [m], δt (3) [m], s [m]) of a bond with lever lengths l1,
+    l2 and body-frame directions b1, b2 (``kinematics``; ``batch`` runs it in SIMD lanes)."""
+    dx = x2x - x1x
+    dy = x2y - x1y
+    dz = x2z - x1z
+    d = math.sqrt(dx * dx + dy * dy + dz * dz)
+    inv = 1.0 / d
+    ux, uy, uz = dx * inv, dy * inv, dz * inv
+    r1x, r1y, r1z = qrotate(q1w, q1x, q1y, q1z, b1x, b1y, b1z)
+    r2x, r2y, r2z = qrotate(q2w, q2x, q2y, q2z, b2x, b2y, b2z)
+    r1x, r1y, r1z = l1 * r1x, l1 * r1y, l1 * r1z
+    r2x, r2y, r2z = l2 * r2x, l2 * r2y, l2 * r2z
+    ex = dx + r2x - r1x  # I2 - I1
+    ey = dy + r2y - r1y
+    ez = dz + r2z - r1z
+    s = ex * ux + ey * uy + ez * uz
+    return (ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, ex - s * ux, ey - s * uy,
+            ez - s * uz, s)
 
 
 @keyed
@@ -136,29 +175,16 @@ def kinematics(x1x, x1y, x1z, x2x, x2y, x2z, q1w, q1x, q1y, q1z, q2w, q2x, q2y, 
     theta, cc): u, d [m], the lever arms r1, r2 [m], δt [m], s = u·(I2 - I1) [m], φ [rad],
     θ = |φ| [rad] and the Jacobians' c(θ) [-]."""
     o = L.REF
-    dx = x2x - x1x
-    dy = x2y - x1y
-    dz = x2z - x1z
-    d = math.sqrt(dx * dx + dy * dy + dz * dz)
-    inv = 1.0 / d
-    ux, uy, uz = dx * inv, dy * inv, dz * inv
-    l1 = rec[b, o + L.R_L1]
-    l2 = rec[b, o + L.R_L2]
-    r1x, r1y, r1z = qrotate(q1w, q1x, q1y, q1z, rec[b, o + L.R_B1], rec[b, o + L.R_B1 + 1],
-                            rec[b, o + L.R_B1 + 2])
-    r2x, r2y, r2z = qrotate(q2w, q2x, q2y, q2z, rec[b, o + L.R_B2], rec[b, o + L.R_B2 + 1],
-                            rec[b, o + L.R_B2 + 2])
-    r1x, r1y, r1z = l1 * r1x, l1 * r1y, l1 * r1z
-    r2x, r2y, r2z = l2 * r2x, l2 * r2y, l2 * r2z
-    ex = dx + r2x - r1x  # I2 - I1
-    ey = dy + r2y - r1y
-    ez = dz + r2z - r1z
-    s = ex * ux + ey * uy + ez * uz
+    (ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s) = lever_geometry(
+        x1x, x1y, x1z, x2x, x2y, x2z, q1w, q1x, q1y, q1z, q2w, q2x, q2y, q2z,
+        rec[b, o + L.R_L1], rec[b, o + L.R_L2], rec[b, o + L.R_B1], rec[b, o + L.R_B1 + 1],
+        rec[b, o + L.R_B1 + 2], rec[b, o + L.R_B2], rec[b, o + L.R_B2 + 1],
+        rec[b, o + L.R_B2 + 2])
     px, py, pz, theta, cc = relative_rotation(
         q1w, q1x, q1y, q1z, q2w, q2x, q2y, q2z, rec[b, o + L.R_C], rec[b, o + L.R_C + 1],
         rec[b, o + L.R_C + 2], rec[b, o + L.R_C + 3])
-    return (ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, ex - s * ux, ey - s * uy,
-            ez - s * uz, s, px, py, pz, theta, cc)
+    return (ux, uy, uz, d, r1x, r1y, r1z, r2x, r2y, r2z, dtx, dty, dtz, s, px, py, pz,
+            theta, cc)
 
 
 @keyed
