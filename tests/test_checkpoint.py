@@ -451,6 +451,7 @@ def test_bonds_are_saved_as_their_record(tmp_path):
         doc = json.loads(z["manifest"].tobytes())
         node = doc["simulation"]["state"]["bonds"]["state"]
         assert set(node) == {"int", "record", "st"}
+        assert z[node["int"]["key"]].dtype == np.int32  # format 6 (32 B a bond)
         nb = len(sim.bonds)
         assert z[node["record"]["key"]].shape == (nb, BL.NREF + BL.NPAR)
         assert z[node["st"]["key"]].shape == (BL.NSTATE, nb)
@@ -463,9 +464,9 @@ def test_wrong_format_or_version_gives_a_clear_error(saved, tmp_path):
     def version(v):
         return lambda d: d.update(version=v)
 
-    newer = rewrite(saved, tmp_path / "v6.npz", version(6))
+    newer = rewrite(saved, tmp_path / "v7.npz", version(7))
     with pytest.raises(BondemInputError,
-                       match=r"format version 6 .*reads versions \(1, 2, 3, 4, 5\).*upgrade"):
+                       match=r"format version 7 .*reads versions \(1, 2, 3, 4, 5, 6\).*upgrade"):
         checkpoint.load(newer)
     for bad in (0, "1", None, 1.0):
         with pytest.raises(BondemInputError, match="format version .* not supported"):
@@ -544,3 +545,33 @@ def test_every_contact_model_and_material_round_trips(model, tmp_path):
     sim.run(500)
     resumed.run(500)
     assert np.array_equal(snapshot(sim), snapshot(resumed))
+
+
+def test_format_5_int64_bond_table_is_read_and_continues_bitwise(tmp_path):
+    # format 5 held the bonds' integer table in int64, format 6 in int32: the same state
+    # written as format 5 loads into the same bonds (int32) and continues bitwise
+    sys.path.insert(0, str(Path(__file__).parent / "bonds"))
+    from test_sample import glued_sample
+
+    sim = glued_sample()
+    sim.run(400)
+    saved = checkpoint.save(tmp_path / "ck.npz", sim)
+    with np.load(saved) as z:
+        arrays = {k: z[k] for k in z.files}
+    doc = json.loads(arrays["manifest"].tobytes())
+    node = doc["simulation"]["state"]["bonds"]["state"]["int"]
+    arrays[node["key"]] = arrays[node["key"]].astype(np.int64)
+    node["dtype"] = arrays[node["key"]].dtype.str
+    doc["version"] = 5
+    arrays["manifest"] = np.frombuffer(json.dumps(doc).encode(), np.uint8)
+    old = tmp_path / "v5.npz"
+    with open(old, "wb") as f:
+        np.savez(f, **arrays)
+    a, b = checkpoint.load(saved)[0], checkpoint.load(old)[0]
+    assert b.bonds.int.dtype == np.int32 and np.array_equal(a.bonds.int, b.bonds.int)
+    a.run(30)
+    b.run(30)
+    for k in ("x", "v", "theta", "omega", "force", "torque"):
+        assert np.array_equal(getattr(a.particles, k), getattr(b.particles, k)), k
+    assert np.array_equal(a.bonds.state, b.bonds.state)
+    assert a.energy() == b.energy()

@@ -76,16 +76,19 @@ def test_bonds_file_equals_the_bond_table(block, tmp_path):
     m = meshio.read(vtk.write_frame(block, tmp_path, 0)[1])
     assert same(m.points[:, :2], block.particles.x)
     assert len(m.cells) == 1 and m.cells[0].type == "line"
-    assert same(m.cells[0].data, np.column_stack([b.i, b.j]))
+    # integers are written as Int64 (``io.vtk``), the bond table's ids are int32
+    assert same(m.cells[0].data, np.column_stack([b.i, b.j]).astype(np.int64))
     cd = {k: v[0] for k, v in m.cell_data.items()}
-    for name in ("fn", "ft", "moment", "dn", "dt", "theta", "kappa", "damage", "i", "j"):
+    for name in ("fn", "ft", "moment", "dn", "dt", "theta", "kappa", "damage"):
         assert same(cd[name], getattr(b, name)), name
+    for name in ("i", "j"):
+        assert same(cd[name], getattr(b, name).astype(np.int64)), name
     for k, name in enumerate(("fn_c", "fc_c", "ft_c", "m_c")):  # the bond strengths
         assert same(cd[name], b.strength[:, k]), name
     assert (cd["fn_c"] == 0.5).all()  # TensionOnly(fn_c=0.5)
     assert same(cd["bond"], np.arange(len(b)))
     assert same(cd["intact"], b.intact.astype(np.uint8))
-    assert same(cd["mode"], b.int[:, BL.I_MODE])
+    assert same(cd["mode"], b.int[:, BL.I_MODE].astype(np.int64))
     assert [vtk.MODE_CODES[int(c)] for c in cd["mode"]] == list(b.mode)
     assert "tension" in set(b.mode[~b.intact])
 

@@ -42,7 +42,8 @@ def trajectory_digest(threads: int = 1) -> int:
     sim.run(2500)
     sim.run(1500)  # two calls: the run entry and its caches are part of the path
     p = sim.particles
-    return digest([p.x, p.v, p.theta, p.omega, p.force, p.torque, b.int, b.ref, b.state,
+    return digest([p.x, p.v, p.theta, p.omega, p.force, p.torque, b.int.astype(np.int64), b.ref,
+                   b.state,
                    np.array(list(sim.energy().values()))])
 
 

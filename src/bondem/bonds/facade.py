@@ -145,7 +145,7 @@ def new_bond_pairs(sim, pairs) -> np.ndarray:
                                "bonded to itself")
     n = sim.particles.n
     key = ids.min(axis=1) * n + ids.max(axis=1)
-    old = sim.bonds.int[:, :2]
+    old = sim.bonds.int[:, :2].astype(np.int64)  # (int32 table: the keys need 64 bits)
     old_key = old.min(axis=1) * n + old.max(axis=1)
     dup = np.isin(key, old_key) | (np.unique(key, return_counts=True)[1].max() > 1)
     if np.any(dup):

@@ -8,7 +8,7 @@ current state. ``Bonds`` (in ``store.py``) exposes the columns as named arrays.
 Three arrays hold a bond (the user's ``int``, ``ref``, ``par`` and ``state`` are views of
 them, with the column numbers below):
 
-- ``int`` (nb, NINT) int64: ids, the contact-list row, flags. Cold: the pass reads the
+- ``int`` (nb, NINT) int32 (32 B a bond): ids, the contact-list row, flags. Cold: the pass reads the
   compact per-run table ``bij`` (``bonds.table``: positions, law code, image, load slots,
   int32) instead, and touches ``int`` only at a break or a re-bond.
 - ``rec`` (nb, NREC) float64, one row per bond, **hot columns first**: the inverse
@@ -33,7 +33,7 @@ contiguous stream, so a brittle 3D bond's per-step traffic is again only its hot
 ``bij`` row and its dashpot-load streams; ``int`` and ``bij`` are unchanged.
 """
 
-# integer columns (``int``, int64)
+# integer columns (``int``, int32)
 I_ID1 = 0  # particle id of body 1
 I_ID2 = 1  # particle id of body 2
 I_SLOT = 2  # row of the pair in the contact list (-1: not listed)

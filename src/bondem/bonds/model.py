@@ -248,7 +248,7 @@ class BondModel:
         if self.plasticity is not None:
             par[:, L.P_HARD] = self.plasticity.hardening
             par[:, L.P_PULT] = self.plasticity.ultimate
-        ints = np.zeros((k, L.NINT), np.int64)
+        ints = np.zeros((k, L.NINT), np.int32)
         ints[:, L.I_ID1], ints[:, L.I_ID2] = ids[:, 0], ids[:, 1]
         ints[:, L.I_SLOT] = -1
         ints[:, L.I_CRIT] = crit.kind

@@ -25,7 +25,7 @@ class Bonds:
     """
 
     def __init__(self):
-        self.int = np.zeros((0, L.NINT), np.int64)
+        self.int = np.zeros((0, L.NINT), np.int32)
         self.rec = np.zeros((0, L.NREC))  # inverse strengths, ref, par (``layout``)
         self.st = np.zeros((L.NSTATE, 0))  # the state, column-wise
 
@@ -55,7 +55,7 @@ class Bonds:
         intermediate copy: at set-up this is the peak of a large sample's memory)."""
         k0 = len(self)
         n = k0 + len(ints)
-        grown = np.empty((n, L.NINT), np.int64)
+        grown = np.empty((n, L.NINT), np.int32)
         grown[:k0] = self.int
         grown[k0:] = ints
         self.int = grown
@@ -71,15 +71,16 @@ class Bonds:
         return np.arange(k0, n)
 
     def __getstate__(self) -> dict:
-        """Checkpoint format 5: ``int``, ``rec`` without its derived inverse strengths
-        (``record``: ref then par) and ``st`` (column-wise)."""
+        """Checkpoint format 6: ``int`` (int32), ``rec`` without its derived inverse strengths
+        (``record``: ref then par) and ``st`` (column-wise); format 5 had ``int`` in int64."""
         return {"int": self.int, "record": self.rec[:, L.REF:], "st": self.st}
 
     def __setstate__(self, state: dict) -> None:
-        """Format 5 (``__getstate__``) or formats 1 to 4 (``int``, ``ref``, ``par``, row-wise
-        ``state``; 1 to 3 without the dashpot loads S_FDN..S_FDM, read as 0)."""
+        """Format 6 (``__getstate__``), 5 (the same with ``int`` in int64, read as int32: ids
+        and flags fit) or formats 1 to 4 (``int``, ``ref``, ``par``, row-wise ``state``; 1 to 3
+        without the dashpot loads S_FDN..S_FDM, read as 0)."""
         state = dict(state)
-        self.int = np.ascontiguousarray(state.pop("int"), np.int64)
+        self.int = np.ascontiguousarray(state.pop("int"), np.int32)
         nb = self.int.shape[0]
         self.rec = np.zeros((nb, L.NREC))
         if "record" in state:

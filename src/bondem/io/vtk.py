@@ -309,12 +309,13 @@ def bond_mesh(sim) -> meshio.Mesh:
     """Every bond as a line cell between its particles' centres, with its cell data."""
     b = sim.bonds
     s = b.strength
-    data = {"bond": np.arange(len(b), dtype=np.int64), "i": b.i, "j": b.j, "fn": b.fn,
+    i, j = b.i.astype(np.int64), b.j.astype(np.int64)  # (the table is int32; files Int64)
+    data = {"bond": np.arange(len(b), dtype=np.int64), "i": i, "j": j, "fn": b.fn,
             "ft": b.ft, "moment": b.moment, "dn": b.dn, "dt": b.dt, "theta": b.theta,
             "kappa": b.kappa, "damage": b.damage, "intact": b.intact.astype(np.uint8),
-            "mode": b.int[:, BL.I_MODE], "fn_c": s[:, 0], "fc_c": s[:, 1], "ft_c": s[:, 2],
-            "m_c": s[:, 3], "break_time": _break_times(sim)}
-    return _line_mesh("bonds", sim, b.i, b.j, data)
+            "mode": b.int[:, BL.I_MODE].astype(np.int64), "fn_c": s[:, 0], "fc_c": s[:, 1],
+            "ft_c": s[:, 2], "m_c": s[:, 3], "break_time": _break_times(sim)}
+    return _line_mesh("bonds", sim, i, j, data)
 
 
 def contact_mesh(sim, it: dict | None = None) -> meshio.Mesh:

@@ -15,7 +15,7 @@ given (no suffix is added; ``.npz`` is the convention). Its entries are
   ``sim/walls/3/point`` or ``extra/<key>``; dtype, shape and bytes are the
   simulation's own (``np.save``), so floats are exact.
 
-The manifest is ``{"format": "bondem-checkpoint", "version": 5, "bondem": "<version>",
+The manifest is ``{"format": "bondem-checkpoint", "version": 6, "bondem": "<version>",
 "numpy": "<version>", "simulation": <value>, "extra": <value>}`` where a value is encoded as
 
 * JSON ``null``, ``true``/``false``, an integer, a string, or a finite float (written with
@@ -114,8 +114,8 @@ FORMAT = "bondem-checkpoint"
 # reference overlap, last dashpot force, rolling moment, Luding's δmax), the rolling moment
 # only with rolling resistance; 2 had no dashpot column (read with it 0); 1 had (tangential
 # force, rolling moment, bond flag, δmax), read by moving its columns
-VERSION = 5
-READABLE = (1, 2, 3, 4, 5)
+VERSION = 6  # 6: the 2D bonds' integer table int32 (int64 before; read and cast)
+READABLE = (1, 2, 3, 4, 5, 6)
 
 
 def save(path: str | os.PathLike, sim: Simulation, extra: dict | None = None) -> Path:
