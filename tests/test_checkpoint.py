@@ -258,12 +258,16 @@ def test_file_reads_with_plain_numpy(tmp_path, rng):
 
 
 # ------------------------------------------------------------------ bad files
-def rewrite(src: Path, dst: Path, edit):
-    """Copy a checkpoint with its manifest changed by ``edit(manifest)``."""
+def rewrite(src: Path, dst: Path, edit=None, edit_arrays=None):
+    """Copy a checkpoint with its manifest changed by ``edit(manifest)`` and its arrays by
+    ``edit_arrays(manifest, arrays)`` (a dict key -> array; the manifest names the keys)."""
     with np.load(src) as z:
         arrays = {k: z[k] for k in z.files}
     doc = json.loads(arrays["manifest"].tobytes())
-    edit(doc)
+    if edit is not None:
+        edit(doc)
+    if edit_arrays is not None:
+        edit_arrays(doc, arrays)
     arrays["manifest"] = np.frombuffer(json.dumps(doc).encode(), np.uint8)
     with open(dst, "wb") as f:
         np.savez(f, **arrays)
@@ -374,24 +378,20 @@ def old_bond_tables(saved, old, version):
     dashpot loads S_FDN..S_FDM, its last three columns)."""
     from bondem.bonds import layout as BL
 
-    with np.load(saved) as z:
-        arrays = {k: z[k] for k in z.files}
-    doc = json.loads(arrays["manifest"].tobytes())
-    node = doc["simulation"]["state"]["bonds"]["state"]
-    record = arrays.pop(node.pop("record")["key"])
-    st = arrays.pop(node.pop("st")["key"])
-    tables = {"ref": record[:, :BL.NREF], "par": record[:, BL.NREF:],
-              "state": st.T[:, :BL.S_FDN] if version == 3 else st.T}
-    for name, a in tables.items():
-        key = f"sim/bonds/{name}"
-        arrays[key] = np.ascontiguousarray(a)
-        node[name] = {"$type": "ndarray", "key": key, "dtype": arrays[key].dtype.str,
-                      "shape": list(a.shape)}
-    doc["version"] = version
-    arrays["manifest"] = np.frombuffer(json.dumps(doc).encode(), np.uint8)
-    with open(old, "wb") as f:
-        np.savez(f, **arrays)
-    return old
+    def tables_of(doc, arrays):
+        node = doc["simulation"]["state"]["bonds"]["state"]
+        record = arrays.pop(node.pop("record")["key"])
+        st = arrays.pop(node.pop("st")["key"])
+        tables = {"ref": record[:, :BL.NREF], "par": record[:, BL.NREF:],
+                  "state": st.T[:, :BL.S_FDN] if version == 3 else st.T}
+        for name, a in tables.items():
+            key = f"sim/bonds/{name}"
+            arrays[key] = np.ascontiguousarray(a)
+            node[name] = {"$type": "ndarray", "key": key, "dtype": arrays[key].dtype.str,
+                          "shape": list(a.shape)}
+        doc["version"] = version
+
+    return rewrite(saved, old, edit_arrays=tables_of)
 
 
 @pytest.mark.parametrize("version", [3, 4])
@@ -556,17 +556,14 @@ def test_format_5_int64_bond_table_is_read_and_continues_bitwise(tmp_path):
     sim = glued_sample()
     sim.run(400)
     saved = checkpoint.save(tmp_path / "ck.npz", sim)
-    with np.load(saved) as z:
-        arrays = {k: z[k] for k in z.files}
-    doc = json.loads(arrays["manifest"].tobytes())
-    node = doc["simulation"]["state"]["bonds"]["state"]["int"]
-    arrays[node["key"]] = arrays[node["key"]].astype(np.int64)
-    node["dtype"] = arrays[node["key"]].dtype.str
-    doc["version"] = 5
-    arrays["manifest"] = np.frombuffer(json.dumps(doc).encode(), np.uint8)
-    old = tmp_path / "v5.npz"
-    with open(old, "wb") as f:
-        np.savez(f, **arrays)
+
+    def int64_table(doc, arrays):
+        node = doc["simulation"]["state"]["bonds"]["state"]["int"]
+        arrays[node["key"]] = arrays[node["key"]].astype(np.int64)
+        node["dtype"] = arrays[node["key"]].dtype.str
+        doc["version"] = 5
+
+    old = rewrite(saved, tmp_path / "v5.npz", edit_arrays=int64_table)
     a, b = checkpoint.load(saved)[0], checkpoint.load(old)[0]
     assert b.bonds.int.dtype == np.int32 and np.array_equal(a.bonds.int, b.bonds.int)
     a.run(30)
