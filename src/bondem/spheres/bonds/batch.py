@@ -6,9 +6,9 @@ A group of GROUP bonds goes through four loops (``kernel._group``):
 
 1. ``gather`` (scalar): the particles' positions and orientations and the bond's hot
    reference and stiffnesses into the rows of a scratch block;
-2. ``elastic_stage`` (vector): the measures (``geometry.kinematics``, the rotation log by
-   its series: every bond's usual rotation) and the linear law's loads, κ's magnitudes and
-   the elastic energy;
+2. ``elastic_stage`` (vector): the measures (``geometry.kinematics``' own functions:
+   ``lever_geometry`` and the rotation log by its series ``log_series``, every bond's usual
+   rotation) and the linear law's loads, κ's magnitudes and the elastic energy;
 3. the law loop (scalar, ``kernel``): the criterion, damage, plasticity, failure, the
    dashpots, the records; a bond whose rotation is beyond the series gets its exact log
    there (``redo_rotation``);
