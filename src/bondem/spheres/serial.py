@@ -35,13 +35,15 @@ from .layout import BLOCK, EB_EXT, EB_GRAV, EB_LOCAL, EB_WALL
 def serial_forces(law, x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext,
                   text, start, partner, hist, coef, wall_p, wall_geo, wall_v, wall_mat,
                   wstart, wlist, wall_hist, gravity, alpha, dt, step_disp, kick, eblock,
-                  wblock, pstart, pent, bload, fpair):
+                  wblock, loads_in, pstart, pent, bload, fpair):
     """The net force and torque of every particle into ``force``/``torque`` and, with
     ``kick``, the second half kick; the block partials and the walls' reactions as
     ``forces.pair_forces`` and ``kick.finish_step`` set them (their arguments' meanings;
     ``dt`` = 0: a probe). The force on i of each touching pair goes into its row of
     ``fpair`` too (the output's normal forces, ``vtk._normal_forces``; the rows of pairs
-    apart are not written: nothing reads them)."""
+    apart are not written: nothing reads them). ``loads_in``: ``force`` and ``torque`` hold
+    the bond loads already (the one-thread bond pass adds them there, ``bond_pass``'s
+    ``direct``), else they start at the rows of ``bload``."""
     n = x.shape[0]
     nb = (n + BLOCK - 1) // BLOCK
     nw = wall_p.shape[0]
@@ -49,7 +51,7 @@ def serial_forces(law, x, v, omega, force, torque, radius, mass, inertia, mat, d
     skip = step_disp >= 0.0
     reach = 2.0 * step_disp
     wreach = wall_reach(wall_v, dt, step_disp)
-    for i in prange(n):  # the accumulators start at the bond loads (each its own row)
+    for i in prange(0 if loads_in else n):  # the accumulators start at the bond loads
         fx, fy, fz, tx, ty, tz = bond_loads(i, pstart, pent, bload, 0.0, 0.0, 0.0, 0.0,
                                             0.0, 0.0)
         force[i, 0] = fx

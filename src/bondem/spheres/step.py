@@ -140,12 +140,13 @@ def run_steps(serial, law, nsteps, mode, dt, x, v, q, omega, force, torque, fext
             bond_pass(x, v, q, omega, radius, brec, bij, bint, bst, step_dt,
                       probe or k == nsteps - 1, not probe, law, coef, mat, start, partner,
                       hist, step0 + (0 if probe else k + 1), blog, binfo, benergy, bload,
-                      bacc, bev, gev)
+                      bacc, bev, gev, serial, force, torque)
         if serial:  # the same bits as the parallel pass, faster on one thread
             serial_forces(law, x, v, omega, force, torque, radius, mass, inertia, mat, dof,
                           fext, text, start, partner, hist, coef, wall_p, wall_geo,
                           wall_vt[k], wall_mat, wstart, wlist, wall_hist, gravity, alpha,
-                          step_dt, step_disp, not probe, eblock, wblock, pstart, pent, bload, fpair)
+                          step_dt, step_disp, not probe, eblock, wblock, nbond > 0, pstart,
+                          pent, bload, fpair)
         else:
             pair_forces(law, x, v, omega, radius, mass, mat, start, partner, hist, coef,
                         step_dt, step_disp, fpair, tpi, tpj, eblock)

@@ -13,7 +13,8 @@ A group of GROUP bonds goes through four loops (``kernel._group``):
    dashpots, the records; a bond whose rotation is beyond the series gets its exact log
    there (``redo_rotation``);
 4. ``loads_stage`` (vector): the particle loads (the conjugate and dashpot loads of
-   ``geometry``, fused) into ``bload``.
+   ``geometry``, fused) into the block, then into ``bload`` (``store_loads``) or, on one
+   thread, added to the particles at once (``add_loads``).
 
 Every value is computed by the same operations in the same order as a scalar pass would (the
 helpers of ``geometry`` are inlined in both): SIMD lanes round as scalar code does, so the
@@ -245,8 +246,8 @@ def redo_rotation(w, k, q, i, j, rec, b):
 
 @keyed
 @njit(cache=True, error_model="numpy")
-def loads_stage(lo, m, w, bload):
-    """The particle loads of the group's bonds into their rows of ``bload``: the conjugate
+def loads_stage(m, w):
+    """The particle loads of the group's bonds into the block's rows F: the conjugate
     loads of (N, T, M_b, M_t) (``geometry.conjugate_loads``) plus those of the dashpot loads
     (y_n, y_t, y_φ) (``geometry.dashpot_particle_loads``), fused, the shared cross products
     once: (F1, τ1, τ2; F2 = -F1) with A = g + y_φ + c φ×(φ×(g + y_φ)), g = M_b + M_t u,
@@ -310,7 +311,42 @@ def loads_stage(lo, m, w, bload):
         w[(F + 6) * g + k] = a2x
         w[(F + 7) * g + k] = a2y
         w[(F + 8) * g + k] = a2z
+
+
+@keyed
+@njit(cache=True, error_model="numpy")
+def store_loads(lo, m, w, bload):
+    """The group's particle loads from the block into their rows of ``bload`` (the parallel
+    pass: each particle sums its rows later, ``kernel.bond_loads``)."""
+    g = GROUP
     for k in range(m):
         b = lo + k
         for c in range(L.NLOAD):
             bload[b, c] = w[(F + c) * g + k]
+
+
+@keyed
+@njit(cache=True, error_model="numpy")
+def add_loads(lo, m, w, bij, force, torque):
+    """The group's particle loads from the block added straight to ``force`` and ``torque``
+    (the one-thread pass), bond after bond: each particle receives its bonds' loads in
+    increasing bond index, with the operations of ``kernel.bond_loads`` (+F1 on particle 1,
+    -F1 on particle 2, each its torque), from the same start (0.0), so the same bits as the
+    rows summed later; no row is written and read back."""
+    g = GROUP
+    for k in range(m):
+        i = bij[lo + k, 0]
+        j = bij[lo + k, 1]
+        fx, fy, fz = w[F * g + k], w[(F + 1) * g + k], w[(F + 2) * g + k]
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[i, 2] += fz
+        torque[i, 0] += w[(F + 3) * g + k]
+        torque[i, 1] += w[(F + 4) * g + k]
+        torque[i, 2] += w[(F + 5) * g + k]
+        force[j, 0] -= fx
+        force[j, 1] -= fy
+        force[j, 2] -= fz
+        torque[j, 0] += w[(F + 6) * g + k]
+        torque[j, 1] += w[(F + 7) * g + k]
+        torque[j, 2] += w[(F + 8) * g + k]

@@ -17,6 +17,8 @@ reduce. The groups run in tasks of TASK (``prange``); each bond writes its loads
 row of ``bload`` (force on particle 1, torques on 1 and 2), its energy terms into its
 columns of ``bacc``, its events into ``bev``; the particle pass (``spheres.kick``) adds
 each particle's bond rows in increasing bond index before any pair load (``bond_loads``).
+On one thread (``spheres.serial``'s step) the groups run in order and add their loads to
+the particles at once (``batch.add_loads``), the same sums in the same order as the rows'.
 The dashpots' dissipation is summed per group in bond order and the groups' sums in group
 order; what the bonds share (the break log, the contact list's flags, the damage's and
 plastic flow's books) is done in one serial pass in bond order over the groups that had an
@@ -45,7 +47,7 @@ from ..pair import H3_BOND
 from ..quaternion import qrotate
 from . import batch as B
 from . import layout as L
-from .batch import GROUP, elastic_stage, gather, loads_stage, redo_rotation
+from .batch import GROUP, add_loads, elastic_stage, gather, loads_stage, redo_rotation, store_loads
 from .geometry import objective_rates, set_reference
 from .plasticity import A_EI, mid_frame, plastic_flow
 
@@ -90,9 +92,10 @@ def handover_energy(law, c, r1, r2, d0, d):
 @keyed
 @njit(cache=True)
 def _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, law, coef,
-           mat, bload, bacc, bev, w):
+           mat, bload, bacc, bev, w, direct, force, torque):
     """The bonds of group g (module doc; the stages of ``batch``, w their scratch block);
-    returns (dashpot dissipation [J], events)."""
+    returns (dashpot dissipation [J], events). ``direct``: the loads added to ``force`` and
+    ``torque`` at once (``bond_pass``), else into ``bload``."""
     nb = bint.shape[0]
     e_group = 0.0
     events = 0
@@ -281,7 +284,11 @@ def _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, l
         if ev != 0:
             bev[b] = ev
         events |= ev
-    loads_stage(lo, m, w, bload)
+    loads_stage(m, w)
+    if direct:
+        add_loads(lo, m, w, bij, force, torque)
+    else:
+        store_loads(lo, m, w, bload)
     return e_group, events
 
 
@@ -373,24 +380,44 @@ def _log_row(log, r, b, i, j, x, q, rec, bint, bst, step):
 @keyed
 @njit(cache=True, parallel=True)
 def bond_pass(x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, law, coef, mat,
-              start, partner, hist, step, log, info, benergy, bload, bacc, bev, gev):
+              start, partner, hist, step, log, info, benergy, bload, bacc, bev, gev, direct,
+              force, torque):
     """The bond loads of one step into ``bload`` (or of a probe: ``dt`` = 0 and no
     ``commit``: nothing dissipated, nothing breaks), with the dashpots' dissipation, the
     events and the break log (module doc). ``record``: store the measures and loads of
     brittle bonds in ``bst`` (the last step of a chunk, a probe). ``gev`` (groups,) int8:
-    scratch for each group's events. info[0] counts the rows of ``log`` in use."""
+    scratch for each group's events. info[0] counts the rows of ``log`` in use.
+
+    ``direct`` (one thread, ``spheres.serial``): ``force`` and ``torque`` start at zero and
+    receive the loads group after group, bond after bond (``batch.add_loads``): the sums
+    ``bond_loads`` would make of the rows, in the same order, without writing ``bload``
+    and reading it back (a particle's rows are anywhere in it: ~15 % of a bonded3d step
+    went to that gather)."""
     nb = bint.shape[0]
     if nb == 0:
         return
     ng = gev.shape[0]
     egroup = np.zeros(ng)
-    for t in prange((ng + TASK - 1) // TASK):  # (any split gives the same bits)
-        w = np.empty(B.NROW * GROUP)  # the task's scratch block (``batch``)
-        for g in range(t * TASK, min(ng, (t + 1) * TASK)):
+    if direct:
+        for i in range(force.shape[0]):
+            for c in range(3):
+                force[i, c] = 0.0
+                torque[i, c] = 0.0
+        w = np.empty(B.NROW * GROUP)
+        for g in range(ng):  # in order: each particle's loads in increasing bond index
             e, ev = _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record,
-                           commit, law, coef, mat, bload, bacc, bev, w)
+                           commit, law, coef, mat, bload, bacc, bev, w, True, force, torque)
             egroup[g] = e
             gev[g] = ev
+    else:
+        for t in prange((ng + TASK - 1) // TASK):  # (any split gives the same bits)
+            w = np.empty(B.NROW * GROUP)  # the task's scratch block (``batch``)
+            for g in range(t * TASK, min(ng, (t + 1) * TASK)):
+                e, ev = _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record,
+                               commit, law, coef, mat, bload, bacc, bev, w, False, force,
+                               torque)
+                egroup[g] = e
+                gev[g] = ev
     for g in range(ng):
         benergy[L.B_DAMP] += egroup[g]
     shared_part(x, q, radius, rec, bij, bint, bst, start, partner, hist, step, log, info,
