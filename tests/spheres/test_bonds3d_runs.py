@@ -52,6 +52,7 @@ def test_one_and_two_threads_give_the_same_bits_and_break_log():
     assert runs[0][0] == runs[1][0]
     assert runs[0][1] == runs[1][1]
     assert len(sim.breaks["bond"]) > 0  # the test exercises breaks
+    assert flags_follow_the_history(sim) == int(sim.bonds.intact.sum())
 
 
 def test_a_resumed_run_continues_bitwise(tmp_path):
@@ -69,6 +70,18 @@ def test_a_resumed_run_continues_bitwise(tmp_path):
     assert back.energy() == straight.energy()
 
 
+def flags_follow_the_history(sim) -> int:
+    """The list's bond flags (``_pflag``: the pair passes skip a flagged pair without
+    reading its history) are exactly the rows whose history says BONDED; returns how many."""
+    from bondem.spheres.bonds.kernel import BONDED
+    from bondem.spheres.pair import H3_BOND
+
+    rows = int(sim._start[-1])
+    bonded = sim._hist[:rows, H3_BOND] == BONDED
+    assert np.array_equal(sim._pflag[:rows] == 1, bonded)
+    return int(bonded.sum())
+
+
 def test_a_broken_bond_hands_over_to_the_contact_across_rebuilds():
     """LAMMPS #3558 (a break after the last neighbour build forgotten): a bond made with an
     overlap breaks in tension; the pair, pushed back, is a frictional contact measured from
@@ -76,9 +89,12 @@ def test_a_broken_bond_hands_over_to_the_contact_across_rebuilds():
     bond does not come back."""
     sim = pair(Thresholds(fn_c=0.5), x2=(1.9 * R, 0.0, 0.0))  # made with 0.1 R overlap
     sim.prescribe([1], velocity=(0.5, 0.0, 0.0))  # [m/s]: 5e-8 m a step
+    builds = sim.n_rebuilds
     sim.run(200)  # 1e-5 m: k_n δ = 1 N > 0.5 N
     assert not sim.bonds.intact[0] and sim.breaks["mode"][0] == "tension"
-    builds = sim.n_rebuilds
+    # broken mid-run, no rebuild after the run's entry: the step's bond pass unflagged the
+    # pair itself
+    assert sim.n_rebuilds <= builds + 1 and flags_follow_the_history(sim) == 0
     sim.prescribe([1], velocity=(-0.5, 0.0, 0.0))
     sim.run(4000)  # back by 1e-4 m: 0.1 R past the bonding distance, several rebuilds
     assert sim.n_rebuilds > builds
@@ -97,8 +113,10 @@ def test_a_rebonding_bond_forms_again_unstressed_when_the_particles_touch():
     sim.run(200)
     assert not sim.bonds.intact[0]
     sim.prescribe([1], velocity=(-0.5, 0.0, 0.0))
+    builds = sim.n_rebuilds
     sim.run(300)  # back into contact
     assert sim.bonds.intact[0]
+    assert sim.n_rebuilds <= builds + 1 and flags_follow_the_history(sim) == 1  # again
     assert sim.bonds.ref[0, 0] < 2 * R  # the new reference: the distance at re-bonding
 
 

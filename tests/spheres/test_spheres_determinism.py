@@ -109,7 +109,9 @@ def test_list_overflow_mid_run_keeps_the_trajectory(threads):
     sim.run(750)  # 515 pairs listed, 17 contacts; ~530 and ~40 at the next rebuild
     npair = sim.n_pairs_listed
     assert len(sim.contacts()["i"]) > 10  # history to carry across the overflow
-    for name in ("_partner", "_rpair", "_hist", "_fpair", "_tpi", "_tpj"):
+    from bondem.spheres.run import LIST_ROWS
+
+    for name in LIST_ROWS:
         setattr(sim, name, getattr(sim, name)[:npair].copy())
     sim.run(350)
     assert sim._partner.shape[0] > npair  # it overflowed and grew

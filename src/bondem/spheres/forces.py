@@ -113,14 +113,18 @@ def wall_overlaps(x, radius, wall_p, wall_geo):
 
 @njit(cache=True, inline="always")
 def pair_row(law, k, i, j, xi, yi, zi, ri, mi, coef, ci, cj, x, v, omega, radius, mass, hist,
-             dt, skip, reach):
+             pflag, dt, skip, reach):
     """The loads of listed pair k = (i, j) (i's position, radius and mass given; ``ci``,
     ``cj`` their rows of the coefficient table ``coef``: no view taken here), or
     touching = False for a pair apart (its history then cleared, unless ``skip`` shows it
-    was apart at the last evaluation too: ``pair_forces``' doc) or bonded. Returns
+    was apart at the last evaluation too: ``pair_forces``' doc) or bonded (``pflag[k]``
+    set: the pair is under an intact bond, which carries it all; neither its partner nor
+    its history row is read: ``bonds.kernel.refresh_bonds`` sets the flags). Returns
     (touching, force on i (3), torque on i (3), torque on j (3), dissipated by the dashpot,
     slip, rolling, twisting, hysteresis). One function for the parallel pass
     (``pair_forces``) and the serial one (``spheres.serial``)."""
+    if pflag[k] != 0:  # bonded
+        return (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     dx = x[j, 0] - xi
     dy = x[j, 1] - yi
     dz = x[j, 2] - zi
@@ -134,7 +138,7 @@ def pair_row(law, k, i, j, xi, yi, zi, ri, mi, coef, ci, cj, x, v, omega, radius
                     0.0)
     off = hist[k, H3_BOND]
     rc = rs - off  # the reach: R_i + R_j less a broken bond's reference overlap
-    if off < 0.0 or d2 >= rc * rc:  # apart, or bonded (a bond carries it all)
+    if off < 0.0 or d2 >= rc * rc:  # apart, or bonded (flagged above already)
         if off >= 0.0:
             forget_history(hist, k)
         return (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -154,7 +158,7 @@ def pair_row(law, k, i, j, xi, yi, zi, ri, mi, coef, ci, cj, x, v, omega, radius
 
 @keyed
 @njit(cache=True, parallel=True)
-def pair_forces(law, x, v, omega, radius, mass, mat, start, partner, hist, coef, dt,
+def pair_forces(law, x, v, omega, radius, mass, mat, start, partner, hist, pflag, coef, dt,
                 step_disp, fpair, tpi, tpj, eblock):
     """Each listed pair's force on i and torques on i and j into its rows of ``fpair``,
     ``tpi``, ``tpj`` (zero for a pair not touching, whose history is then cleared); the
@@ -190,7 +194,7 @@ def pair_forces(law, x, v, omega, radius, mass, mat, start, partner, hist, coef,
                 (touch, fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, ed, es, er, et, eh
                  ) = pair_row(law, k, i, j, xi, yi, zi, ri, mi,
                               coef, mati, 0 if single else mat[j], x, v, omega, radius,
-                              mass, hist, dt, skip, reach)
+                              mass, hist, pflag, dt, skip, reach)
                 fpair[k, 0] = fx
                 fpair[k, 1] = fy
                 fpair[k, 2] = fz

@@ -23,15 +23,18 @@ from .step import run_steps, run_steps_serial
 MAX_CHUNK = 20_000  # steps per compiled call when no callback is due (bounds wall tables)
 PAIRS_PER_PARTICLE = 5.0  # initial list capacity; the list grows on overflow (a settled
 # pile of spheres, radii ±20 %, skin 0.2 d: 4.3 listed pairs a sphere)
-HEADROOM = 1.15  # capacity / pairs needed after an overflow (each pair costs 152 B: partner,
-# rpair, 8 history columns, its loads fpair, tpi, tpj)
+HEADROOM = 1.15  # capacity / pairs needed after an overflow (each pair costs 153 B: partner,
+# rpair, 8 history columns, its bond flag, its loads fpair, tpi, tpj)
 PARALLEL_MIN_PARTICLES = 2000  # below: one thread unless ``threads`` is given (as 2D)
 SCRATCH = ("_eblock", "_wblock", "_wall_p", "_wall_geo", "_wall_mat", "_wall_force",
            "_inside", "_bij", "_bload", "_bacc", "_bev", "_gev", "_pstart", "_pent")
 # (remade at each run entry, not saved; the bonds' scratch by ``Bonding3._refresh_bonds``)
 # buffers whose content no step reads before writing it (the pairs' loads): not saved,
 # remade empty on load
-BUFFERS = ("_fpair", "_tpi", "_tpj")
+LIST_ROWS = ("_partner", "_rpair", "_hist", "_pflag", "_fpair", "_tpi", "_tpj")  # a row a
+# listed pair, grown together
+BUFFERS = ("_fpair", "_tpi", "_tpj", "_pflag")  # (``_pflag``: the list's bond flags, set
+# from its history at each run entry and rebuild, ``bonds.kernel.refresh_bonds``)
 
 
 class RunContext3:
@@ -55,6 +58,7 @@ class RunContext3:
         self._partner = np.zeros(cap, np.int64)
         self._rpair = np.zeros(cap, np.int64)
         self._hist = np.zeros((cap, nh))
+        self._pflag = np.zeros(cap, np.int8)
         self._fpair = np.zeros((cap, 3))
         self._tpi = np.zeros((cap, 3))
         self._tpj = np.zeros((cap, 3))
@@ -79,8 +83,7 @@ class RunContext3:
             setattr(self, name, a)
 
     def _grow(self, needed: int, headroom: float = HEADROOM) -> None:
-        self._grow_rows(("_partner", "_rpair", "_hist", "_fpair", "_tpi", "_tpj"), needed,
-                        headroom)
+        self._grow_rows(LIST_ROWS, needed, headroom)
 
     def _grow_lists(self) -> None:
         """After an overflow: the pairs' list or the walls' to the capacity ``info`` asks."""
@@ -219,7 +222,7 @@ class RunContext3:
             p.omega, p.force, p.torque, p.ext_force, p.ext_torque, p.radius, p.mass,
             p.inertia, p.material, p.id, p.dof,
             self._xbuild, self._wstart, self._wlist, self._wall_hist, self._wtravel, self.skin,
-            self._start, self._partner, self._hist,
+            self._start, self._partner, self._hist, self._pflag,
             self._pos_of_id, self._hist_flip,
             self._cell_start, self._rstart, self._rpair, self._info, self._fpair, self._tpi,
             self._tpj, self._coefficients(), self._wall_p, self._wall_geo,

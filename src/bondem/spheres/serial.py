@@ -33,7 +33,7 @@ from .layout import BLOCK, EB_EXT, EB_GRAV, EB_LOCAL, EB_WALL
 @keyed
 @njit(cache=True, parallel=True)
 def serial_forces(law, x, v, omega, force, torque, radius, mass, inertia, mat, dof, fext,
-                  text, start, partner, hist, coef, wall_p, wall_geo, wall_v, wall_mat,
+                  text, start, partner, hist, pflag, coef, wall_p, wall_geo, wall_v, wall_mat,
                   wstart, wlist, wall_hist, gravity, alpha, dt, step_disp, kick, eblock,
                   wblock, loads_in, pstart, pent, bload, fpair):
     """The net force and torque of every particle into ``force``/``torque`` and, with
@@ -51,7 +51,9 @@ def serial_forces(law, x, v, omega, force, torque, radius, mass, inertia, mat, d
     skip = step_disp >= 0.0
     reach = 2.0 * step_disp
     wreach = wall_reach(wall_v, dt, step_disp)
-    for i in prange(0 if loads_in else n):  # the accumulators start at the bond loads
+    n_start = 0 if loads_in else n  # (a bound computed here: a conditional in the
+    # prange's own bound left numba's parallel pipeline without a loop to transform)
+    for i in prange(n_start):  # the accumulators start at the bond loads
         fx, fy, fz, tx, ty, tz = bond_loads(i, pstart, pent, bload, 0.0, 0.0, 0.0, 0.0,
                                             0.0, 0.0)
         force[i, 0] = fx
@@ -92,7 +94,7 @@ def serial_forces(law, x, v, omega, force, torque, radius, mass, inertia, mat, d
                 (touch, cfx, cfy, cfz, tix, tiy, tiz, tjx, tjy, tjz, ed, es, er, et, eh
                  ) = pair_row(law, k, i, j, xi, yi, zi, ri, mi,
                               coef, mati, 0 if single else mat[j], x, v, omega, radius,
-                              mass, hist, dt, skip, reach)
+                              mass, hist, pflag, dt, skip, reach)
                 if touch:
                     fpair[k, 0] = cfx
                     fpair[k, 1] = cfy

@@ -286,6 +286,7 @@ class Simulation(StateChecks3, RunContext3, Bonding3):
         cap = self._partner.shape[0]
         for name in ("_fpair", "_tpi", "_tpj"):
             setattr(self, name, np.zeros((cap, 3)))
+        self._pflag = np.zeros(cap, np.int8)
 
     # ------------------------------------------------------------------ outputs
     @property

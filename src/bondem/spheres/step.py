@@ -65,7 +65,7 @@ def reduce_step(energy, eblock, nb, wblock, wall_force, wall_v, dt):
 @njit(cache=True)
 def run_steps(serial, law, nsteps, mode, dt, x, v, q, omega, force, torque, fext, text, radius,
               mass, inertia, mat, pid, dof, xbuild, wstart, wlist, wall_hist, wtravel, skin,
-              start, partner, hist,
+              start, partner, hist, pflag,
               pos_of_id, hist_flip, cell_start, rstart, rpair, info,
               fpair, tpi, tpj, coef, wall_p, wall_geo, wall_vt, wall_mat, wall_force,
               gravity, alpha, energy, eblock, wblock, step0, bint, brec, bst, bij, bload, bacc,
@@ -129,9 +129,9 @@ def run_steps(serial, law, nsteps, mode, dt, x, v, q, omega, force, torque, fext
                            wtravel, skin, start, partner, hist, pos_of_id, hist_flip,
                            cell_start, rstart, rpair, info):
                 return k, OVERFLOW
-            if nbond:
-                refresh_bonds(bint, brec, radius, pos_of_id, start, partner, hist, bij,
-                              pstart, pent)
+            # (without bonds too: the list's bond flags follow its rows)
+            refresh_bonds(bint, brec, radius, pos_of_id, start, partner, hist, pflag, bij,
+                          pstart, pent)
         elif walls:  # (no reorder: the trajectory does not depend on when this runs)
             if not refresh_wall_list(x, radius, wall_p, wall_geo, skin, wstart, wlist,
                                      wall_hist, wtravel, dmax, info):
@@ -139,16 +139,16 @@ def run_steps(serial, law, nsteps, mode, dt, x, v, q, omega, force, torque, fext
         if nbond:
             bond_pass(x, v, q, omega, radius, brec, bij, bint, bst, step_dt,
                       probe or k == nsteps - 1, not probe, law, coef, mat, start, partner,
-                      hist, step0 + (0 if probe else k + 1), blog, binfo, benergy, bload,
+                      hist, pflag, step0 + (0 if probe else k + 1), blog, binfo, benergy, bload,
                       bacc, bev, gev, serial, force, torque)
         if serial:  # the same bits as the parallel pass, faster on one thread
             serial_forces(law, x, v, omega, force, torque, radius, mass, inertia, mat, dof,
-                          fext, text, start, partner, hist, coef, wall_p, wall_geo,
+                          fext, text, start, partner, hist, pflag, coef, wall_p, wall_geo,
                           wall_vt[k], wall_mat, wstart, wlist, wall_hist, gravity, alpha,
                           step_dt, step_disp, not probe, eblock, wblock, nbond > 0, pstart,
                           pent, bload, fpair)
         else:
-            pair_forces(law, x, v, omega, radius, mass, mat, start, partner, hist, coef,
+            pair_forces(law, x, v, omega, radius, mass, mat, start, partner, hist, pflag, coef,
                         step_dt, step_disp, fpair, tpi, tpj, eblock)
             finish_step(law, x, v, omega, force, torque, radius, mass, inertia, mat, dof,
                         fext, text, start, rstart, rpair, fpair, tpi, tpj, wall_p, wall_geo,

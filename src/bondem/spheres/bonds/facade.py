@@ -114,8 +114,8 @@ class Bonding3:
             self._bond_scratch()
         self.bonds.derive()
         K.refresh_bonds(self.bonds.int, self.bonds.rec, self.particles.radius,
-                        self._pos_of_id, self._start, self._partner, self._hist, self._bij,
-                        self._pstart, self._pent)
+                        self._pos_of_id, self._start, self._partner, self._hist,
+                        self._pflag, self._bij, self._pstart, self._pent)
 
     def _bond_args(self) -> tuple:
         b = self.bonds

@@ -305,8 +305,8 @@ def pair_row(start, partner, i, j):
 
 @keyed
 @njit(cache=True)
-def shared_part(x, q, radius, rec, bij, bint, bst, start, partner, hist, step, log, info,
-                benergy, bacc, bev, gev):
+def shared_part(x, q, radius, rec, bij, bint, bst, start, partner, hist, pflag, step, log,
+                info, benergy, bacc, bev, gev):
     """What the bonds of the step share, in bond order (module doc): the break log, the
     released and dissipated energy, the contact list's flags of broken and re-formed
     bonds. Only the groups with an event are visited."""
@@ -330,12 +330,14 @@ def shared_part(x, q, radius, rec, bij, bint, bst, start, partner, hist, step, l
                 k = pair_row(start, partner, i, j)
                 if k >= 0:
                     hist[k, H3_BOND] = BONDED
+                    pflag[k] = 1
             if ev & EV_BREAK:
                 benergy[L.B_BREAK] += bacc[A_E, b]
                 k = pair_row(start, partner, i, j)
                 if k >= 0:
                     hist[k, H3_BOND] = broken_offset(radius[i], radius[j],
                                                      rec[b, L.REF + L.R_D0])
+                    pflag[k] = 0
                 r = info[0]
                 if r < log.shape[0]:
                     _log_row(log, r, b, i, j, x, q, rec, bint, bst, step)
@@ -380,7 +382,8 @@ def _log_row(log, r, b, i, j, x, q, rec, bint, bst, step):
 @keyed
 @njit(cache=True, parallel=True)
 def bond_pass(x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, law, coef, mat,
-              start, partner, hist, step, log, info, benergy, bload, bacc, bev, gev, direct,
+              start, partner, hist, pflag, step, log, info, benergy, bload, bacc, bev, gev,
+              direct,
               force, torque):
     """The bond loads of one step into ``bload`` (or of a probe: ``dt`` = 0 and no
     ``commit``: nothing dissipated, nothing breaks), with the dashpots' dissipation, the
@@ -420,16 +423,20 @@ def bond_pass(x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, l
                 gev[g] = ev
     for g in range(ng):
         benergy[L.B_DAMP] += egroup[g]
-    shared_part(x, q, radius, rec, bij, bint, bst, start, partner, hist, step, log, info,
-                benergy, bacc, bev, gev)
+    shared_part(x, q, radius, rec, bij, bint, bst, start, partner, hist, pflag, step, log,
+                info, benergy, bacc, bev, gev)
 
 
 @keyed
 @njit(cache=True)
-def refresh_bonds(bint, rec, radius, pos_of_id, start, partner, hist, bij, pstart, pent):
+def refresh_bonds(bint, rec, radius, pos_of_id, start, partner, hist, pflag, bij, pstart,
+                  pent):
     """After a list rebuild: each bond's particle rows in ``bij``, the flags of the bonded
     and broken pairs in the list (``H3_BOND``), and the index of the bonds by particle,
-    ``pent[pstart[p]:pstart[p + 1]]`` = 2 b + side (side 0: particle 1), b ascending."""
+    ``pent[pstart[p]:pstart[p + 1]]`` = 2 b + side (side 0: particle 1), b ascending.
+    ``pflag[k]`` (int8, one per listed pair): 1 where ``H3_BOND`` is ``BONDED``, so that
+    the pair passes skip a bonded pair on one byte, without reading its history row (a
+    listed pair's 64 B or more; ``shared_part`` keeps it in step at breaks and re-bonds)."""
     n = pos_of_id.shape[0]
     nb = bint.shape[0]
     for p in range(n + 1):
@@ -450,6 +457,8 @@ def refresh_bonds(bint, rec, radius, pos_of_id, start, partner, hist, bij, pstar
         pstart[j + 1] += 1
     for p in range(n):
         pstart[p + 1] += pstart[p]
+    for k in range(start[n]):
+        pflag[k] = 1 if hist[k, H3_BOND] == BONDED else 0
     fill = pstart[:n].copy()
     for b in range(nb):  # b ascending: each particle's entries in bond order
         for side in range(2):
