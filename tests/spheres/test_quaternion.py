@@ -96,3 +96,30 @@ def test_drift_series_branches_match_scipy():
         Q.drift_orientation(off, i, 0.0, 0.0, 0.0, dt)
     assert np.abs(off - q).max() < 1e-15
     assert np.abs(np.linalg.norm(off, axis=1) - 1.0).max() < 4e-16
+
+
+def test_the_drift_in_simd_lanes_is_the_scalar_drift_bit_for_bit():
+    """The engine drifts a block of orientations at once (``drift_block``: SIMD lanes with
+    selects, the exact path for a particle beyond the series); it must give the bits of
+    ``drift_orientation`` one particle at a time, on every side of every switch: ω zero
+    (with a -0.0 component), half angles from 1e-9 to 0.03 (the series and the exact exp),
+    |q|² - 1 either side of 1e-8 (the series and the square root), blocks not full."""
+    rng = np.random.default_rng(11)
+    n = 3 * Q.DRIFT_LANES + 17
+    q = _ours(Rotation.random(n, random_state=rng))
+    q *= (1.0 + 10 ** rng.uniform(-12, -6, n) * rng.choice([-1.0, 1.0], n))[:, None]
+    dt = 1e-4
+    half = 10 ** rng.uniform(-9, -1.5, n)
+    axis = rng.normal(size=(n, 3))
+    w = axis / np.linalg.norm(axis, axis=1)[:, None] * (2.0 * half / dt)[:, None]
+    w[::9] = 0.0
+    w[::9, 1] = -0.0
+    assert 20 < (half[w[:, 0] != 0] >= 1e-3).sum() < n - 40  # both paths of exp
+    want = q.copy()
+    for i in range(n):
+        Q.drift_orientation(want, i, w[i, 0], w[i, 1], w[i, 2], dt)
+    got = q.copy()
+    scratch = np.empty(Q.DRIFT_ROWS * Q.DRIFT_LANES)
+    for lo in range(0, n, Q.DRIFT_LANES):
+        Q.drift_block(got, w, lo, min(Q.DRIFT_LANES, n - lo), dt, scratch)
+    assert np.array_equal(got.view(np.int64), want.view(np.int64))

@@ -1,7 +1,7 @@
 """The particle passes of velocity Verlet for spheres (kick–drift–kick):
 
 * ``start_step``: v += dt/2 F/m, ω += dt/2 T/I (the first half kick, with the forces of the
-  last step), x += dt v, q <- exp(ω dt) ⊗ q renormalised (``quaternion.drift_orientation``:
+  last step), x += dt v, q <- exp(ω dt) ⊗ q renormalised (``quaternion.drift_block``:
   the exact rotation of a constant ω over the step, ω in the world frame at the half step:
   spheres have isotropic inertia, so ω obeys I dω/dt = T in the world frame);
 * ``finish_step``: the particle's pair forces summed in the list's fixed order
@@ -16,6 +16,7 @@ reaction over the two half steps, as in 2D.
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit, prange
 
 from ..engine.particles import _local_damping  # Cundall's damping: the 2D law, shared
@@ -23,7 +24,11 @@ from ..kernel_cache import keyed
 from .bonds.kernel import bond_loads
 from .forces import wall_contacts, wall_reach
 from .layout import BLOCK, EB_DMAX, EB_EXT, EB_GRAV, EB_LOCAL, EB_STEP, EB_WALL
-from .quaternion import drift_orientation
+from .quaternion import DRIFT_LANES, DRIFT_ROWS, drift_block
+
+if BLOCK > DRIFT_LANES:  # (a block's orientations drift as one: ``start_step``)
+    raise ImportError(f"spheres.layout.BLOCK = {BLOCK} exceeds quaternion.DRIFT_LANES = "
+                      f"{DRIFT_LANES}")
 
 
 @njit(cache=True, inline="always")
@@ -50,7 +55,9 @@ def start_step(x, v, q, omega, force, torque, mass, inertia, dof, fext, text, xb
         wext = 0.0
         dm = 0.0
         ds = 0.0
-        for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
+        lo = b * BLOCK
+        hi = min(n, lo + BLOCK)
+        for i in range(lo, hi):
             fl = dof[i]
             inv_m = 1.0 / mass[i]
             inv_i = 1.0 / inertia[i]
@@ -74,9 +81,10 @@ def start_step(x, v, q, omega, force, torque, mass, inertia, dof, fext, text, xb
                 d2 += dd * dd
                 st = x[i, c] - old
                 s2 += st * st
-            drift_orientation(q, i, omega[i, 0], omega[i, 1], omega[i, 2], dt)
             dm = max(dm, d2)
             ds = max(ds, s2)
+        # the orientations of the block, in SIMD lanes (``quaternion.drift_block``)
+        drift_block(q, omega, lo, hi - lo, dt, np.empty(DRIFT_ROWS * DRIFT_LANES))
         eblock[b, EB_LOCAL] = eloc
         eblock[b, EB_EXT] = wext
         eblock[b, EB_DMAX] = dm

@@ -48,6 +48,14 @@ def qrotate(w, x, y, z, vx, vy, vz):
 
 
 @njit(cache=True, inline="always")
+def _qexp_series(wx, wy, wz, h2, dt):
+    """``qexp``'s series for the half angle h = sqrt(h2) < 1e-3 (its doc)."""
+    c = 1.0 - 0.5 * h2 * (1.0 - h2 / 12.0 * (1.0 - h2 / 30.0))
+    k = 0.5 * dt * (1.0 - h2 / 6.0 * (1.0 - h2 / 20.0 * (1.0 - h2 / 42.0)))
+    return c, k * wx, k * wy, k * wz
+
+
+@njit(cache=True, inline="always")
 def qexp(wx, wy, wz, dt):
     """exp(ω dt): the unit quaternion of the rotation by the angle |ω| dt [rad] about ω.
 
@@ -59,9 +67,7 @@ def qexp(wx, wy, wz, dt):
         return 1.0, 0.0, 0.0, 0.0
     h2 = 0.25 * s2 * dt * dt
     if h2 < 1e-6:
-        c = 1.0 - 0.5 * h2 * (1.0 - h2 / 12.0 * (1.0 - h2 / 30.0))
-        k = 0.5 * dt * (1.0 - h2 / 6.0 * (1.0 - h2 / 20.0 * (1.0 - h2 / 42.0)))
-        return c, k * wx, k * wy, k * wz
+        return _qexp_series(wx, wy, wz, h2, dt)
     s = math.sqrt(s2)
     half = 0.5 * s * dt
     k = math.sin(half) / s
@@ -76,11 +82,15 @@ def qnormalize(w, x, y, z):
     division a particle and step."""
     n2 = w * w + x * x + y * y + z * z
     e = n2 - 1.0
-    if abs(e) < 1e-8:
-        inv = 1.0 - e * (0.5 - 0.375 * e)
-    else:
-        inv = 1.0 / math.sqrt(n2)
+    inv = _inv_norm(n2, e)
     return w * inv, x * inv, y * inv, z * inv
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _inv_norm(n2, e):
+    """1/|q| for |q|² = n2 = 1 + e (``qnormalize``'s doc): a select, not a branch, so that
+    ``drift_lanes`` vectorises (both sides are cheap and have no side effect)."""
+    return 1.0 - e * (0.5 - 0.375 * e) if abs(e) < 1e-8 else 1.0 / math.sqrt(n2)
 
 
 @njit(cache=True, inline="always")
@@ -93,6 +103,79 @@ def drift_orientation(q, i, wx, wy, wz, dt):
     q[i, 1] = nx
     q[i, 2] = ny
     q[i, 3] = nz
+
+
+DRIFT_LANES = 64  # particles of one ``drift_block`` (a compile-time row length: with rows a
+# run-time distance apart, LLVM cannot prove them apart and does not vectorise)
+DRIFT_ROWS = 8  # rows of its scratch (q: 4, ω: 3, the exact-path flag)
+
+
+@keyed
+@njit(cache=True, error_model="numpy")
+def drift_lanes(w, m, dt):
+    """``drift_orientation`` of m particles at once, in SIMD lanes: the scratch block ``w``
+    holds their q (rows 0..3) and ω (rows 4..6), DRIFT_LANES apart; q is
+    replaced by exp(ω dt) ⊗ q renormalised, by the very operations of ``qexp``'s series and
+    ``qnormalize`` (the same bits), except where the half angle is beyond the series
+    (h² >= 1e-6: a spin of over 2e-3 rad a step), which keeps its q and is flagged in row 7
+    for ``drift_block`` to drift exactly. Branch-free (selects), and one flat block rather
+    than the particles' arrays, so that LLVM vectorises the loop: a store into another array
+    needs alias checks that numba's arrays defeat (as ``spheres.bonds.batch``)."""
+    g = DRIFT_LANES
+    for k in range(m):
+        wx = w[4 * g + k]
+        wy = w[5 * g + k]
+        wz = w[6 * g + k]
+        s2 = wx * wx + wy * wy + wz * wz
+        h2 = 0.25 * s2 * dt * dt
+        c, ex, ey, ez = _qexp_series(wx, wy, wz, h2, dt)
+        still = s2 == 0.0  # qexp's exact (1, 0, 0, 0): the series' k ω may be -0.0
+        ew = 1.0 if still else c
+        ex = 0.0 if still else ex
+        ey = 0.0 if still else ey
+        ez = 0.0 if still else ez
+        bw = w[k]
+        bx = w[g + k]
+        by = w[2 * g + k]
+        bz = w[3 * g + k]
+        nw, nx, ny, nz = qmul(ew, ex, ey, ez, bw, bx, by, bz)
+        n2 = nw * nw + nx * nx + ny * ny + nz * nz
+        inv = _inv_norm(n2, n2 - 1.0)
+        exact = h2 >= 1e-6
+        w[7 * g + k] = 1.0 if exact else 0.0
+        w[k] = bw if exact else nw * inv
+        w[g + k] = bx if exact else nx * inv
+        w[2 * g + k] = by if exact else ny * inv
+        w[3 * g + k] = bz if exact else nz * inv
+
+
+@njit(cache=True, inline="always")
+def drift_block(q, omega, lo, m, dt, w):
+    """``drift_orientation`` of particles lo .. lo + m - 1 (m <= DRIFT_LANES) through
+    ``drift_lanes``: gathered into the scratch ``w`` (DRIFT_ROWS × DRIFT_LANES), drifted in
+    SIMD lanes, written
+    back; a particle beyond the series drifted exactly, alone. ~3 times faster than one
+    particle at a time (the settle3d pile: 6.8 against 18 ns a sphere), the same bits."""
+    g = DRIFT_LANES
+    for k in range(m):
+        i = lo + k
+        w[k] = q[i, 0]
+        w[g + k] = q[i, 1]
+        w[2 * g + k] = q[i, 2]
+        w[3 * g + k] = q[i, 3]
+        w[4 * g + k] = omega[i, 0]
+        w[5 * g + k] = omega[i, 1]
+        w[6 * g + k] = omega[i, 2]
+    drift_lanes(w, m, dt)
+    for k in range(m):
+        i = lo + k
+        if w[7 * g + k] != 0.0:
+            drift_orientation(q, i, omega[i, 0], omega[i, 1], omega[i, 2], dt)
+        else:
+            q[i, 0] = w[k]
+            q[i, 1] = w[g + k]
+            q[i, 2] = w[2 * g + k]
+            q[i, 3] = w[3 * g + k]
 
 
 @keyed
