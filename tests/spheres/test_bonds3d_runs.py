@@ -73,7 +73,7 @@ def test_a_resumed_run_continues_bitwise(tmp_path):
 def flags_follow_the_history(sim) -> int:
     """The list's bond flags (``_pflag``: the pair passes skip a flagged pair without
     reading its history) are exactly the rows whose history says BONDED; returns how many."""
-    from bondem.spheres.bonds.kernel import BONDED
+    from bondem.spheres.bonds.table import BONDED
     from bondem.spheres.pair import H3_BOND
 
     rows = int(sim._start[-1])
@@ -255,3 +255,27 @@ def test_the_books_close_through_breaks():
     assert len(sim.breaks["bond"]) > 20
     assert e["released_bond_breaks"] > 0 and e["dissipated_bond_damping"] > 0
     assert abs(e["balance"] - b0) < 2e-3 * b0
+
+
+def test_failed_groups_are_skipped_alike_on_one_and_two_threads():
+    """A group of the pass whose bonds are all broken (none re-bonds) is skipped: no loads.
+    The two-thread pass keeps one load row a bond that its particles sum later, the
+    one-thread pass adds the loads at once and writes no row, so a row written on two
+    threads while the bonds held must not come back after they failed on one thread:
+    intact for 20 steps on two threads, every bond broken (strengths cut to ~0) within 10
+    steps on one, then on two again gives the bits of the same run on one thread
+    throughout."""
+    runs = []
+    for threads in ((2, 1, 2), (1, 1, 1)):
+        sim = block(threads[0])
+        sim.run(20)
+        assert sim.bonds.intact.all()
+        sim.bonds.strength[:, :3] = 1e-9  # [N]
+        sim.bonds.strength[:, 3:] = 1e-12  # [N m]
+        sim.threads = threads[1]
+        sim.run(10)
+        assert not sim.bonds.intact.any()  # every group of the pass failed
+        sim.threads = threads[2]
+        sim.run(100)
+        runs.append(fingerprint(sim))
+    assert runs[0] == runs[1]

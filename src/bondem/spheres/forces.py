@@ -119,7 +119,7 @@ def pair_row(law, k, i, j, xi, yi, zi, ri, mi, coef, ci, cj, x, v, omega, radius
     touching = False for a pair apart (its history then cleared, unless ``skip`` shows it
     was apart at the last evaluation too: ``pair_forces``' doc) or bonded (``pflag[k]``
     set: the pair is under an intact bond, which carries it all; neither its partner nor
-    its history row is read: ``bonds.kernel.refresh_bonds`` sets the flags). Returns
+    its history row is read: ``bonds.table.refresh_bonds`` sets the flags). Returns
     (touching, force on i (3), torque on i (3), torque on j (3), dissipated by the dashpot,
     slip, rolling, twisting, hysteresis). One function for the parallel pass
     (``pair_forces``) and the serial one (``spheres.serial``)."""

@@ -34,7 +34,7 @@ SCRATCH = ("_eblock", "_wblock", "_wall_p", "_wall_geo", "_wall_mat", "_wall_for
 LIST_ROWS = ("_partner", "_rpair", "_hist", "_pflag", "_fpair", "_tpi", "_tpj")  # a row a
 # listed pair, grown together
 BUFFERS = ("_fpair", "_tpi", "_tpj", "_pflag")  # (``_pflag``: the list's bond flags, set
-# from its history at each run entry and rebuild, ``bonds.kernel.refresh_bonds``)
+# from its history at each run entry and rebuild, ``bonds.table.refresh_bonds``)
 
 
 class RunContext3:

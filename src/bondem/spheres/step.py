@@ -10,7 +10,8 @@ import math
 from numba import njit
 
 from ..kernel_cache import keyed, serial_twin
-from .bonds.kernel import bond_pass, refresh_bonds
+from .bonds.kernel import bond_pass
+from .bonds.table import refresh_bonds
 from .forces import pair_forces
 from .kick import finish_step, start_step
 from .layout import (

@@ -12,6 +12,7 @@ from ...validation import BondemInputError
 from ..neighbors import pairs_within3
 from . import kernel as K
 from . import layout as BL
+from . import table as T
 from .geometry import set_reference
 from .store import Bonds, break_table, model_rows
 
@@ -95,7 +96,7 @@ class Bonding3:
         """Size the pass's scratch to the bonds and particles (remade at each run entry)."""
         nb, n = len(self.bonds), self.particles.n
         ng = (nb + K.GROUP - 1) // K.GROUP
-        self._bij = np.zeros((nb, K.NBIJ), np.int64)
+        self._bij = np.zeros((nb, T.NBIJ), np.int64)
         self._bload = np.zeros((nb, BL.NLOAD))
         self._bacc = np.zeros((K.NACC, nb))
         self._bev = np.zeros(nb, np.int8)
@@ -108,12 +109,12 @@ class Bonding3:
 
     def _refresh_bonds(self) -> None:
         """After a rebuild or at a run entry (internal order): the pass's particle rows,
-        the list's flags and the bonds by particle (``kernel.refresh_bonds``)."""
+        the list's flags and the bonds by particle (``table.refresh_bonds``)."""
         if "_bij" not in self.__dict__ or self._bij.shape[0] != len(self.bonds) \
                 or self._pstart.shape[0] != self.particles.n + 1:
             self._bond_scratch()
         self.bonds.derive()
-        K.refresh_bonds(self.bonds.int, self.bonds.rec, self.particles.radius,
+        T.refresh_bonds(self.bonds.int, self.bonds.rec, self.particles.radius,
                         self._pos_of_id, self._start, self._partner, self._hist,
                         self._pflag, self._bij, self._pstart, self._pent)
 

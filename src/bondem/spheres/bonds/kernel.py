@@ -50,14 +50,9 @@ from . import layout as L
 from .batch import GROUP, add_loads, elastic_stage, gather, loads_stage, redo_rotation, store_loads
 from .geometry import objective_rates, set_reference
 from .plasticity import A_EI, mid_frame, plastic_flow
+from .table import BONDED, J_CODE, J_P1, J_P2, broken_offset, pair_row
 
 TASK = 4  # groups of a task of the parallel pass: one scratch block each (``batch``)
-BONDED = -1.0  # ``H3_BOND`` of a pair under an intact bond (the contact law skips it)
-# ``bij`` columns (nb, NBIJ) int64: the particles' rows in the internal order, the law code
-J_P1 = 0
-J_P2 = 1
-J_CODE = 2  # criterion kind | inelastic code << 4; -1: broken
-NBIJ = 3
 # ``bacc`` rows (NACC, nb): per bond, its step's terms
 A_E = 0  # EV_BREAK: the elastic energy released [J]
 # A_EI = 1 (``plasticity``): EV_DAMAGE / EV_PLASTIC: the damage's or plastic flow's
@@ -67,15 +62,6 @@ EV_DAMAGE = 2
 EV_PLASTIC = 4
 EV_BREAK = 8
 EV_REBOND = 16
-
-
-@keyed
-@njit(cache=True)
-def broken_offset(r1, r2, d0):
-    """Reference overlap [m] of the contact that replaces a bond made at distance d0: the
-    contact law then measures from where the bond stood (no force jump at failure); a bond
-    made across a gap hands over to an ordinary contact (0). As 2D."""
-    return max(0.0, r1 + r2 - d0)
 
 
 @keyed
@@ -102,6 +88,15 @@ def _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, l
     lo = g * GROUP
     m = min(nb, lo + GROUP) - lo
     G = GROUP
+    if _all_broken(lo, m, bij, bint):
+        # nothing acts and nothing can re-form: the loads are zero (the parallel pass's rows
+        # written so; the one-thread sums skip them: a sum started at +0.0 is never -0.0,
+        # so adding +0.0 changes no bit), no event, no dissipation
+        if not direct:
+            for k in range(m):
+                for c in range(L.NLOAD):
+                    bload[lo + k, c] = 0.0
+        return e_group, events
     gather(lo, m, bij, x, q, rec, w)
     elastic_stage(m, w)
     for k in range(m):
@@ -292,15 +287,14 @@ def _group(g, x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, l
     return e_group, events
 
 
-@keyed
-@njit(cache=True)
-def pair_row(start, partner, i, j):
-    """The row of pair (i, j) (internal rows) in the half list, -1 if not listed."""
-    lo, hi = (i, j) if i < j else (j, i)
-    for k in range(start[lo], start[lo + 1]):
-        if partner[k] == hi:
-            return k
-    return -1
+@njit(cache=True, inline="always")
+def _all_broken(lo, m, bij, bint):
+    """Whether bonds lo .. lo + m - 1 are all broken and none may re-bond (a failed part of
+    a sample, whose bonds are neighbours in index order: its groups are then skipped)."""
+    for b in range(lo, lo + m):
+        if bij[b, J_CODE] >= 0 or bint[b, L.I_REBOND] == 1:
+            return False
+    return True
 
 
 @keyed
@@ -425,46 +419,6 @@ def bond_pass(x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, l
         benergy[L.B_DAMP] += egroup[g]
     shared_part(x, q, radius, rec, bij, bint, bst, start, partner, hist, pflag, step, log,
                 info, benergy, bacc, bev, gev)
-
-
-@keyed
-@njit(cache=True)
-def refresh_bonds(bint, rec, radius, pos_of_id, start, partner, hist, pflag, bij, pstart,
-                  pent):
-    """After a list rebuild: each bond's particle rows in ``bij``, the flags of the bonded
-    and broken pairs in the list (``H3_BOND``), and the index of the bonds by particle,
-    ``pent[pstart[p]:pstart[p + 1]]`` = 2 b + side (side 0: particle 1), b ascending.
-    ``pflag[k]`` (int8, one per listed pair): 1 where ``H3_BOND`` is ``BONDED``, so that
-    the pair passes skip a bonded pair on one byte, without reading its history row (a
-    listed pair's 64 B or more; ``shared_part`` keeps it in step at breaks and re-bonds)."""
-    n = pos_of_id.shape[0]
-    nb = bint.shape[0]
-    for p in range(n + 1):
-        pstart[p] = 0
-    for b in range(nb):
-        i = pos_of_id[bint[b, L.I_ID1]]
-        j = pos_of_id[bint[b, L.I_ID2]]
-        bij[b, J_P1] = i
-        bij[b, J_P2] = j
-        bij[b, J_CODE] = (bint[b, L.I_CRIT] | (bint[b, L.I_INELASTIC] << 4)
-                          if bint[b, L.I_INTACT] == 1 else -1)
-        k = pair_row(start, partner, i, j)
-        bint[b, L.I_SLOT] = k
-        if k >= 0:
-            hist[k, H3_BOND] = BONDED if bint[b, L.I_INTACT] == 1 else broken_offset(
-                radius[i], radius[j], rec[b, L.REF + L.R_D0])
-        pstart[i + 1] += 1
-        pstart[j + 1] += 1
-    for p in range(n):
-        pstart[p + 1] += pstart[p]
-    for k in range(start[n]):
-        pflag[k] = 1 if hist[k, H3_BOND] == BONDED else 0
-    fill = pstart[:n].copy()
-    for b in range(nb):  # b ascending: each particle's entries in bond order
-        for side in range(2):
-            p = bij[b, side]
-            pent[fill[p]] = 2 * b + side
-            fill[p] += 1
 
 
 @keyed
