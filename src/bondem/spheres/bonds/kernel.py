@@ -19,6 +19,8 @@ columns of ``bacc``, its events into ``bev``; the particle pass (``spheres.kick`
 each particle's bond rows in increasing bond index before any pair load (``bond_loads``).
 On one thread (``spheres.serial``'s step) the groups run in order and add their loads to
 the particles at once (``batch.add_loads``), the same sums in the same order as the rows'.
+A group whose bonds have all failed for good is skipped (``_all_broken``): a failed part of
+a sample costs the pass a scan of its codes.
 The dashpots' dissipation is summed per group in bond order and the groups' sums in group
 order; what the bonds share (the break log, the contact list's flags, the damage's and
 plastic flow's books) is done in one serial pass in bond order over the groups that had an
@@ -377,8 +379,7 @@ def _log_row(log, r, b, i, j, x, q, rec, bint, bst, step):
 @njit(cache=True, parallel=True)
 def bond_pass(x, v, q, omega, radius, rec, bij, bint, bst, dt, record, commit, law, coef, mat,
               start, partner, hist, pflag, step, log, info, benergy, bload, bacc, bev, gev,
-              direct,
-              force, torque):
+              direct, force, torque):
     """The bond loads of one step into ``bload`` (or of a probe: ``dt`` = 0 and no
     ``commit``: nothing dissipated, nothing breaks), with the dashpots' dissipation, the
     events and the break log (module doc). ``record``: store the measures and loads of
