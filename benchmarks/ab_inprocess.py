@@ -1,4 +1,4 @@
-"""ab_inprocess: two versions of bondem in one process, one thread, their steps in turn: the
+"""ab_inprocess: two versions of bondem in one process, their steps in turn: the
 paired comparison that resolved the few-percent changes ``ab.py`` (two processes at once)
 could not on this shared VM.
 
@@ -11,11 +11,12 @@ the ratio head / base of their times; the summary is the median of the rounds' r
 quartiles, each side's fastest round, and whether the two states are still bitwise equal
 (a change meant to keep the trajectory must print ``same state: True``).
 
-Cases: ``bonded3d`` (``bonded3d.py``'s bonded crop of 10 238 spheres; ns per bond-step) and
-``settle3d`` (``settle3d.py``'s settled pile of 40 960 spheres; ns per particle-step).
+Cases (one thread unless ``--threads``): ``bonded3d`` (``bonded3d.py``'s bonded crop of
+10 238 spheres; ns per bond-step) and ``settle3d`` (``settle3d.py``'s settled pile of 40 960
+spheres; ns per particle-step).
 
 Usage: python benchmarks/ab_inprocess.py --base REV [--case bonded3d|settle3d]
-       [--steps 30] [--rounds 30]
+       [--steps 30] [--rounds 30] [--threads 1]
 e.g.   python benchmarks/ab_inprocess.py --base HEAD~1 --case bonded3d --rounds 40
 """
 
@@ -79,6 +80,7 @@ def main(argv=None) -> int:
     ap.add_argument("--case", choices=("bonded3d", "settle3d"), default="bonded3d")
     ap.add_argument("--steps", type=int, default=30, help="steps of each side a round")
     ap.add_argument("--rounds", type=int, default=30)
+    ap.add_argument("--threads", type=int, default=1, help="threads of both samples")
     a = ap.parse_args(argv)
     sys.path.insert(0, str(HERE))
     with tempfile.TemporaryDirectory() as tmp:
@@ -87,7 +89,7 @@ def main(argv=None) -> int:
         sims = {}
         for package in ("bondem", "bondem_base"):
             sim, units, unit = build(a.case, script_as(package, f"{a.case}.py"))
-            sim.threads = 1
+            sim.threads = a.threads
             sim.run(50)  # compile, and past the first rebuild
             sims[package] = sim
         best = dict.fromkeys(sims, float("inf"))
@@ -103,7 +105,8 @@ def main(argv=None) -> int:
         head, base = sims["bondem"].particles, sims["bondem_base"].particles
         same = all(np.array_equal(getattr(head, k), getattr(base, k)) for k in ("x", "v", "q"))
     q1, q2, q3 = np.percentile(ratios, [25, 50, 75])
-    print(f"{a.case}, head / {a.base}, {a.rounds} rounds of {a.steps} steps, one thread: "
+    print(f"{a.case}, head / {a.base}, {a.rounds} rounds of {a.steps} steps, "
+          f"{a.threads} thread(s): "
           f"median {q2:.3f} (quartiles {q1:.3f}-{q3:.3f}); fastest round "
           f"{1e9 * best['bondem'] / units:.1f} against {1e9 * best['bondem_base'] / units:.1f}"
           f" ns per {unit}; same state: {same}")
