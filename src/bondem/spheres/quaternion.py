@@ -153,9 +153,9 @@ def drift_lanes(w, m, dt):
 def drift_block(q, omega, lo, m, dt, w):
     """``drift_orientation`` of particles lo .. lo + m - 1 (m <= DRIFT_LANES) through
     ``drift_lanes``: gathered into the scratch ``w`` (DRIFT_ROWS × DRIFT_LANES), drifted in
-    SIMD lanes, written
-    back; a particle beyond the series drifted exactly, alone. ~3 times faster than one
-    particle at a time (the settle3d pile: 6.8 against 18 ns a sphere), the same bits."""
+    SIMD lanes, written back; a particle beyond the series drifted exactly, alone. ~2.5
+    times faster than one particle at a time (the settle3d pile: 6 against 16 ns a
+    sphere), the same bits."""
     g = DRIFT_LANES
     for k in range(m):
         i = lo + k

@@ -29,12 +29,12 @@ PARALLEL_MIN_PARTICLES = 2000  # below: one thread unless ``threads`` is given (
 SCRATCH = ("_eblock", "_wblock", "_wall_p", "_wall_geo", "_wall_mat", "_wall_force",
            "_inside", "_bij", "_bload", "_bacc", "_bev", "_gev", "_pstart", "_pent")
 # (remade at each run entry, not saved; the bonds' scratch by ``Bonding3._refresh_bonds``)
-# buffers whose content no step reads before writing it (the pairs' loads): not saved,
-# remade empty on load
 LIST_ROWS = ("_partner", "_rpair", "_hist", "_pflag", "_fpair", "_tpi", "_tpj")  # a row a
 # listed pair, grown together
-BUFFERS = ("_fpair", "_tpi", "_tpj", "_pflag")  # (``_pflag``: the list's bond flags, set
-# from its history at each run entry and rebuild, ``bonds.table.refresh_bonds``)
+# not saved, remade empty on load: the pairs' loads (no step reads them before writing
+# them) and the list's bond flags (derived from the history at each run entry and rebuild,
+# before any step reads them: ``bonds.table.refresh_bonds``)
+BUFFERS = ("_fpair", "_tpi", "_tpj", "_pflag")
 
 
 class RunContext3:

@@ -42,6 +42,7 @@ from .geometry import (
     relative_quaternion,
     relative_rotation,
 )
+from .table import J_P1, J_P2
 
 GROUP = 64  # bonds per group of the parallel pass (fixed: not per thread)
 SERIES_SN = 1e-3  # |v| of the relative quaternion below which its log is the series
@@ -125,12 +126,12 @@ def put_elastic(w, k, dn, dtx, dty, dtz, px, py, pz, ux, uy, uz, kn, kt, kb, ktw
 @njit(cache=True, error_model="numpy")
 def gather(lo, m, bij, x, q, rec, w):
     """Bonds lo .. lo + m - 1: their particles' state and hot reference into w (module doc).
-    ``bij``: the particles' rows (``kernel``: J_P1, J_P2 in columns 0 and 1)."""
+    ``bij``: the particles' rows (``table``: J_P1, J_P2)."""
     g = GROUP
     for k in range(m):
         b = lo + k
-        i = bij[b, 0]
-        j = bij[b, 1]
+        i = bij[b, J_P1]
+        j = bij[b, J_P2]
         w[X1 * g + k] = x[i, 0]  # (written out: inner loops cost here)
         w[(X1 + 1) * g + k] = x[i, 1]
         w[(X1 + 2) * g + k] = x[i, 2]
@@ -335,8 +336,8 @@ def add_loads(lo, m, w, bij, force, torque):
     rows summed later; no row is written and read back."""
     g = GROUP
     for k in range(m):
-        i = bij[lo + k, 0]
-        j = bij[lo + k, 1]
+        i = bij[lo + k, J_P1]
+        j = bij[lo + k, J_P2]
         fx, fy, fz = w[F * g + k], w[(F + 1) * g + k], w[(F + 2) * g + k]
         force[i, 0] += fx
         force[i, 1] += fy

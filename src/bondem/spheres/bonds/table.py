@@ -8,11 +8,11 @@ from __future__ import annotations
 
 from numba import njit
 
+from ...contact.pair import BONDED  # ``H3_BOND`` under an intact bond: the 2D marker
 from ...kernel_cache import keyed
 from ..pair import H3_BOND
 from . import layout as L
 
-BONDED = -1.0  # ``H3_BOND`` of a pair under an intact bond (the contact law skips it)
 # ``bij`` columns (nb, NBIJ) int64: the particles' rows in the internal order, the law code
 J_P1 = 0
 J_P2 = 1
